@@ -1,0 +1,152 @@
+"""QP backends: DAQP and quadprog through their native APIs, others through qpsolvers."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.qp.problem import QP, QPResult, QPStatus
+
+Backend = Callable[[QP], QPResult]
+
+_INF = 1e30  # what DAQP takes as "no bound"
+
+
+def _daqp(qp: QP) -> QPResult:
+    """DAQP, a dual active-set solver for small dense QPs; a semidefinite ``H`` is handled
+    by its automatic proximal-point iterations (``eps_prox = -1``)."""
+    import daqp
+
+    upper = np.concatenate([np.minimum(qp.ub, _INF), np.minimum(qp.upper, _INF)])
+    lower = np.concatenate([np.maximum(qp.lb, -_INF), np.maximum(qp.lower, -_INF)])
+    sense = np.zeros(upper.shape[0], dtype=np.int32)
+    start = time.perf_counter()
+    # eps_prox < 0: DAQP regularises by itself only when H is singular (linear slack costs)
+    x, fval, flag, _info = daqp.solve(qp.H, qp.f, qp.A, upper, lower, sense, eps_prox=-1)
+    elapsed = time.perf_counter() - start
+    if flag in (1, 2):
+        status = QPStatus.OPTIMAL
+    elif flag == -1:
+        status = QPStatus.INFEASIBLE
+    else:
+        status = QPStatus.FAILED
+    x = np.asarray(x, dtype=float)
+    return QPResult(x, status, float(fval), elapsed, "daqp", int(flag))
+
+
+QUADPROG_REGULARISATION = 1e-9
+
+
+def _quadprog(qp: QP) -> QPResult:
+    """quadprog (Goldfarb-Idnani); it needs a definite ``H``, so zero diagonal entries
+    (linear slack costs) get ``QUADPROG_REGULARISATION`` added."""
+    import quadprog
+
+    H = qp.H.copy()
+    d = np.diag(H).copy()
+    d[d <= 0.0] = QUADPROG_REGULARISATION
+    np.fill_diagonal(H, np.maximum(np.diag(H), d))
+    rows = []
+    rhs = []
+    eye = np.eye(qp.n)
+    for M, lo, hi in ((eye, qp.lb, qp.ub), (qp.A, qp.lower, qp.upper)):
+        for i in range(M.shape[0]):
+            if np.isfinite(lo[i]) and lo[i] > -_INF:
+                rows.append(M[i])
+                rhs.append(lo[i])
+            if np.isfinite(hi[i]) and hi[i] < _INF:
+                rows.append(-M[i])
+                rhs.append(-hi[i])
+    C = np.array(rows).T if rows else np.zeros((qp.n, 0))
+    b = np.array(rhs) if rhs else np.zeros(0)
+    start = time.perf_counter()
+    try:
+        x, _f, *_ = quadprog.solve_qp(H, -qp.f, C, b, 0)
+    except ValueError as exc:
+        elapsed = time.perf_counter() - start
+        msg = str(exc)
+        status = QPStatus.INFEASIBLE if "inconsistent" in msg else QPStatus.FAILED
+        return QPResult(np.full(qp.n, np.nan), status, np.nan, elapsed, "quadprog", -1, msg)
+    elapsed = time.perf_counter() - start
+    x = np.asarray(x, dtype=float)
+    return QPResult(x, QPStatus.OPTIMAL, qp.objective(x), elapsed, "quadprog", 0)
+
+
+def _qpsolvers(name: str) -> Backend:
+    def run(qp: QP) -> QPResult:
+        import qpsolvers
+
+        G_rows, h_rows = [], []
+        for i in range(qp.m):
+            if np.isfinite(qp.upper[i]):
+                G_rows.append(qp.A[i])
+                h_rows.append(qp.upper[i])
+            if np.isfinite(qp.lower[i]):
+                G_rows.append(-qp.A[i])
+                h_rows.append(-qp.lower[i])
+        G = np.array(G_rows) if G_rows else None
+        h = np.array(h_rows) if h_rows else None
+        lb = np.where(np.isfinite(qp.lb), qp.lb, -np.inf)
+        ub = np.where(np.isfinite(qp.ub), qp.ub, np.inf)
+        problem = qpsolvers.Problem(qp.H, qp.f, G, h, lb=lb, ub=ub)
+        start = time.perf_counter()
+        try:
+            solution = qpsolvers.solve_problem(problem, solver=name)
+        except Exception as exc:  # a backend's own error is a failed solve, reported
+            return QPResult(
+                np.full(qp.n, np.nan), QPStatus.FAILED, np.nan,
+                time.perf_counter() - start, f"qpsolvers:{name}", -1, str(exc),
+            )
+        elapsed = time.perf_counter() - start
+        if solution.found and solution.x is not None:
+            x = np.asarray(solution.x, dtype=float)
+            return QPResult(x, QPStatus.OPTIMAL, qp.objective(x), elapsed, f"qpsolvers:{name}")
+        return QPResult(
+            np.full(qp.n, np.nan), QPStatus.INFEASIBLE, np.nan, elapsed, f"qpsolvers:{name}", -1
+        )
+
+    return run
+
+
+_NATIVE: dict[str, Backend] = {"daqp": _daqp, "quadprog": _quadprog}
+
+
+def get_backend(name: str) -> Backend:
+    """The backend called ``name``: ``daqp``, ``quadprog`` or ``qpsolvers:SOLVER``."""
+    if name in _NATIVE:
+        return _NATIVE[name]
+    if name.startswith("qpsolvers:"):
+        solver = name.split(":", 1)[1]
+        try:
+            import qpsolvers
+        except ImportError as exc:
+            raise QuadcbfError(f"solver: '{name}' needs the qpsolvers package") from exc
+        if solver not in qpsolvers.available_solvers:
+            raise QuadcbfError(
+                f"solver: qpsolvers has no solver '{solver}' installed "
+                f"(available: {', '.join(sorted(qpsolvers.available_solvers))})"
+            )
+        return _qpsolvers(solver)
+    raise QuadcbfError(
+        f"solver: unknown QP backend '{name}' (use one of {', '.join(available_backends())})"
+    )
+
+
+def available_backends() -> list[str]:
+    """Names of the backends that can be used on this machine."""
+    names = list(_NATIVE)
+    try:
+        import qpsolvers
+
+        names += [f"qpsolvers:{s}" for s in sorted(qpsolvers.available_solvers)]
+    except ImportError:
+        pass
+    return names
+
+
+def solve(qp: QP, backend: str = "daqp") -> QPResult:
+    """Solve ``qp`` with the named backend; never raises for an infeasible or failed solve."""
+    return get_backend(backend)(qp)

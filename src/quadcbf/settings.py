@@ -1,0 +1,172 @@
+"""Validated settings of the vehicle and the controllers (data only, no behaviour).
+
+Every model forbids unknown keys and non-finite numbers, so a typo in a scenario file is an
+error that names the field instead of a silently ignored setting.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class Strict(BaseModel):
+    """Base of all settings: unknown keys are errors, numbers must be finite."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class VehicleParams(Strict):
+    """Planar quadrotor (paper §II-A).
+
+    ``thrust_to_weight`` bounds each rotor, ``0 <= F <= F_max`` with
+    ``2 F_max = thrust_to_weight * m g``; ``None`` is the paper's unlimited actuator.
+    ``radius`` is the vehicle's collision radius (default: the half-arm length ``l``).
+    """
+
+    mass: PositiveFloat = 0.3
+    inertia: PositiveFloat = 1e-5
+    arm_length: PositiveFloat = 0.1
+    gravity: PositiveFloat = 9.81
+    thrust_to_weight: PositiveFloat | None = 2.5
+    radius: PositiveFloat | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> VehicleParams:
+        if self.thrust_to_weight is not None and self.thrust_to_weight <= 1.0:
+            raise ValueError("thrust_to_weight must exceed 1 (the vehicle must be able to hover)")
+        return self
+
+    @property
+    def collision_radius(self) -> float:
+        """Radius of the disc that stands for the vehicle in collision checks."""
+        return self.arm_length if self.radius is None else self.radius
+
+    @property
+    def max_rotor_force(self) -> float:
+        """``F_max`` of one rotor in N (``inf`` when unlimited)."""
+        if self.thrust_to_weight is None:
+            return math.inf
+        return 0.5 * self.thrust_to_weight * self.mass * self.gravity
+
+
+class CLFSettings(Strict):
+    """A Riccati CLF ``V = ηᵀPη`` on a double integrator error ``η = [e, ė]``.
+
+    ``P`` solves ``AᵀP + PA - PBR⁻¹BᵀP + Q = 0`` with ``Q = diag(q_pos, q_vel)``,
+    ``R = r``; the QP enforces ``V̇ + γ V <= δ``.
+    """
+
+    gamma: PositiveFloat = 1.0
+    q_pos: PositiveFloat = 1.0
+    q_vel: PositiveFloat = 1.0
+    r: PositiveFloat = 1.0
+
+
+class HOCBFSettings(Strict):
+    """Second-order barrier condition ``ḧ + β ḣ + α h >= 0`` (paper eqs. 6, 12, 19).
+
+    ``s² + β s + α`` must have real negative roots (``β² >= 4α``) for the
+    high-order CBF guarantee; validation refuses other values.
+    """
+
+    alpha: PositiveFloat = 3.0
+    beta: PositiveFloat = 4.0
+
+    @model_validator(mode="after")
+    def _hurwitz(self) -> HOCBFSettings:
+        if self.beta**2 < 4.0 * self.alpha:
+            raise ValueError(
+                f"(alpha, beta) = ({self.alpha:g}, {self.beta:g}) gives complex roots of "
+                "s^2 + beta s + alpha: the HOCBF guarantee needs beta^2 >= 4 alpha"
+            )
+        return self
+
+
+class PositionSettings(Strict):
+    """Position-level CLF-CBF-QP (paper eqs. 4-6, 18-19; DESIGN §1).
+
+    Decision ``(a_y, a_z, δ[, δ_cbf])``; objective ``||a||² + p δ`` (``clf_slack: linear``)
+    or ``||a||² + p δ²`` (``clf_slack: quadratic``).
+
+    ``cbf_slack`` places a slack on the barrier rows: ``none`` (hard barriers, the default),
+    ``shared`` (the paper's eqs. 6 and 19 read literally: the CLF's own ``δ`` relaxes every
+    barrier row too) or ``separate`` (one ``δ_cbf >= 0`` for all rows, cost
+    ``cbf_slack_weight · δ_cbf``). Any non-zero barrier slack is logged.
+    """
+
+    clf: CLFSettings = CLFSettings(gamma=1.0, q_pos=1.0, q_vel=2.0, r=1.0)
+    cbf: HOCBFSettings = HOCBFSettings()
+    clf_slack_weight: PositiveFloat = 10.0
+    clf_slack: Literal["linear", "quadratic"] = "linear"
+    obstacle_barrier: Literal["time_varying", "time_invariant", "off"] = "time_varying"
+    wall_barrier: bool = True
+    safety_margin: NonNegFloat = 0.05
+    cbf_slack: Literal["none", "shared", "separate"] = "none"
+    cbf_slack_weight: PositiveFloat = 1e4
+    max_tilt: Annotated[float, Field(gt=0, lt=math.pi / 2, allow_inf_nan=False)] = math.radians(35)
+    fallback_cbf_weight: PositiveFloat = 1e6
+
+
+class AttitudeSettings(Strict):
+    """Orientation-level CLF-CBF-QP (paper eqs. 10-12).
+
+    Decision ``(u1, u2, δ_CLF, δ_CBF)``; objective
+    ``(u1 - u1d)² + w (u2/l)² + λ_CBF δ_CBF + λ_CLF δ_CLF``.
+    ``obstacle_barrier`` imposes the position layer's obstacle and wall barriers again, with
+    the same ``(α, β)``, on the real thrust at the current roll; ``tilt_barrier`` is
+    ``h = φ_max² - φ²`` with its own gains ``tilt_cbf``.  The moment is weighed through
+    the rotor force difference ``u2 / l`` so that both inputs are in newtons; the paper's
+    ``u2²`` is ``w = l²`` (0.01 for l = 0.1 m).
+    """
+
+    clf: CLFSettings = CLFSettings(gamma=20.0, q_pos=1.0e6, q_vel=2.0e3, r=1.0)
+    tilt_cbf: HOCBFSettings = HOCBFSettings(alpha=400.0, beta=50.0)
+    moment_weight: PositiveFloat = 0.01
+    clf_slack_weight: PositiveFloat = 1e4
+    cbf_slack_weight: PositiveFloat = 1e4
+    obstacle_barrier: bool = True
+    tilt_barrier: bool = True
+    max_tilt: Annotated[float, Field(gt=0, lt=math.pi / 2, allow_inf_nan=False)] = math.radians(45)
+
+
+class Rates(Strict):
+    """Loop rates in Hz; inputs are held (zero-order hold) between updates.
+
+    The attitude rate must be a whole multiple of the position rate, and the plant is
+    integrated with ``plant_substeps`` RK4 steps per attitude period.
+    """
+
+    position: PositiveFloat = 100.0
+    attitude: PositiveFloat = 1000.0
+    plant_substeps: Annotated[int, Field(ge=1, le=1000)] = 1
+
+    @model_validator(mode="after")
+    def _multiple(self) -> Rates:
+        ratio = self.attitude / self.position
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(
+                f"attitude rate {self.attitude:g} Hz must be a whole multiple of the "
+                f"position rate {self.position:g} Hz"
+            )
+        return self
+
+    @property
+    def attitude_ticks_per_position(self) -> int:
+        """How many attitude steps make one position period."""
+        return round(self.attitude / self.position)
+
+
+class ControllerSettings(Strict):
+    """Settings of the hierarchical controller: both layers, the mapping and the QP backend."""
+
+    position: PositionSettings = PositionSettings()
+    attitude: AttitudeSettings = AttitudeSettings()
+    thrust_mapping: Literal["projection", "norm"] = "projection"
+    solver: str = "daqp"
