@@ -95,17 +95,18 @@ class PositionSettings(Strict):
     Decision ``(a_y, a_z, δ[, δ_cbf])``; objective ``||a||² + p δ`` (``clf_slack: linear``)
     or ``||a||² + p δ²`` (``clf_slack: quadratic``).
 
-    ``cbf_slack`` places a slack on the barrier rows: ``none`` (hard barriers, the default),
+    ``obstacle_barrier`` is the time-varying barrier (the default), the time-invariant
+    baseline, or ``none`` (the nominal CLF controller).  ``cbf_slack`` places a slack on the barrier rows: ``none`` (hard barriers, the default),
     ``shared`` (the paper's eqs. 6 and 19 read literally: the CLF's own ``δ`` relaxes every
     barrier row too) or ``separate`` (one ``δ_cbf >= 0`` for all rows, cost
     ``cbf_slack_weight · δ_cbf``). Any non-zero barrier slack is logged.
     """
 
-    clf: CLFSettings = CLFSettings(gamma=1.0, q_pos=1.0, q_vel=2.0, r=1.0)
+    clf: CLFSettings = CLFSettings(gamma=1.0, q_pos=0.1, q_vel=0.2, r=0.1)
     cbf: HOCBFSettings = HOCBFSettings()
     clf_slack_weight: PositiveFloat = 10.0
     clf_slack: Literal["linear", "quadratic"] = "linear"
-    obstacle_barrier: Literal["time_varying", "time_invariant", "off"] = "time_varying"
+    obstacle_barrier: Literal["time_varying", "time_invariant", "none"] = "time_varying"
     wall_barrier: bool = True
     safety_margin: NonNegFloat = 0.05
     cbf_slack: Literal["none", "shared", "separate"] = "none"

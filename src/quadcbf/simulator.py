@@ -13,6 +13,7 @@ limit.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
@@ -116,8 +117,13 @@ class Simulator:
             return ("wall_left", "wall_right", "ground", "ceiling")[int(np.argmin(walls))]
         return ""
 
-    def run(self, x0: Array) -> SimulationResult:
-        """Fly from ``x0`` until a stop condition holds; returns the log and the outcome."""
+    def run(
+        self, x0: Array, progress: Callable[[float], None] | None = None
+    ) -> SimulationResult:
+        """Fly from ``x0`` until a stop condition holds; returns the log and the outcome.
+
+        ``progress``, if given, is called with the simulated time about 100 times a flight.
+        """
         dt = 1.0 / self.rates.attitude
         sub = self.rates.plant_substeps
         h = dt / sub
@@ -129,7 +135,10 @@ class Simulator:
         outcome = Outcome.TIME_LIMIT
         hit = ""
         k = 0
+        every = max(n_ticks // 100, 1)
         while True:
+            if progress is not None and k % every == 0:
+                progress(k * dt)
             t = k * dt
             snap = self.obstacles.at(t)
             if not np.all(np.isfinite(x)):

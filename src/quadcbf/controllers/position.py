@@ -64,7 +64,7 @@ class PositionController:
         """The barrier rows ``G a >= c`` of every obstacle and wall, as configured."""
         s = self.settings
         parts = []
-        if s.obstacle_barrier != "off":
+        if s.obstacle_barrier != "none":
             parts.append(
                 obstacle_barriers(
                     p, v, obstacles, self.inflation, s.cbf.alpha, s.cbf.beta,

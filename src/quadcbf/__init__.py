@@ -1,0 +1,17 @@
+"""quadcbf: hierarchical CLF-CBF-QP control of a planar quadrotor through static and moving
+obstacles (paper: "From Stability to Safety: CBF Control for Quadrotor Obstacle Avoidance").
+
+Quick start::
+
+    from quadcbf import load_scenario, run
+    result = run(load_scenario("tuned"))
+    print(result.metrics["min_clearance_m"])
+"""
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.runner import RunResult, run
+from quadcbf.scenarios import Scenario, builtin_names, load_scenario
+
+__version__ = "0.1.0"
+
+__all__ = ["QuadcbfError", "RunResult", "Scenario", "__version__", "builtin_names", "load_scenario", "run"]

@@ -1,0 +1,184 @@
+"""The ``quadcbf`` command line: run, scenarios, plot, animate.
+
+Bad input ends with one line on stderr naming the field and the problem, and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from quadcbf.errors import QuadcbfError
+
+EXIT_BAD_INPUT = 2
+
+
+def _summary(name: str, m: dict[str, Any]) -> str:
+    def f(x: Any, fmt: str) -> str:
+        return "-" if x is None else format(x, fmt)
+
+    rows = [
+        ("scenario", name),
+        ("outcome", m["outcome"] + (f" ({m['collided_with']})" if m.get("collided_with") else "")),
+        ("time to goal [s]", f(m["time_to_goal"], ".2f")),
+        ("final error [m] / [%]", f"{m['final_error_m']:.3f} / {m['final_error_pct']:.2f}"),
+        ("min clearance [m]", f(m["min_clearance_m"], ".3f")
+         + (f" (obstacle {m['min_clearance_obstacle']} at t={m['min_clearance_time']:.2f} s)"
+            if m["min_clearance_obstacle"] is not None else "")),
+        ("collision", str(m["collision"])),
+        ("QP failures pos / att", f"{m['position_qp_failures']} / {m['attitude_qp_failures']}"),
+        ("fallbacks relaxed / emergency",
+         f"{m['position_relaxed'] + m['attitude_relaxed']} / "
+         f"{m['position_emergency'] + m['attitude_emergency']}"),
+        ("barrier slack steps", str(m["barrier_relaxed_steps"])),
+        ("roll-rate RMS [rad/s]", f"{m['roll_rate_rms']:.3f}"),
+        ("control period p50 [us]", f(m["control_period_time_p50_us"], ".0f")),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def _progress(total: float, label: str) -> tuple[Callable[[float], None], Callable[[], None]]:
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(total, 2), unit="s", desc=label, leave=False, file=sys.stderr,
+               disable=None, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
+
+    def update(t: float) -> None:
+        bar.update(round(t - bar.n, 2))
+
+    return update, bar.close
+
+
+def _default_out(name: str) -> Path:
+    base = Path("runs") / name
+    if not base.exists():
+        return base
+    k = 2
+    while (Path("runs") / f"{name}-{k}").exists():
+        k += 1
+    return Path("runs") / f"{name}-{k}"
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from quadcbf.runner import run
+    from quadcbf.scenarios import load_scenario
+
+    scenario = load_scenario(args.scenario, args.set)
+    out = Path(args.out) if args.out else _default_out(scenario.name)
+    if out.exists() and any(out.iterdir()) and not args.force:
+        raise QuadcbfError(f"out: '{out}' already holds files (choose another folder or --force)")
+    update, close = _progress(scenario.duration, scenario.name)
+    try:
+        result = run(scenario, progress=update)
+    finally:
+        close()
+    result.write(out, force=args.force)
+    print(_summary(scenario.name, result.metrics))
+    print(f"  written to {out}")
+    if args.plot:
+        _plot(out)
+    return 0
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from quadcbf.scenarios import builtin_names, load_scenario
+
+    names = builtin_names()
+    width = max(len(n) for n in names)
+    for n in names:
+        print(f"{n:<{width}}  {load_scenario(n).description}")
+    return 0
+
+
+def _scene(scenario: dict[str, Any]) -> Any:
+    from quadcbf.figures import scene_from_scenario
+
+    return scene_from_scenario(scenario)
+
+
+def _plot(run_dir: Path) -> list[Path]:
+    from quadcbf.figures import save_all
+    from quadcbf.results.run_dir import read_run
+
+    log, _metrics, scenario = read_run(run_dir)
+    paths = save_all(log, _scene(scenario), run_dir)
+    for p in paths:
+        print(f"  figure {p}")
+    return paths
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    _plot(Path(args.run_dir))
+    return 0
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    from quadcbf.figures import animate
+    from quadcbf.results.run_dir import read_run
+
+    run_dir = Path(args.run_dir)
+    log, _metrics, scenario = read_run(run_dir)
+    if args.fps <= 0:
+        raise QuadcbfError("--fps: must be positive")
+    path = animate(log, _scene(scenario), run_dir / "animation.gif", fps=args.fps)
+    print(f"  animation {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``quadcbf`` command."""
+    parser = argparse.ArgumentParser(
+        prog="quadcbf", description="Hierarchical CLF-CBF-QP control of a planar quadrotor."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="fly a scenario (a built-in name or a YAML file)")
+    p.add_argument("scenario", help="built-in scenario name or path to a YAML file")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a setting, e.g. controller.position.cbf.alpha=8 (repeatable)")
+    p.add_argument("--out", help="run folder to write (default: runs/NAME)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
+    p.add_argument("--plot", action="store_true", help="also write the figures")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("scenarios", help="list the built-in scenarios")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("plot", help="write the figures of a run folder")
+    p.add_argument("run_dir")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("animate", help="write an animated GIF of a run folder")
+    p.add_argument("run_dir")
+    p.add_argument("--fps", type=float, default=20.0)
+    p.set_defaults(func=cmd_animate)
+
+    from quadcbf.experiments.cli import add_commands
+
+    add_commands(sub)
+    return parser
+
+
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, run, and turn bad input into one line and exit code 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+        return code
+    except QuadcbfError as exc:
+        print(f"quadcbf: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("quadcbf: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Experiments: campaigns of seeded trials, parameter sweeps, their execution and reports."""

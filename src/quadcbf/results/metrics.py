@@ -1,0 +1,127 @@
+"""Metrics of one flight, computed from its log and the true geometry of the scenario.
+
+Clearance is measured on the logged true obstacle centres (``obs_y``, ``obs_z``, written by
+the simulator from the world's motion models), never on the controller's barrier values:
+``clearance_j(t) = |p(t) - o_j(t)| - r_j - r_v``, the gap between the vehicle's disc and
+obstacle ``j``; negative is a collision.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from quadcbf.results.log import RunLog
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """What the metrics need to know of the scenario besides the log."""
+
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    obstacle_radii: tuple[float, ...]
+    vehicle_radius: float
+    arena: tuple[float, float, float, float]  # y_min, y_max, z_min, z_max
+    goal_tolerance: float
+
+
+def _percentiles(x: NDArray[np.float64]) -> dict[str, float]:
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"mean": float("nan"), "p50": float("nan"), "p99": float("nan"), "max": float("nan")}
+    return {
+        "mean": float(np.mean(x)),
+        "p50": float(np.percentile(x, 50)),
+        "p99": float(np.percentile(x, 99)),
+        "max": float(np.max(x)),
+    }
+
+
+def clearances(log: RunLog, geometry: Geometry) -> NDArray[np.float64]:
+    """``T × N`` gaps between the vehicle's disc and each obstacle (true geometry)."""
+    y, z = log["y"], log["z"]
+    if not geometry.obstacle_radii:
+        return np.zeros((len(log), 0))
+    dy = y[:, None] - log["obs_y"]
+    dz = z[:, None] - log["obs_z"]
+    radii = np.asarray(geometry.obstacle_radii)[None, :]
+    return np.asarray(np.hypot(dy, dz) - radii - geometry.vehicle_radius)
+
+
+def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, Any]:
+    """All metrics of a flight as a flat JSON-ready dict (see ``docs/metrics.md``)."""
+    t = log["t"]
+    n = len(log)
+    dt = float(t[1] - t[0]) if n > 1 else 0.0
+    p = np.column_stack([log["y"], log["z"]])
+    goal = np.asarray(geometry.goal)
+    start = np.asarray(geometry.start)
+    dist0 = float(np.linalg.norm(goal - start))
+    err = np.linalg.norm(p - goal[None, :], axis=1)
+    final_error = float(err[-1])
+    inside = np.flatnonzero(err <= geometry.goal_tolerance)
+    m: dict[str, Any] = {
+        "outcome": outcome,
+        "goal_reached": outcome == "goal_reached",
+        "time_to_goal": float(t[-1]) if outcome == "goal_reached" else None,
+        "first_time_in_tolerance": float(t[inside[0]]) if inside.size else None,
+        "t_end": float(t[-1]),
+        "final_error_m": final_error,
+        "final_error_pct": 100.0 * final_error / dist0 if dist0 > 0 else 0.0,
+        "mean_error_pct": 100.0 * float(np.mean(err)) / dist0 if dist0 > 0 else 0.0,
+        "path_length_m": float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))),
+        "max_speed": float(np.max(np.hypot(log["vy"], log["vz"]))),
+        "max_abs_roll": float(np.max(np.abs(log["phi"]))),
+    }
+    gaps = clearances(log, geometry)
+    if gaps.shape[1]:
+        k, j = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+        m["min_clearance_m"] = float(gaps[k, j])
+        m["min_clearance_obstacle"] = int(j)
+        m["min_clearance_time"] = float(t[k])
+    else:
+        m["min_clearance_m"] = None
+        m["min_clearance_obstacle"] = None
+        m["min_clearance_time"] = None
+    y_min, y_max, z_min, z_max = geometry.arena
+    walls = np.column_stack([p[:, 0] - y_min, y_max - p[:, 0], p[:, 1] - z_min, z_max - p[:, 1]])
+    m["min_wall_clearance_m"] = float(np.min(walls) - geometry.vehicle_radius)
+    m["collision"] = bool(
+        (gaps.size and float(np.min(gaps)) < 0.0) or m["min_wall_clearance_m"] < 0.0
+    )
+    upd = log["position_updated"]
+    for layer, key, mask in (("position", "p", upd), ("attitude", "o", np.ones(n, dtype=bool))):
+        status = log[f"status_{key}"][mask]
+        fallback = log[f"fallback_{key}"][mask]
+        m[f"{layer}_solves"] = int(mask.sum())
+        m[f"{layer}_qp_failures"] = int(np.count_nonzero(status != 0))
+        m[f"{layer}_relaxed"] = int(np.count_nonzero(fallback == 1))
+        m[f"{layer}_emergency"] = int(np.count_nonzero(fallback == 2))
+    for name in ("delta_p_clf", "delta_p_cbf", "delta_o_clf", "delta_o_cbf"):
+        x = log[name]
+        m[f"{name}_max"] = float(np.max(x)) if n else 0.0
+        m[f"{name}_integral"] = float(np.sum(x) * dt)
+        m[f"{name}_steps"] = int(np.count_nonzero(x > 1e-9))
+    m["barrier_relaxed_steps"] = int(
+        np.count_nonzero((log["delta_p_cbf"] > 1e-9) | (log["delta_o_cbf"] > 1e-9))
+    )
+    m["saturated_steps"] = int(np.count_nonzero(log["saturated"]))
+    m["roll_rate_rms"] = float(np.sqrt(np.mean(log["omega"] ** 2)))
+    m["u2_total_variation"] = float(np.sum(np.abs(np.diff(log["u2"]))))
+    m["u1_total_variation"] = float(np.sum(np.abs(np.diff(log["u1"]))))
+    for name, col in (
+        ("position_solve_time", log["solve_time_p"][upd]),
+        ("attitude_solve_time", log["solve_time_o"]),
+        ("step_time", log["step_time"]),
+    ):
+        for stat, value in _percentiles(col).items():
+            m[f"{name}_{stat}_us"] = value * 1e6
+    # a control period = one position update and the attitude steps until the next one
+    ticks = np.cumsum(upd) - 1
+    period = np.bincount(ticks[ticks >= 0], weights=log["step_time"][ticks >= 0])
+    m["control_period_time_p50_us"] = float(np.median(period) * 1e6) if period.size else None
+    return m

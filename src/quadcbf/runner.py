@@ -1,0 +1,67 @@
+"""One run end to end: resolve the scenario, fly it, measure it, and write it down.
+
+This is the top of the chain scenario → simulator → controller → log → metrics; campaigns
+and the CLI call it, nothing below calls back up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from quadcbf.results.log import RunLog
+from quadcbf.results.metrics import Geometry, compute_metrics
+from quadcbf.results.run_dir import run_record, write_run
+from quadcbf.scenarios import Scenario, build, resolve
+from quadcbf.simulator import SimulationResult
+
+
+@dataclass
+class RunResult:
+    """A flown scenario: the resolved scenario, the simulation and its metrics."""
+
+    scenario: Scenario
+    simulation: SimulationResult
+    metrics: dict[str, Any]
+
+    @property
+    def log(self) -> RunLog:
+        """The step log."""
+        return self.simulation.log
+
+    def write(self, out_dir: Path, force: bool = False) -> Path:
+        """Write the run folder (log, metrics, resolved scenario, run record)."""
+        rec = run_record(
+            self.scenario.seed,
+            self.scenario.controller.solver,
+            str(self.simulation.outcome),
+            {"collided_with": self.simulation.collided_with, "scenario": self.scenario.name},
+        )
+        return write_run(
+            out_dir, self.log, self.metrics, self.scenario.model_dump(mode="json"), rec, force
+        )
+
+
+def geometry_of(scenario: Scenario) -> Geometry:
+    """The true geometry the metrics are measured against."""
+    a = scenario.arena
+    return Geometry(
+        start=scenario.start,
+        goal=scenario.goal,
+        obstacle_radii=tuple(o.radius for o in scenario.obstacles),
+        vehicle_radius=scenario.vehicle.collision_radius,
+        arena=(a.y_min, a.y_max, a.z_min, a.z_max),
+        goal_tolerance=scenario.goal_tolerance,
+    )
+
+
+def run(scenario: Scenario, progress: Callable[[float], None] | None = None) -> RunResult:
+    """Fly ``scenario`` (its random field expanded with its seed) and measure the flight."""
+    resolved = resolve(scenario)
+    setup = build(resolved)
+    sim = setup.simulator.run(resolved.start_state(), progress=progress)
+    metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
+    metrics["collided_with"] = sim.collided_with
+    return RunResult(resolved, sim, metrics)

@@ -1,0 +1,102 @@
+"""From a validated scenario to the objects that fly it: world, reference, plant,
+controller and simulator."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadcbf.controllers import HierarchicalController, SetPoint, StraightLine
+from quadcbf.controllers.reference import Reference
+from quadcbf.model.plant import PlanarQuadrotor
+from quadcbf.scenarios.schema import (
+    ConstantVelocityMotion,
+    MotionSpec,
+    Scenario,
+    SinusoidMotion,
+    StaticMotion,
+)
+from quadcbf.simulator import GoalTest, Simulator
+from quadcbf.world import (
+    Arena,
+    ConstantVelocity,
+    Motion,
+    Obstacle,
+    ObstacleField,
+    Sinusoid,
+    Static,
+    Waypoints,
+)
+
+
+def make_motion(spec: MotionSpec) -> Motion:
+    """The motion model a motion spec describes."""
+    if isinstance(spec, StaticMotion):
+        return Static(np.array(spec.position))
+    if isinstance(spec, ConstantVelocityMotion):
+        return ConstantVelocity(np.array(spec.position), np.array(spec.velocity), spec.t0)
+    if isinstance(spec, SinusoidMotion):
+        return Sinusoid(
+            np.array(spec.center), np.array(spec.amplitude), np.array(spec.omega),
+            np.array(spec.phase),
+        )
+    return Waypoints(np.array(spec.points), spec.speed, spec.loop)
+
+
+def make_arena(scenario: Scenario) -> Arena:
+    """The scenario's arena."""
+    a = scenario.arena
+    return Arena(a.y_min, a.y_max, a.z_min, a.z_max)
+
+
+def make_obstacles(scenario: Scenario) -> ObstacleField:
+    """The obstacles of a resolved scenario (see :func:`generators.resolve`)."""
+    return ObstacleField(
+        [Obstacle(o.radius, make_motion(o.resolved_motion()), o.name) for o in scenario.obstacles]
+    )
+
+
+def make_reference(scenario: Scenario) -> Reference:
+    """The set-point or line reference of the position CLF."""
+    goal = np.array(scenario.goal)
+    if scenario.reference.kind == "line":
+        return StraightLine(np.array(scenario.start), goal, scenario.reference.speed)
+    return SetPoint(goal)
+
+
+def make_controller(scenario: Scenario) -> HierarchicalController:
+    """The hierarchical controller configured by the scenario."""
+    return HierarchicalController(
+        scenario.controller, scenario.vehicle, make_reference(scenario), make_arena(scenario),
+        scenario.rates,
+    )
+
+
+@dataclass
+class Setup:
+    """Everything needed to fly a resolved scenario."""
+
+    scenario: Scenario
+    simulator: Simulator
+    controller: HierarchicalController
+    obstacles: ObstacleField
+    arena: Arena
+
+
+def build(scenario: Scenario) -> Setup:
+    """Build the simulator for a resolved scenario."""
+    arena = make_arena(scenario)
+    obstacles = make_obstacles(scenario)
+    controller = make_controller(scenario)
+    sim = Simulator(
+        PlanarQuadrotor(scenario.vehicle),
+        arena,
+        obstacles,
+        controller,
+        scenario.rates,
+        scenario.duration,
+        GoalTest(np.array(scenario.goal), scenario.goal_tolerance, scenario.goal_speed),
+        scenario.stop_at_goal,
+    )
+    return Setup(scenario, sim, controller, obstacles, arena)

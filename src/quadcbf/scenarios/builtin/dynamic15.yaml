@@ -1,0 +1,7 @@
+name: dynamic15
+description: "Paper SIII-C: fifteen moving obstacles (seeded dynamic field)"
+start: [1.0, 1.0]
+goal: [9.0, 9.0]
+duration: 40.0
+seed: 15
+random_obstacles: {kind: dynamic, count: 15, radius: [0.3, 0.5], speed: [0.3, 0.8], clearance: 0.6}

@@ -1,0 +1,159 @@
+"""Seeded random obstacle fields: sparse, dense and dynamic (rejection sampling).
+
+Each generator is a pure function of the scenario and its seed: the same seed gives the
+same field, bit for bit. No obstacle comes within ``clearance`` of the start or the goal,
+for a moving obstacle at any sampled instant of the flight.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.scenarios.schema import (
+    ObstacleSpec,
+    RandomField,
+    Scenario,
+    SinusoidMotion,
+    WaypointsMotion,
+)
+
+MAX_TRIES = 20000
+
+
+def _keepout(scenario: Scenario, field: RandomField) -> list[tuple[np.ndarray, float]]:
+    r = scenario.vehicle.collision_radius
+    margin = r + field.clearance + scenario.controller.position.safety_margin
+    return [(np.array(scenario.start), margin), (np.array(scenario.goal), margin)]
+
+
+def _arena_box(scenario: Scenario, inset: float) -> tuple[float, float, float, float]:
+    a = scenario.arena
+    return a.y_min + inset, a.y_max - inset, a.z_min + inset, a.z_max - inset
+
+
+def _static_field(scenario: Scenario, field: RandomField, rng: np.random.Generator) -> list[ObstacleSpec]:
+    keep = _keepout(scenario, field)
+    start, goal = np.array(scenario.start), np.array(scenario.goal)
+    axis = goal - start
+    length = float(np.linalg.norm(axis))
+    unit = axis / length if length > 0 else np.array([1.0, 0.0])
+    normal = np.array([-unit[1], unit[0]])
+    placed: list[tuple[np.ndarray, float]] = []
+    out: list[ObstacleSpec] = []
+    tries = 0
+    while len(out) < field.count:
+        tries += 1
+        if tries > MAX_TRIES:
+            raise QuadcbfError(
+                f"random_obstacles.count: could not place {field.count} {field.kind} obstacles "
+                f"(placed {len(out)}); lower the count or the radius"
+            )
+        radius = float(rng.uniform(*field.radius))
+        y0, y1, z0, z1 = _arena_box(scenario, radius)
+        if y1 <= y0 or z1 <= z0:
+            continue
+        if field.kind == "dense":
+            s = rng.uniform(0.15, 0.85) * length
+            w = rng.uniform(-0.5, 0.5) * field.corridor_width
+            c = start + s * unit + w * normal
+            if not (y0 <= c[0] <= y1 and z0 <= c[1] <= z1):
+                continue
+        else:
+            c = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+        if any(np.linalg.norm(c - p) < radius + m for p, m in keep):
+            continue
+        if any(np.linalg.norm(c - q) < radius + rq + field.spacing for q, rq in placed):
+            continue
+        placed.append((c, radius))
+        out.append(ObstacleSpec(radius=radius, position=(float(c[0]), float(c[1]))))
+    return out
+
+
+def _dynamic_field(scenario: Scenario, field: RandomField, rng: np.random.Generator) -> list[ObstacleSpec]:
+    keep = _keepout(scenario, field)
+    times = np.linspace(0.0, scenario.duration, 200)
+    out: list[ObstacleSpec] = []
+    tries = 0
+    while len(out) < field.count:
+        tries += 1
+        if tries > MAX_TRIES:
+            raise QuadcbfError(
+                f"random_obstacles.count: could not place {field.count} dynamic obstacles "
+                f"(placed {len(out)}); lower the count, radius or clearance"
+            )
+        radius = float(rng.uniform(*field.radius))
+        speed = float(rng.uniform(*field.speed))
+        y0, y1, z0, z1 = _arena_box(scenario, radius)
+        if y1 <= y0 or z1 <= z0:
+            continue
+        if rng.uniform() < 0.5:
+            # a sinusoidal sweep along a random direction, peak speed = speed
+            heading = rng.uniform(0, math.pi)
+            amp = rng.uniform(1.0, 3.0)
+            centre = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+            d = np.array([math.cos(heading), math.sin(heading)])
+            omega = speed / amp
+            phase = rng.uniform(0, 2 * math.pi)
+            spec = ObstacleSpec(
+                radius=radius,
+                motion=SinusoidMotion(
+                    kind="sinusoid",
+                    center=(float(centre[0]), float(centre[1])),
+                    amplitude=(float(amp * d[0]), float(amp * d[1])),
+                    omega=(omega, omega),
+                    phase=(phase, phase),
+                ),
+            )
+            path = centre[None, :] + np.outer(np.sin(omega * times + phase), amp * d)
+        else:
+            # a back-and-forth patrol between two random points
+            a = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+            b = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+            if np.linalg.norm(b - a) < 1.0:
+                continue
+            spec = ObstacleSpec(
+                radius=radius,
+                motion=WaypointsMotion(
+                    kind="waypoints",
+                    points=[(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))],
+                    speed=speed,
+                    loop=True,
+                ),
+            )
+            seg = np.linspace(0.0, 1.0, 100)[:, None]
+            path = a[None, :] + seg * (b - a)[None, :]
+        if not (
+            np.all(path[:, 0] >= y0) and np.all(path[:, 0] <= y1)
+            and np.all(path[:, 1] >= z0) and np.all(path[:, 1] <= z1)
+        ):
+            continue
+        if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
+            continue
+        out.append(spec)
+    return out
+
+
+def generate(scenario: Scenario) -> list[ObstacleSpec]:
+    """The random obstacles of ``scenario.random_obstacles`` drawn with ``scenario.seed``."""
+    field = scenario.random_obstacles
+    if field is None:
+        return []
+    rng = np.random.default_rng(scenario.seed)
+    if field.kind == "dynamic":
+        return _dynamic_field(scenario, field, rng)
+    return _static_field(scenario, field, rng)
+
+
+def resolve(scenario: Scenario) -> Scenario:
+    """The scenario with its random field expanded into explicit obstacles (``seed`` kept),
+    so that the resolved file alone reproduces the run."""
+    if scenario.random_obstacles is None:
+        return scenario
+    extra = generate(scenario)
+    data = scenario.model_dump()
+    data["obstacles"] = [o.model_dump() for o in scenario.obstacles] + [o.model_dump() for o in extra]
+    data["random_obstacles"] = None
+    return Scenario.model_validate(data)

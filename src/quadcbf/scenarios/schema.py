@@ -1,0 +1,205 @@
+"""The scenario schema: everything a run needs, as validated data (DESIGN §2).
+
+A scenario names the arena, the start and goal (or a reference path), the obstacles with
+their motion, the vehicle, the controller settings, the loop rates, the duration and the
+seed. Unknown keys, wrong types, non-finite numbers, negative radii or rates, a non-Hurwitz
+``(α, β)``, and a start or goal inside an obstacle or outside the arena are all refused.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from quadcbf.settings import (
+    ControllerSettings,
+    FiniteFloat,
+    NonNegFloat,
+    PositiveFloat,
+    Rates,
+    Strict,
+    VehicleParams,
+)
+
+Vec2 = tuple[FiniteFloat, FiniteFloat]
+Range = tuple[NonNegFloat, NonNegFloat]
+
+
+class ArenaSpec(Strict):
+    """The box the vehicle flies in (paper: 10 m × 10 m); its sides are barriers."""
+
+    y_min: FiniteFloat = 0.0
+    y_max: FiniteFloat = 10.0
+    z_min: FiniteFloat = 0.0
+    z_max: FiniteFloat = 10.0
+
+    @model_validator(mode="after")
+    def _order(self) -> ArenaSpec:
+        if self.y_max <= self.y_min:
+            raise ValueError("y_max must be greater than y_min")
+        if self.z_max <= self.z_min:
+            raise ValueError("z_max must be greater than z_min")
+        return self
+
+
+class StaticMotion(Strict):
+    """A fixed centre."""
+
+    kind: Literal["static"] = "static"
+    position: Vec2
+
+
+class ConstantVelocityMotion(Strict):
+    """``o(t) = o0 + v (t - t0)`` (paper eq. 16)."""
+
+    kind: Literal["constant_velocity"]
+    position: Vec2
+    velocity: Vec2
+    t0: FiniteFloat = 0.0
+
+
+class SinusoidMotion(Strict):
+    """``o(t) = c + A ⊙ sin(ω t + ψ)`` per axis."""
+
+    kind: Literal["sinusoid"]
+    center: Vec2
+    amplitude: Vec2
+    omega: Vec2
+    phase: Vec2 = (0.0, 0.0)
+
+
+class WaypointsMotion(Strict):
+    """Constant speed along a polyline, looping back to the first point if ``loop``."""
+
+    kind: Literal["waypoints"]
+    points: Annotated[list[Vec2], Field(min_length=2)]
+    speed: NonNegFloat
+    loop: bool = True
+
+
+MotionSpec = Annotated[
+    StaticMotion | ConstantVelocityMotion | SinusoidMotion | WaypointsMotion,
+    Field(discriminator="kind"),
+]
+
+
+class ObstacleSpec(Strict):
+    """A circular obstacle: ``position`` for a static one, or a ``motion``."""
+
+    radius: PositiveFloat
+    position: Vec2 | None = None
+    motion: MotionSpec | None = None
+    name: str = ""
+
+    @model_validator(mode="after")
+    def _one_of(self) -> ObstacleSpec:
+        if (self.position is None) == (self.motion is None):
+            raise ValueError("give exactly one of 'position' (static) or 'motion'")
+        return self
+
+    def resolved_motion(self) -> MotionSpec:
+        """The motion, with a bare ``position`` read as a static one."""
+        if self.motion is not None:
+            return self.motion
+        assert self.position is not None
+        return StaticMotion(position=self.position)
+
+    def initial_position(self) -> tuple[float, float]:
+        """The centre at ``t = 0``."""
+        m = self.resolved_motion()
+        if isinstance(m, StaticMotion):
+            return m.position
+        if isinstance(m, ConstantVelocityMotion):
+            return (m.position[0] - m.velocity[0] * m.t0, m.position[1] - m.velocity[1] * m.t0)
+        if isinstance(m, SinusoidMotion):
+            return (
+                m.center[0] + m.amplitude[0] * math.sin(m.phase[0]),
+                m.center[1] + m.amplitude[1] * math.sin(m.phase[1]),
+            )
+        return m.points[0]
+
+
+class RandomField(Strict):
+    """A seeded random obstacle field (expanded with the scenario's seed when built).
+
+    ``sparse``: static discs anywhere in the arena; ``dense``: static discs packed in the
+    corridor between start and goal; ``dynamic``: moving discs (sinusoidal sweeps and
+    constant-velocity crossings) with speeds in ``speed``. No obstacle is placed within
+    ``clearance`` of the start or the goal (for moving ones, along their whole path over
+    the scenario's duration).
+    """
+
+    kind: Literal["sparse", "dense", "dynamic"]
+    count: Annotated[int, Field(ge=0, le=1000)]
+    radius: Range = (0.3, 0.6)
+    speed: Range = (0.3, 1.0)
+    clearance: NonNegFloat = 0.5
+    spacing: NonNegFloat = 0.3
+    corridor_width: PositiveFloat = 4.0
+
+    @model_validator(mode="after")
+    def _ranges(self) -> RandomField:
+        for name in ("radius", "speed"):
+            lo, hi = getattr(self, name)
+            if hi < lo:
+                raise ValueError(f"{name}: the upper end {hi:g} is below the lower end {lo:g}")
+        if self.radius[0] <= 0:
+            raise ValueError("radius: must be positive")
+        return self
+
+
+class ReferenceSpec(Strict):
+    """What the position CLF tracks: the goal as a set-point, or a straight line from start
+    to goal flown with a minimum-jerk profile at peak ``speed``."""
+
+    kind: Literal["setpoint", "line"] = "setpoint"
+    speed: PositiveFloat = 1.0
+
+
+class Scenario(Strict):
+    """One flight: world, task, vehicle, controller, rates, duration and seed."""
+
+    name: str = "custom"
+    description: str = ""
+    arena: ArenaSpec = ArenaSpec()
+    start: Vec2 = (1.0, 1.0)
+    goal: Vec2 = (9.0, 9.0)
+    reference: ReferenceSpec = ReferenceSpec()
+    goal_tolerance: PositiveFloat = 0.05
+    goal_speed: PositiveFloat = 0.1
+    stop_at_goal: bool = True
+    duration: PositiveFloat = 30.0
+    seed: Annotated[int, Field(ge=0)] = 0
+    obstacles: list[ObstacleSpec] = []
+    random_obstacles: RandomField | None = None
+    vehicle: VehicleParams = VehicleParams()
+    controller: ControllerSettings = ControllerSettings()
+    rates: Rates = Rates()
+
+    @model_validator(mode="after")
+    def _geometry(self) -> Scenario:
+        r = self.vehicle.collision_radius
+        a = self.arena
+        for label, (y, z) in (("start", self.start), ("goal", self.goal)):
+            if not (a.y_min + r <= y <= a.y_max - r and a.z_min + r <= z <= a.z_max - r):
+                raise ValueError(
+                    f"{label}: ({y:g}, {z:g}) is outside the arena "
+                    f"[{a.y_min:g}, {a.y_max:g}] x [{a.z_min:g}, {a.z_max:g}] "
+                    f"(with the vehicle radius {r:g} m)"
+                )
+            for i, ob in enumerate(self.obstacles):
+                oy, oz = ob.initial_position()
+                gap = math.hypot(y - oy, z - oz) - ob.radius - r
+                if gap < 0:
+                    raise ValueError(
+                        f"{label}: ({y:g}, {z:g}) is inside obstacle {i} "
+                        f"(centre ({oy:g}, {oz:g}), radius {ob.radius:g} m)"
+                    )
+        return self
+
+    def start_state(self) -> np.ndarray:
+        """``x0 = [y0, 0, z0, 0, 0, 0]``: at rest, level, at the start."""
+        return np.array([self.start[0], 0.0, self.start[1], 0.0, 0.0, 0.0])
