@@ -3,6 +3,7 @@ forms, an independent high-order integrator (scipy's DOP853) and a hand-written 
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -33,7 +34,7 @@ VEHICLES = [
 
 def reference_dynamics(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
     """Eqs. 1-3 of the paper, written out independently of the package."""
-    y, vy, z, vz, phi, om = x
+    _y, vy, _z, vz, phi, om = x
     u1, u2 = u
     return np.array(
         [
@@ -97,9 +98,8 @@ def test_free_fall_is_a_parabola(params: VehicleParams) -> None:
     plant = PlanarQuadrotor(params)
     g = params.gravity
     for _ in range(3):
-        x0 = np.array(
-            [rng.uniform(1, 9), rng.normal(), rng.uniform(5, 9), rng.normal(), rng.normal(), rng.normal()]
-        )
+        y0, z0 = rng.uniform(1, 9), rng.uniform(5, 9)
+        x0 = np.array([y0, rng.normal(), z0, rng.normal(), rng.normal(), rng.normal()])
         x = x0.copy()
         for k in range(1, 1001):
             x = rk4_step(plant.dynamics, x, np.zeros(2), DT)
@@ -148,7 +148,7 @@ def test_rk4_is_fourth_order() -> None:
         for _ in range(n):
             x = rk4_step(plant.dynamics, x, u, T / n)
         errors.append(np.max(np.abs(x - exact)))
-    for coarse, fine in zip(errors, errors[1:], strict=False):
+    for coarse, fine in itertools.pairwise(errors):
         assert 12.0 < coarse / fine < 20.0
 
 
@@ -230,7 +230,7 @@ def test_unlimited_actuator_clips_only_below_zero() -> None:
 def _flight_setup(params: VehicleParams):
     goal = np.array([6.0, 5.0])
     arena = Arena()
-    obstacles = [Obstacle(0.4, Static(np.array([2.4, 2.0])), "rock")]
+    obstacles = [Obstacle(0.3, Static(np.array([1.9, 1.85])), "rock")]
     controller = HierarchicalController(ControllerSettings(), params, SetPoint(goal), arena)
     x0 = np.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     return controller, ObstacleField(obstacles), x0
@@ -244,23 +244,23 @@ def test_rk4_agrees_with_dop853_in_closed_loop() -> None:
     x = x0.copy()
     inputs = []
     worst_local = np.zeros(6)
-    h_min = np.inf
+    active: set[str] = set()
     for k in range(n):
         t = k * DT
         snap = field.at(t)
         cmd = controller.step(t, x, snap)
         u, _ = plant.saturate(cmd.u)
         inputs.append(u)
-        h_min = min(h_min, float(cmd.h_obstacle.min()))
+        active.update(cmd.position.active)
         x_rk4 = rk4_step(plant.dynamics, x, u, DT)
         x_ref = solve_tick(plant, x, u, t, t + DT)
         worst_local = np.maximum(worst_local, np.abs(x_rk4 - x_ref))
         x = x_rk4
     # one tick of RK4 is exact to O(dt⁵): far below DOP853's own 1e-12 tolerance scale
     assert np.all(worst_local < 1e-10), worst_local
-    # the flight did something: it moved towards the goal and came near the obstacle
+    # the flight did something: it moved and the obstacle's barrier was active
     assert np.hypot(x[0] - x0[0], x[2] - x0[2]) > 0.5
-    assert h_min < 1.0
+    assert "obstacle[0]" in active
 
     # open loop: replay the recorded piecewise-constant inputs into DOP853 from x0
     y = x0.copy()
@@ -274,7 +274,8 @@ class OwnPlant:
 
     def __init__(self, p: VehicleParams) -> None:
         self.p = p
-        self.f_max = math.inf if p.thrust_to_weight is None else 0.5 * p.thrust_to_weight * p.mass * p.gravity
+        t2w = p.thrust_to_weight
+        self.f_max = math.inf if t2w is None else 0.5 * t2w * p.mass * p.gravity
 
     def f(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         return reference_dynamics(x, u, self.p)
@@ -300,11 +301,11 @@ def test_controller_on_own_plant_flies_like_the_simulator() -> None:
     goal = np.array([6.5, 6.0])
     arena = Arena()
     motions = [
-        Static(np.array([2.6, 2.2])),
-        ConstantVelocity(np.array([6.5, 1.0]), np.array([-0.8, 0.5])),
-        Sinusoid(np.array([4.5, 4.5]), np.array([1.0, 0.5]), np.array([1.2, 0.7])),
+        Static(np.array([1.9, 1.85])),
+        ConstantVelocity(np.array([4.5, 1.0]), np.array([-0.8, 0.5])),
+        Sinusoid(np.array([3.0, 3.0]), np.array([1.0, 0.5]), np.array([1.2, 0.7])),
     ]
-    radii = [0.4, 0.3, 0.35]
+    radii = [0.3, 0.3, 0.35]
     duration = 3.0
     rates = Rates()
 
@@ -328,6 +329,7 @@ def test_controller_on_own_plant_flies_like_the_simulator() -> None:
     dt = 1.0 / rates.attitude
     x = x0.copy()
     ys, zs, us = [x[0]], [x[2]], []
+    active: set[str] = set()
     for k in range(n + 1):
         t = k * dt
         states = [m.state(t) for m in motions]
@@ -337,7 +339,9 @@ def test_controller_on_own_plant_flies_like_the_simulator() -> None:
             np.array([s[2] for s in states]),
             np.array(radii),
         )
-        u = plant.clip(controller.step(t, x, snap).u)
+        cmd = controller.step(t, x, snap)
+        active.update(cmd.position.active)
+        u = plant.clip(cmd.u)
         us.append(u)
         if k == n:
             break
@@ -351,5 +355,6 @@ def test_controller_on_own_plant_flies_like_the_simulator() -> None:
     np.testing.assert_allclose(log["y"], ys, rtol=0, atol=1e-12)
     np.testing.assert_allclose(log["z"], zs, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.column_stack([log["u1"], log["u2"]]), us, rtol=0, atol=1e-10)
-    # and the flight went somewhere
+    # and the flight went somewhere, past barriers of static and moving obstacles
     assert np.hypot(ys[-1] - x0[0], zs[-1] - x0[2]) > 1.0
+    assert {"obstacle[0]", "obstacle[1]", "obstacle[2]"} <= active

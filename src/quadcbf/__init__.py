@@ -14,4 +14,12 @@ from quadcbf.scenarios import Scenario, builtin_names, load_scenario
 
 __version__ = "0.1.0"
 
-__all__ = ["QuadcbfError", "RunResult", "Scenario", "__version__", "builtin_names", "load_scenario", "run"]
+__all__ = [
+    "QuadcbfError",
+    "RunResult",
+    "Scenario",
+    "__version__",
+    "builtin_names",
+    "load_scenario",
+    "run",
+]

@@ -25,14 +25,22 @@ def _summary(name: str, m: dict[str, Any]) -> str:
         ("outcome", m["outcome"] + (f" ({m['collided_with']})" if m.get("collided_with") else "")),
         ("time to goal [s]", f(m["time_to_goal"], ".2f")),
         ("final error [m] / [%]", f"{m['final_error_m']:.3f} / {m['final_error_pct']:.2f}"),
-        ("min clearance [m]", f(m["min_clearance_m"], ".3f")
-         + (f" (obstacle {m['min_clearance_obstacle']} at t={m['min_clearance_time']:.2f} s)"
-            if m["min_clearance_obstacle"] is not None else "")),
+        (
+            "min clearance [m]",
+            f(m["min_clearance_m"], ".3f")
+            + (
+                f" (obstacle {m['min_clearance_obstacle']} at t={m['min_clearance_time']:.2f} s)"
+                if m["min_clearance_obstacle"] is not None
+                else ""
+            ),
+        ),
         ("collision", str(m["collision"])),
         ("QP failures pos / att", f"{m['position_qp_failures']} / {m['attitude_qp_failures']}"),
-        ("fallbacks relaxed / emergency",
-         f"{m['position_relaxed'] + m['attitude_relaxed']} / "
-         f"{m['position_emergency'] + m['attitude_emergency']}"),
+        (
+            "fallbacks relaxed / emergency",
+            f"{m['position_relaxed'] + m['attitude_relaxed']} / "
+            f"{m['position_emergency'] + m['attitude_emergency']}",
+        ),
         ("barrier slack steps", str(m["barrier_relaxed_steps"])),
         ("roll-rate RMS [rad/s]", f"{m['roll_rate_rms']:.3f}"),
         ("control period p50 [us]", f(m["control_period_time_p50_us"], ".0f")),
@@ -44,8 +52,15 @@ def _summary(name: str, m: dict[str, Any]) -> str:
 def _progress(total: float, label: str) -> tuple[Callable[[float], None], Callable[[], None]]:
     from tqdm import tqdm
 
-    bar = tqdm(total=round(total, 2), unit="s", desc=label, leave=False, file=sys.stderr,
-               disable=None, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
+    bar = tqdm(
+        total=round(total, 2),
+        unit="s",
+        desc=label,
+        leave=False,
+        file=sys.stderr,
+        disable=None,
+        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]",
+    )
 
     def update(t: float) -> None:
         bar.update(round(t - bar.n, 2))
@@ -94,10 +109,33 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scene(scenario: dict[str, Any]) -> Any:
-    from quadcbf.figures import scene_from_scenario
+def _scene(data: dict[str, Any]) -> Any:
+    """The figures' view of a resolved scenario (figures read no scenario themselves)."""
+    import numpy as np
 
-    return scene_from_scenario(scenario)
+    from quadcbf.figures import Scene
+    from quadcbf.scenarios.build import make_reference
+    from quadcbf.scenarios.loader import validate
+
+    scenario = validate(data)
+    a = scenario.arena
+    r_v = scenario.vehicle.collision_radius
+    margin = scenario.controller.position.safety_margin
+    path = None
+    if scenario.reference.kind == "line":
+        ref = make_reference(scenario)
+        path = np.array([ref.state(t)[0] for t in np.linspace(0.0, scenario.duration, 50)])
+    return Scene(
+        arena=(a.y_min, a.y_max, a.z_min, a.z_max),
+        start=scenario.start,
+        goal=scenario.goal,
+        obstacle_radii=tuple(o.radius for o in scenario.obstacles),
+        safety_radii=tuple(o.radius + r_v + margin for o in scenario.obstacles),
+        vehicle_radius=r_v,
+        reference_path=path,
+        title=f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name,
+        obstacle_names=tuple(o.name or f"obs {j}" for j, o in enumerate(scenario.obstacles)),
+    )
 
 
 def _plot(run_dir: Path) -> list[Path]:
@@ -138,8 +176,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="fly a scenario (a built-in name or a YAML file)")
     p.add_argument("scenario", help="built-in scenario name or path to a YAML file")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a setting, e.g. controller.position.cbf.alpha=8 (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting, e.g. controller.position.cbf.alpha=8 (repeatable)",
+    )
     p.add_argument("--out", help="run folder to write (default: runs/NAME)")
     p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
     p.add_argument("--plot", action="store_true", help="also write the figures")
@@ -161,8 +204,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_commands(sub)
     return parser
-
-
 
 
 def main(argv: Sequence[str] | None = None) -> int:

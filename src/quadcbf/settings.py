@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -96,10 +96,16 @@ class PositionSettings(Strict):
     or ``||a||² + p δ²`` (``clf_slack: quadratic``).
 
     ``obstacle_barrier`` is the time-varying barrier (the default), the time-invariant
-    baseline, or ``none`` (the nominal CLF controller).  ``cbf_slack`` places a slack on the barrier rows: ``none`` (hard barriers, the default),
-    ``shared`` (the paper's eqs. 6 and 19 read literally: the CLF's own ``δ`` relaxes every
-    barrier row too) or ``separate`` (one ``δ_cbf >= 0`` for all rows, cost
-    ``cbf_slack_weight · δ_cbf``). Any non-zero barrier slack is logged.
+    baseline, or ``none`` (the nominal CLF controller). ``cbf_slack`` places a slack on
+    the barrier rows: ``none`` (hard barriers, the default), ``shared`` (the paper's
+    eqs. 6 and 19 read literally: the CLF's own ``δ`` relaxes every barrier row too) or
+    ``separate`` (one ``δ_cbf >= 0`` for all rows, cost ``cbf_slack_weight · δ_cbf``).
+    Any non-zero barrier slack is logged.
+
+    ``selection`` lets into the QP only the barriers whose gap could close within
+    ``selection_horizon`` seconds (paper §IV's constraint pruning); every left-out row is
+    checked against the answer and, if violated, added and the QP solved again, so the
+    answer is that of the full QP.
     """
 
     clf: CLFSettings = CLFSettings(gamma=1.0, q_pos=0.1, q_vel=0.2, r=0.1)
@@ -113,6 +119,8 @@ class PositionSettings(Strict):
     cbf_slack_weight: PositiveFloat = 1e4
     max_tilt: Annotated[float, Field(gt=0, lt=math.pi / 2, allow_inf_nan=False)] = math.radians(35)
     fallback_cbf_weight: PositiveFloat = 1e6
+    selection: bool = True
+    selection_horizon: PositiveFloat = 1.0
 
 
 class AttitudeSettings(Strict):
@@ -171,3 +179,15 @@ class ControllerSettings(Strict):
     attitude: AttitudeSettings = AttitudeSettings()
     thrust_mapping: Literal["projection", "norm"] = "projection"
     solver: str = "daqp"
+
+    @field_validator("solver")
+    @classmethod
+    def _known_solver(cls, name: str) -> str:
+        from quadcbf.errors import QuadcbfError
+        from quadcbf.qp.backends import get_backend
+
+        try:
+            get_backend(name)
+        except QuadcbfError as exc:
+            raise ValueError(str(exc).removeprefix("solver: ")) from None
+        return name

@@ -117,9 +117,7 @@ class Simulator:
             return ("wall_left", "wall_right", "ground", "ceiling")[int(np.argmin(walls))]
         return ""
 
-    def run(
-        self, x0: Array, progress: Callable[[float], None] | None = None
-    ) -> SimulationResult:
+    def run(self, x0: Array, progress: Callable[[float], None] | None = None) -> SimulationResult:
         """Fly from ``x0`` until a stop condition holds; returns the log and the outcome.
 
         ``progress``, if given, is called with the simulated time about 100 times a flight.
@@ -127,7 +125,7 @@ class Simulator:
         dt = 1.0 / self.rates.attitude
         sub = self.rates.plant_substeps
         h = dt / sub
-        n_ticks = int(round(self.duration * self.rates.attitude))
+        n_ticks = round(self.duration * self.rates.attitude)
         log = RunLog(n_ticks + 1, len(self.obstacles))
         cols = log.columns
         self.controller.reset()
@@ -188,7 +186,7 @@ class Simulator:
         cols["status_p"][k], cols["status_o"][k] = int(pd.status), int(ad.status)
         cols["fallback_p"][k], cols["fallback_o"][k] = int(pd.fallback), int(ad.fallback)
         cols["position_updated"][k] = cmd.position_updated
-        cols["n_active_p"][k] = len(pd.active)
+        cols["n_active_p"][k] = len(pd.active_codes)
         cols["solve_time_p"][k] = pd.solve_time if cmd.position_updated else np.nan
         cols["solve_time_o"][k] = ad.solve_time
         cols["step_time"][k] = cmd.step_time

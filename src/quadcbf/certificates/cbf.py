@@ -136,11 +136,15 @@ class TiltBarrier:
     c: float
 
 
-def tilt_barrier(phi: float, omega: float, max_tilt: float, alpha: float, beta: float) -> TiltBarrier:
+def tilt_barrier(
+    phi: float, omega: float, max_tilt: float, alpha: float, beta: float
+) -> TiltBarrier:
     """Tilt barrier ``h = φ_max² - φ²``: ``ḣ = -2φφ̇``, ``ḧ = -2φ̇² - 2φφ̈``.
 
     The condition is ``(-2φ) φ̈ >= 2φ̇² - βḣ - αh``.
     """
     h = max_tilt * max_tilt - phi * phi
     hdot = -2.0 * phi * omega
-    return TiltBarrier(h=h, hdot=hdot, g=-2.0 * phi, c=2.0 * omega * omega - beta * hdot - alpha * h)
+    return TiltBarrier(
+        h=h, hdot=hdot, g=-2.0 * phi, c=2.0 * omega * omega - beta * hdot - alpha * h
+    )

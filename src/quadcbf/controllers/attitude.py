@@ -9,10 +9,11 @@ Decision ``x = (u1, μ, δ_CLF, δ_CBF)`` with ``μ = u2 / l`` the rotor force d
                                                    position barriers on the real thrust
                (-2φ)(l/Ixx) μ + δ_CBF >= c_tilt     tilt barrier  h = φ_max² - φ²
                0 <= u1 ∓ μ <= 2 F_max               rotor limits  0 <= F_l, F_r <= F_max
-               δ_CLF, δ_CBF >= 0.
+               0 <= u1 <= 2 F_max,  δ_CLF, δ_CBF >= 0.
 
 The roll error is ``e = φ - φ_d`` (wrapped to (-π, π]), ``ė = φ̇``: the desired roll is held
-between position updates, so ``φ̇_d = φ̈_d = 0``.
+between position updates, so ``φ̇_d = φ̈_d = 0``. The barrier rows are those of the position
+layer at the current state (same ``α, β``), with ``a = -g e_z + (u1/m) b(φ)`` substituted.
 """
 
 from __future__ import annotations
@@ -23,13 +24,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.certificates import BarrierRows, RiccatiCLF, tilt_barrier
+from quadcbf.controllers import assembly as kernels
 from quadcbf.controllers.diagnostics import Fallback, LayerDiagnostics
 from quadcbf.controllers.mapping import thrust_axis
-from quadcbf.qp import QP, QPStatus, solve
+from quadcbf.controllers.workspace import BarrierBuffers, QPBuffers
+from quadcbf.qp import QP, QPStatus
 from quadcbf.settings import AttitudeSettings, VehicleParams
 
 Array = NDArray[np.float64]
 INF = math.inf
+MAX_RESOLVES = 8
+_EMPTY = BarrierBuffers(1)
+_EMPTY.count = 0
 
 
 def wrap_angle(x: float) -> float:
@@ -52,11 +58,32 @@ class AttitudeController:
         self.l = vehicle.arm_length
         self.gain = vehicle.arm_length / vehicle.inertia  # φ̈ per newton of μ
         self.two_fmax = 2.0 * vehicle.max_rotor_force
+        self._qp = QPBuffers(4, 24)
+        c = self.clf
+        self._params = np.array(
+            [
+                c.p11,
+                c.p12,
+                c.p22,
+                c.gamma,
+                settings.max_tilt,
+                settings.tilt_cbf.alpha,
+                settings.tilt_cbf.beta,
+                self.m,
+                self.g,
+                self.gain,
+                self.two_fmax,
+                settings.moment_weight,
+                settings.clf_slack_weight,
+                settings.cbf_slack_weight,
+            ]
+        )
 
     def build_qp(
         self, state: Array, u1d: float, phi_d: float, barriers: BarrierRows | None
     ) -> tuple[QP, float]:
-        """Assemble the QP of the module docstring; returns it and ``V_o``."""
+        """The QP of the module docstring from the NumPy certificates (the reference the
+        compiled kernel is tested against); returns it and ``V_o``."""
         s = self.settings
         phi, omega = float(state[4]), float(state[5])
         e = np.array([wrap_angle(phi - phi_d)])
@@ -95,23 +122,61 @@ class AttitudeController:
         return QP(H, f, A, lower, upper, lb, ub), clf.V
 
     def solve(
-        self, state: Array, u1d: float, phi_d: float, barriers: BarrierRows | None
+        self, state: Array, u1d: float, phi_d: float, rows: BarrierBuffers | None
     ) -> tuple[Array, LayerDiagnostics]:
         """The input ``(u1, u2)`` and the layer's diagnostics.
 
-        Every constraint but the rotor limits is soft, so the QP is always feasible in exact
-        arithmetic; a failed solve falls back to a roll PD law (reported, see
-        :class:`Fallback`).
+        ``rows`` are the position layer's barrier rows at this state with ``rows.keep``
+        marking those selected (``None``: no obstacle barriers). Every constraint but the
+        rotor limits is soft, so the QP is always feasible in exact arithmetic; a failed
+        solve falls back to a roll PD law (reported, see :class:`Fallback`).
         """
-        qp, V = self.build_qp(state, u1d, phi_d, barriers)
-        result = solve(qp, self.solver)
-        diag = LayerDiagnostics(status=result.status, V=V, solve_time=result.solve_time)
+        s = self.settings
+        use = rows is not None and s.obstacle_barrier
+        r = rows if (use and rows is not None) else _EMPTY
+        diag = LayerDiagnostics(rows_total=r.count)
+        first = True
         phi = float(state[4])
-        diag.tilt_h = self.settings.max_tilt**2 - phi * phi
-        if result.status != QPStatus.OPTIMAL:
-            diag.fallback = Fallback.EMERGENCY
-            return self._pd(state, u1d, phi_d), diag
-        x = result.x
+        while True:
+            qp = self._qp
+            if r.count + 4 > qp.capacity:
+                qp = self._qp = qp.ensure(r.count + 4)
+            m, V, h_tilt = kernels.attitude_qp(
+                state,
+                phi_d,
+                u1d,
+                self._params,
+                r.count,
+                r.G,
+                r.c,
+                r.keep,
+                use,
+                s.tilt_barrier,
+                qp.H,
+                qp.f,
+                qp.A,
+                qp.bu,
+                qp.bl,
+            )
+            x, status, elapsed, _lam = qp.solve(m, self.solver)
+            diag.solve_time += elapsed
+            if first:
+                diag.status, diag.V, diag.tilt_h = status, V, h_tilt
+                first = False
+            if status != QPStatus.OPTIMAL:
+                diag.fallback = Fallback.EMERGENCY
+                return self._pd(state, u1d, phi_d), diag
+            if (
+                use
+                and diag.resolves < MAX_RESOLVES
+                and kernels.attitude_violated_rows(
+                    r.count, r.G, r.c, r.keep, phi, self.m, self.g, x[0], x[3], 1e-9
+                )
+            ):
+                diag.resolves += 1
+                continue
+            break
+        diag.rows_in_qp = m - 3 - (1 if s.tilt_barrier else 0)
         diag.clf_slack = max(float(x[2]), 0.0)
         diag.cbf_slack = max(float(x[3]), 0.0)
         return np.array([float(x[0]), float(x[1]) * self.l]), diag

@@ -19,6 +19,7 @@ from quadcbf.controllers.diagnostics import LayerDiagnostics
 from quadcbf.controllers.mapping import virtual_to_physical
 from quadcbf.controllers.position import PositionController
 from quadcbf.controllers.reference import Reference
+from quadcbf.controllers.workspace import BarrierBuffers
 from quadcbf.settings import ControllerSettings, Rates, VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
@@ -75,25 +76,26 @@ class HierarchicalController:
     def step(self, t: float, state: Array, obstacles: ObstacleSnapshot) -> Command:
         """Compute ``u = (u1, u2)`` at time ``t`` for ``state = [y, ẏ, z, ż, φ, φ̇]``."""
         start = time.perf_counter()
-        state = np.asarray(state, dtype=float)
+        if not (isinstance(state, np.ndarray) and state.dtype == np.float64):
+            state = np.asarray(state, dtype=float)
+        pos = self.position
+        rows = pos.fill_rows(state, obstacles)
         updated = t >= self._next_update * self._period - 1e-9
         if updated:
             while self._next_update * self._period <= t + 1e-9:
                 self._next_update += 1
-            self._a, self._pos_diag = self.position.solve(t, state, obstacles)
+            self._a, self._pos_diag = pos.solve(t, state, obstacles, rows)
         # The mapping runs every attitude step so that the projection uses the current roll.
         u1d, phi_d = virtual_to_physical(
-            self._a, float(state[4]), self.vehicle.mass, self.vehicle.gravity,
+            self._a,
+            float(state[4]),
+            self.vehicle.mass,
+            self.vehicle.gravity,
             self.settings.thrust_mapping,
         )
         self._u1d, self._phi_d = u1d, phi_d
-        p = np.array([state[0], state[2]])
-        barriers = None
-        if self.settings.attitude.obstacle_barrier:
-            v = np.array([state[1], state[3]])
-            barriers = self.position.barriers(p, v, obstacles)
-        u, att_diag = self.attitude.solve(state, u1d, phi_d, barriers)
-        h_obstacle, h_wall = self.position.barrier_values(p, obstacles)
+        u, att_diag = self.attitude.solve(state, u1d, phi_d, rows)
+        h_obstacle, h_wall = self._barrier_values(state, obstacles, rows)
         return Command(
             u=u,
             u1d=u1d,
@@ -106,3 +108,13 @@ class HierarchicalController:
             h_obstacle=h_obstacle,
             h_wall=h_wall,
         )
+
+    def _barrier_values(
+        self, state: Array, obstacles: ObstacleSnapshot, rows: BarrierBuffers
+    ) -> tuple[Array, Array]:
+        """``h`` of every obstacle and wall, from the rows when they hold them."""
+        s = self.settings.position
+        n = obstacles.count
+        if s.obstacle_barrier != "none" and s.wall_barrier and self.position.arena is not None:
+            return rows.h[:n].copy(), rows.h[n : n + 4].copy()
+        return self.position.barrier_values(np.array([state[0], state[2]]), obstacles)

@@ -3,11 +3,16 @@
 Decision ``x = (a_y, a_z, δ[, δ_cbf])``, the virtual acceleration and slacks:
 
     minimise   |a|² + p δ            (or p δ² with a quadratic slack)  [+ λ δ_cbf]
-    subject to Lᵀa - δ <= c_V                          CLF  V̇_p + γV_p <= δ
-               G_j a [+ δ_cbf] >= c_j                   obstacle and wall HOCBFs
-               ±a_y - tan(φ_max) a_z <= tan(φ_max) g    tilt bound
-               -g <= a_z <= (u1_max/m) cos(φ_max) - g   thrust bounds (inner polytope)
+    subject to Lᵀa - δ <= c_V + Lᵀa_ref               CLF  V̇_p + γV_p <= δ
+               G_j a [+ δ | + δ_cbf] >= c_j           obstacle and wall HOCBFs
+               ±a_y - tan(φ_max) a_z <= tan(φ_max) g  tilt bound
+               -g <= a_z <= (u1_max/m) cos(φ_max) - g thrust bounds (inner polytope of
+                                                      |a + g e_z| <= u1_max/m)
                δ, δ_cbf >= 0.
+
+The hot path (:meth:`PositionController.solve`) assembles this with the compiled kernels of
+:mod:`quadcbf.controllers.assembly`; :meth:`PositionController.build_qp` builds the same QP
+from the NumPy certificates and is the reference the tests hold the kernels to.
 """
 
 from __future__ import annotations
@@ -24,10 +29,11 @@ from quadcbf.certificates import (
     stack_barriers,
     wall_barriers,
 )
-from quadcbf.certificates.cbf import OBSTACLE
+from quadcbf.controllers import assembly as kernels
 from quadcbf.controllers.diagnostics import Fallback, LayerDiagnostics
 from quadcbf.controllers.reference import Reference
-from quadcbf.qp import QP, QPResult, QPStatus, solve
+from quadcbf.controllers.workspace import BarrierBuffers, QPBuffers
+from quadcbf.qp import QP, QPStatus
 from quadcbf.settings import PositionSettings, VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
@@ -35,6 +41,9 @@ from quadcbf.world.obstacles import ObstacleSnapshot
 Array = NDArray[np.float64]
 INF = math.inf
 BRAKE_GAIN = 2.0
+MAX_RESOLVES = 8
+_MODES = {"none": 0, "time_varying": 1, "time_invariant": 2}
+_CBF_SLACK = {"none": 0, "shared": 1, "separate": 2}
 
 
 class PositionController:
@@ -59,7 +68,25 @@ class PositionController:
         u1_max = 2.0 * vehicle.max_rotor_force
         self.az_max = (u1_max / vehicle.mass) * math.cos(settings.max_tilt) - self.g
         self.inflation = vehicle.collision_radius + settings.safety_margin
+        # the largest |a| the tilt and thrust bounds admit (4 g when thrust is unlimited)
+        if math.isfinite(self.az_max):
+            top = self.az_max + self.g
+            self.accel_bound = max(math.hypot(self.tan_tilt * top, self.az_max), self.g)
+        else:
+            self.accel_bound = 4.0 * self.g
+        self._mode = _MODES[settings.obstacle_barrier]
+        self._walls = (
+            np.array([arena.y_min, arena.y_max, arena.z_min, arena.z_max])
+            if arena is not None
+            else np.zeros(4)
+        )
+        self.rows = BarrierBuffers(16)
+        self._qp3 = QPBuffers(3, 24)
+        self._qp4 = QPBuffers(4, 24)
+        self._n_obs = 0
+        self._pack()
 
+    # -- the readable reference -------------------------------------------------------
     def barriers(self, p: Array, v: Array, obstacles: ObstacleSnapshot) -> BarrierRows:
         """The barrier rows ``G a >= c`` of every obstacle and wall, as configured."""
         s = self.settings
@@ -67,14 +94,17 @@ class PositionController:
         if s.obstacle_barrier != "none":
             parts.append(
                 obstacle_barriers(
-                    p, v, obstacles, self.inflation, s.cbf.alpha, s.cbf.beta,
+                    p,
+                    v,
+                    obstacles,
+                    self.inflation,
+                    s.cbf.alpha,
+                    s.cbf.beta,
                     time_varying=s.obstacle_barrier == "time_varying",
                 )
             )
         if s.wall_barrier and self.arena is not None:
-            parts.append(
-                wall_barriers(p, v, self.arena, self.inflation, s.cbf.alpha, s.cbf.beta)
-            )
+            parts.append(wall_barriers(p, v, self.arena, self.inflation, s.cbf.alpha, s.cbf.beta))
         return stack_barriers(*parts)
 
     def barrier_values(self, p: Array, obstacles: ObstacleSnapshot) -> tuple[Array, Array]:
@@ -90,7 +120,8 @@ class PositionController:
     def build_qp(
         self, t: float, state: Array, barriers: BarrierRows, cbf_slack_weight: float | None
     ) -> tuple[QP, float]:
-        """Assemble the QP of the module docstring; returns it and ``V_p``."""
+        """The QP of the module docstring from the NumPy certificates; returns it and
+        ``V_p``. ``cbf_slack_weight`` adds a separate barrier slack of that weight."""
         s = self.settings
         p = np.array([state[0], state[2]])
         v = np.array([state[1], state[3]])
@@ -129,64 +160,162 @@ class PositionController:
         lb[1], ub[1] = -self.g, self.az_max
         return QP(H, f, A, lower, upper, lb, ub), clf.V
 
+    # -- the hot path -----------------------------------------------------------------
+    def _pack(self) -> None:
+        s = self.settings
+        clf = self.clf
+        self._row_params = np.array(
+            [
+                self.inflation,
+                s.cbf.alpha,
+                s.cbf.beta,
+                s.selection_horizon,
+                self.accel_bound,
+                *self._walls,
+            ]
+        )
+        self._qp_params = np.array(
+            [
+                clf.p11,
+                clf.p12,
+                clf.p22,
+                clf.gamma,
+                self.tan_tilt,
+                self.g,
+                self.az_max,
+                s.clf_slack_weight,
+            ]
+        )
+        self._use_walls = s.wall_barrier and self.arena is not None
+        self._linear = s.clf_slack == "linear"
+        self._slack_mode = _CBF_SLACK[s.cbf_slack]
+
+    def fill_rows(self, state: Array, obstacles: ObstacleSnapshot) -> BarrierBuffers:
+        """Compute every barrier row at ``state`` into the reused buffers, and mark the
+        rows that constraint selection lets into the QP."""
+        n_obs = obstacles.count if self._mode else 0
+        rows = self.rows
+        if n_obs + 4 > rows.capacity:
+            rows = self.rows = rows.ensure(n_obs + 4)
+        rows.count = kernels.barrier_rows(
+            state,
+            obstacles.position,
+            obstacles.velocity,
+            obstacles.acceleration,
+            obstacles.radius,
+            self._row_params,
+            self._mode,
+            self._use_walls,
+            self.settings.selection,
+            rows.G,
+            rows.c,
+            rows.h,
+            rows.keep,
+        )
+        self._n_obs = n_obs
+        return rows
+
     def solve(
-        self, t: float, state: Array, obstacles: ObstacleSnapshot
+        self,
+        t: float,
+        state: Array,
+        obstacles: ObstacleSnapshot,
+        rows: BarrierBuffers | None = None,
     ) -> tuple[Array, LayerDiagnostics]:
         """The virtual acceleration and the layer's diagnostics.
 
-        If the configured QP is not solved, the fallbacks of :class:`Fallback` follow, each
+        ``rows`` may be passed if :meth:`fill_rows` was already called at this state. If
+        the configured QP is not solved, the fallbacks of :class:`Fallback` follow, each
         reported in the diagnostics (never a silent nominal input).
         """
-        p = np.array([state[0], state[2]])
-        v = np.array([state[1], state[3]])
-        barriers = self.barriers(p, v, obstacles)
-        s = self.settings
-        weight = s.cbf_slack_weight if s.cbf_slack == "separate" else None
-        qp, V = self.build_qp(t, state, barriers, weight)
-        result = solve(qp, self.solver)
-        diag = LayerDiagnostics(status=result.status, V=V, solve_time=result.solve_time)
-        if result.status != QPStatus.OPTIMAL:
-            qp, _ = self.build_qp(t, state, barriers, self.settings.fallback_cbf_weight)
-            retry = solve(qp, self.solver)
-            diag.solve_time += retry.solve_time
-            if retry.status == QPStatus.OPTIMAL:
-                diag.fallback = Fallback.RELAXED
-                result = retry
-            else:
+        if rows is None:
+            rows = self.fill_rows(state, obstacles)
+        p_ref, v_ref, a_ref = self.reference.state(t)
+        mode = self._slack_mode
+        weight = self.settings.cbf_slack_weight
+        selection = self.settings.selection
+        diag = LayerDiagnostics(rows_total=rows.count)
+        first = True
+        while True:
+            qp = self._qp4 if mode == 2 else self._qp3
+            if rows.count + 3 > qp.capacity:
+                qp = qp.ensure(rows.count + 3)
+                if mode == 2:
+                    self._qp4 = qp
+                else:
+                    self._qp3 = qp
+            m, V = kernels.position_qp(
+                state,
+                p_ref,
+                v_ref,
+                a_ref,
+                self._qp_params,
+                self._linear,
+                mode,
+                weight,
+                rows.count,
+                rows.G,
+                rows.c,
+                rows.keep,
+                qp.H,
+                qp.f,
+                qp.A,
+                qp.bu,
+                qp.bl,
+                qp.rows,
+            )
+            x, status, elapsed, lam = qp.solve(m, self.solver)
+            diag.solve_time += elapsed
+            if first:
+                diag.status, diag.V = status, V
+                first = False
+            if status == QPStatus.OPTIMAL:
+                if (
+                    selection
+                    and diag.resolves < MAX_RESOLVES
+                    and kernels.violated_rows(
+                        rows.count, rows.G, rows.c, rows.keep, x[0], x[1], 1e-9
+                    )
+                ):
+                    diag.resolves += 1
+                    continue
+                break
+            if diag.fallback == Fallback.RELAXED:
                 diag.fallback = Fallback.EMERGENCY
-                return self._brake(v), diag
-        x = result.x
+                return self._brake(state), diag
+            # relax: every barrier row gets a separate slack of the fallback weight
+            diag.fallback = Fallback.RELAXED
+            mode, weight = 2, self.settings.fallback_cbf_weight
+            rows.keep[: rows.count] = True
+        diag.rows_in_qp = m - 3
         diag.clf_slack = max(float(x[2]), 0.0)
-        if x.shape[0] > 3:
+        if qp.n == 4:
             diag.cbf_slack = max(float(x[3]), 0.0)
-        elif s.cbf_slack == "shared":
+        elif mode == 1:
             # the shared δ relaxes the barrier rows by what they are short of without it
-            short = barriers.c - barriers.G @ x[:2]
+            kept = rows.keep[: rows.count]
+            short = rows.c[: rows.count][kept] - rows.G[: rows.count][kept] @ x[:2]
             diag.cbf_slack = max(float(short.max()), 0.0) if short.size else 0.0
-        diag.active = self._active(qp, result, barriers)
+        if lam is None:  # a backend without multipliers: find the tight rows
+            lam = self._tight(qp, m, x)
+        diag.x, diag.duals, diag.row_map = x, lam, qp.rows[: m - 3].copy()
+        diag.n_obstacles = self._n_obs
         return x[:2].copy(), diag
 
-    def _brake(self, v: Array) -> Array:
-        a = -BRAKE_GAIN * v
+    def _brake(self, state: Array) -> Array:
+        a = -BRAKE_GAIN * np.array([state[1], state[3]], dtype=float)
         a[1] = min(max(a[1], -self.g), self.az_max)
         lim = self.tan_tilt * (a[1] + self.g)
         a[0] = min(max(a[0], -lim), lim)
         return a
 
     @staticmethod
-    def _active(qp: QP, result: QPResult, barriers: BarrierRows) -> tuple[str, ...]:
-        Ax = qp.A @ result.x
-        tol = 1e-6 * (1.0 + np.abs(np.where(np.isfinite(qp.lower), qp.lower, qp.upper)))
-        hit = (np.abs(Ax - qp.lower) <= tol) | (np.abs(Ax - qp.upper) <= tol)
-        names: list[str] = []
-        if hit[0]:
-            names.append("clf")
-        k = barriers.count
-        for i in np.flatnonzero(hit[1 : 1 + k]):
-            kind = "obstacle" if barriers.kind[i] == OBSTACLE else "wall"
-            names.append(f"{kind}[{barriers.index[i]}]")
-        if hit[1 + k] or hit[2 + k]:
-            names.append("tilt")
-        if abs(result.x[1] - qp.ub[1]) <= 1e-6 * (1 + abs(qp.ub[1])):
-            names.append("thrust")
-        return tuple(names)
+    def _tight(qp: QPBuffers, m: int, x: Array) -> Array:
+        """Stand-in multipliers (1 where tight) for backends that return none."""
+        out = np.zeros(qp.n + m)
+        idx = np.zeros(m, dtype=np.int64)
+        count = kernels.active_rows(qp.n, m, qp.A, x, qp.bl, qp.bu, 1e-6, idx)
+        out[qp.n + idx[:count]] = 1.0
+        if abs(x[1] - qp.bu[1]) <= 1e-6 * (1 + abs(qp.bu[1])):
+            out[1] = 1.0
+        return out

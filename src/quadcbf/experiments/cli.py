@@ -1,14 +1,200 @@
-"""CLI subcommands of the experiments package (campaign, sweep, report)."""
+"""CLI subcommands of the experiments package: ``campaign``, ``sweep`` and ``report``.
+
+Exit codes: 0 when every planned trial has a row (error rows included: a trial that raised
+is a result), 1 when the executor itself failed (a worker died, the cluster went away; the
+finished trials are saved and the same command resumes), 2 for bad input (one line on
+stderr), 130 when interrupted.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from collections import Counter
+from pathlib import Path
 from typing import Any
+
+from quadcbf.errors import QuadcbfError
+
+EXIT_EXECUTION_FAILED = 1
+DEFAULT_ROOT = Path("results")
+
+
+def _duration(seconds: float) -> str:
+    s = int(round(seconds))
+    h, rem = divmod(s, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}h{m:02d}m{s:02d}s" if h else (f"{m}m{s:02d}s" if m else f"{seconds:.1f}s")
+
+
+def _executor(args: argparse.Namespace) -> Any:
+    from quadcbf.experiments.executors import DaskExecutor, PoolExecutor, SerialExecutor
+
+    kind = args.executor
+    if args.scheduler:
+        if kind not in (None, "dask"):
+            raise QuadcbfError(f"--scheduler: cannot be combined with --executor {kind}")
+        kind = "dask"
+    kind = kind or "pool"
+    if kind == "dask":
+        if not args.scheduler:
+            raise QuadcbfError("--executor dask: give the cluster with --scheduler ADDRESS")
+        if args.workers is not None:
+            raise QuadcbfError("--workers: the Dask cluster decides its workers")
+        return DaskExecutor(args.scheduler, timeout=args.scheduler_timeout)
+    if kind == "serial":
+        if args.workers is not None:
+            raise QuadcbfError("--workers: not used with --executor serial")
+        return SerialExecutor()
+    return PoolExecutor(args.workers)
+
+
+def _list_specs() -> int:
+    import yaml
+
+    from quadcbf.experiments.spec import _builtin_text, builtin_specs
+
+    for name in builtin_specs():
+        data = yaml.safe_load(_builtin_text(name)) or {}
+        kind = "sweep" if ("grid" in data or "random" in data) else "campaign"
+        print(f"{name:<14} {kind:<9} {data.get('description', '')}")
+    return 0
+
+
+def _print_plan(plan: Any, out: Path) -> None:
+    from quadcbf.experiments.store import ResultsFolder
+
+    done = ResultsFolder(out).finished()
+    cells: Counter[tuple[str, str]] = Counter()
+    cells_done: Counter[tuple[str, str]] = Counter()
+    for t in plan.trials:
+        cells[(t.family, t.setting)] += 1
+        if t.trial_id in done:
+            cells_done[(t.family, t.setting)] += 1
+    wf = max([6] + [len(f) for f, _ in cells])
+    ws = max([7] + [len(s) for _, s in cells])
+    print(f"  {'family':<{wf}}  {'setting':<{ws}}  trials  done")
+    for (f, s), n in cells.items():
+        print(f"  {f:<{wf}}  {s:<{ws}}  {n:>6}  {cells_done[(f, s)]:>4}")
+    for sk in plan.skipped:
+        print(f"  skipped sweep point {sk.point} ({sk.label}): {sk.message}")
+    print(f"  {len(plan.trials)} trials, {sum(cells_done.values())} already in {out}")
+
+
+def _run(args: argparse.Namespace, kind: str) -> int:
+    from quadcbf.experiments.campaign import run_plan
+    from quadcbf.experiments.executors import ExecutionError
+    from quadcbf.experiments.plan import plan as make_plan
+    from quadcbf.experiments.spec import load_spec
+
+    if args.spec is None:
+        if getattr(args, "list", False):
+            return _list_specs()
+        raise QuadcbfError(f"{kind}: give a spec (a YAML file or a built-in; see --list)")
+    spec, folder = load_spec(args.spec, kind, args.trials, args.set)  # type: ignore[arg-type]
+    plan = make_plan(spec, folder)
+    out = Path(args.out) if args.out else DEFAULT_ROOT / spec.name
+    for sk in plan.skipped:
+        print(f"quadcbf: note: sweep point {sk.point} ({sk.label}) skipped: {sk.message}",
+              file=sys.stderr)
+    if args.dry_run:
+        print(f"{kind} {spec.name}: {len(plan.trials)} trials -> {out}")
+        _print_plan(plan, out)
+        return 0
+    executor = _executor(args)
+    print(f"{kind} {spec.name}: {len(plan.trials)} trials on {executor.describe()} -> {out}",
+          file=sys.stderr)
+    try:
+        summary = run_plan(plan, out, executor, retry_errors=args.retry_errors)
+    except ExecutionError as exc:
+        print(f"quadcbf: error: {exc}; the finished trials are saved in {out}: run the same "
+              "command again to run the rest", file=sys.stderr)
+        return EXIT_EXECUTION_FAILED
+    except KeyboardInterrupt:
+        print(f"quadcbf: the finished trials are saved in {out}: run the same command again "
+              "to run the rest", file=sys.stderr)
+        raise
+    finally:
+        close = getattr(executor, "close", None)
+        if close is not None:
+            close()
+    print(f"{kind} {spec.name}: {summary.planned} trials, {summary.already_done} already done, "
+          f"ran {summary.ran} ({summary.failed} errors) in {_duration(summary.wall_time_s)}")
+    errors = summary.meta["trials_failed"]
+    if errors:
+        print(f"  {errors} error rows in the table (status=error; see the message column"
+              + ("; --retry-errors reruns them)" if not args.retry_errors else ")"))
+    print(f"  table {out / 'results.parquet'} (csv: {out / 'results.csv'})")
+    if args.report:
+        return _report(out, None, quiet=True)
+    return 0
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    """``quadcbf campaign SPEC``."""
+    return _run(args, "campaign")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``quadcbf sweep SPEC``."""
+    return _run(args, "sweep")
+
+
+def _report(results: Path, out: Path | None, quiet: bool) -> int:
+    from quadcbf.experiments.report import write_report
+
+    rep = write_report(results, out)
+    if not quiet:
+        print(rep.text)
+    print(f"  report {rep.path}")
+    for fig in rep.figures:
+        print(f"  figure {fig}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``quadcbf report RESULTS``."""
+    return _report(Path(args.results), Path(args.out) if args.out else None, args.quiet)
+
+
+def _run_options(p: argparse.ArgumentParser, kind: str) -> None:
+    p.add_argument("spec", nargs="?", help=f"{kind} spec: a built-in name or a YAML file")
+    p.add_argument("--out", help="results folder (default: results/NAME); rerunning the same "
+                   "command there runs only the missing trials")
+    p.add_argument("--trials", type=int, help="seeds per family (overrides the spec's trials)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a setting in every trial, applied last, e.g. duration=5 "
+                   "(repeatable)")
+    p.add_argument("--executor", choices=["pool", "serial", "dask"],
+                   help="where trials run (default: pool; dask with --scheduler)")
+    p.add_argument("--workers", type=int, help="pool size (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786)")
+    p.add_argument("--scheduler-timeout", type=float, default=20.0, metavar="S",
+                   help="seconds to wait for the scheduler and a first worker (default 20)")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="also rerun the trials recorded as errors")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the plan (cells, trials, how many are done) and stop")
+    p.add_argument("--report", action="store_true", help="write the report when done")
 
 
 def add_commands(sub: Any) -> None:
     """Register the experiment subcommands on the CLI's subparsers."""
-    del sub
+    p = sub.add_parser("campaign", help="run seeded trials of scenario families under "
+                       "controller settings (resumable)")
+    _run_options(p, "campaign")
+    p.add_argument("--list", action="store_true", help="list the built-in specs")
+    p.set_defaults(func=cmd_campaign)
 
+    p = sub.add_parser("sweep", help="run a grid or random sweep of settings over the same "
+                       "seeded scenarios (resumable)")
+    _run_options(p, "sweep")
+    p.add_argument("--list", action="store_true", help="list the built-in specs")
+    p.set_defaults(func=cmd_sweep)
 
-__all__ = ["add_commands", "argparse"]
+    p = sub.add_parser("report", help="summary tables and figures of a results folder")
+    p.add_argument("results", help="a results folder or its results.parquet")
+    p.add_argument("--out", help="report folder (default: RESULTS/report)")
+    p.add_argument("--quiet", action="store_true", help="do not print the tables")
+    p.set_defaults(func=cmd_report)

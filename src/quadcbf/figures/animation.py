@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.artist import Artist
-from numpy.typing import NDArray
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
 
 from quadcbf.figures.plots import (
     VEHICLE_COLOR,
@@ -17,15 +19,26 @@ from quadcbf.figures.plots import (
     draw_arena,
     draw_markers,
     draw_obstacles_at,
-    new_figure,
     obstacle_tracks,
 )
 from quadcbf.results.log import RunLog
 
 
-def frame_indices(t: NDArray[np.float64], fps: float, max_frames: int) -> NDArray[np.intp]:
-    """Rows of the log to draw: evenly spaced in time, at most ``max_frames`` and at most
-    one per ``1/fps`` of flight, always including the first and last rows."""
+class _FrameCanvas(FigureCanvasAgg):
+    """An Agg canvas for writing frames: ``draw_idle`` is a no-op, since every frame is
+    rendered once by the writer's ``savefig`` and the idle redraw that
+    :class:`~matplotlib.animation.FuncAnimation` asks for after each update would double
+    the cost."""
+
+    def draw_idle(self, *args: object, **kwargs: object) -> None:
+        """Do nothing (see the class docstring)."""
+
+
+def frame_indices(t: ArrayLike, fps: float, max_frames: int) -> NDArray[np.intp]:
+    """Rows of the log to draw: evenly spaced in time (``t`` increasing), at most
+    ``max_frames`` and at most one per ``1/fps`` of flight, always including the first and
+    last rows."""
+    t = np.asarray(t, dtype=float)
     n = len(t)
     if n == 0:
         return np.zeros(0, dtype=np.intp)
@@ -71,17 +84,27 @@ def animate(
     oy, oz, _ = obstacle_tracks(log)
     frames = frame_indices(t, fps, max_frames)
 
-    fig = new_figure((5.6, 5.8), layout="constrained")
+    fig = Figure(figsize=(5.6, 5.8), layout="constrained")
+    _FrameCanvas(fig)
     ax = fig.add_subplot()
     draw_arena(ax, scene)
     draw_markers(ax, scene)
     discs, rings = draw_obstacles_at(ax, scene, [None] * scene.n_obstacles, labels=False)
     (trail_line,) = ax.plot([], [], color=VEHICLE_COLOR, linewidth=1.5, alpha=0.8, zorder=5)
-    (body,) = ax.plot([], [], color="black", linewidth=3.0, solid_capstyle="round", zorder=7)
-    (rotors,) = ax.plot([], [], "o", color="tab:red", markersize=3.5, zorder=8)
+    (body,) = ax.plot([], [], color="black", linewidth=4.0, solid_capstyle="round", zorder=7)
+    (rotors,) = ax.plot([], [], "o", color="tab:red", markersize=4.5, zorder=8)
     (thrust,) = ax.plot([], [], color="tab:red", linewidth=1.5, zorder=7)
-    label = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=10,
-                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"}, zorder=9)
+    label = ax.text(
+        0.02,
+        0.98,
+        "",
+        transform=ax.transAxes,
+        ha="left",
+        va="top",
+        fontsize=10,
+        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"},
+        zorder=9,
+    )
 
     ys = [float(np.nanmin(y)), float(np.nanmax(y)), scene.start[0], scene.goal[0]]
     zs = [float(np.nanmin(z)), float(np.nanmax(z)), scene.start[1], scene.goal[1]]
@@ -97,6 +120,12 @@ def animate(
     ax.grid(True, alpha=0.25)
     if scene.title:
         ax.set_title(scene.title)
+    # Lay the figure out once: the frames only move artists inside the axes, and a layout
+    # engine would redo the layout (an extra draw) for every frame.
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+    fig.set_layout_engine(None)
     r = scene.vehicle_radius
 
     def update(k: int) -> list[Artist]:
@@ -118,8 +147,9 @@ def animate(
         label.set_text(f"t = {t[i]:5.2f} s")
         return [*discs, *rings, trail_line, body, rotors, thrust, label]
 
-    anim = FuncAnimation(fig, update, frames=len(frames), interval=1000.0 / fps, blit=False,
-                         repeat=False)
+    anim = FuncAnimation(
+        fig, update, frames=len(frames), interval=1000.0 / fps, blit=False, repeat=False
+    )
     anim.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)
     fig.clear()
     return out

@@ -88,9 +88,7 @@ class Scene:
                 self, "safety_radii", tuple(r + self.vehicle_radius for r in self.obstacle_radii)
             )
         if len(self.safety_radii) != n:
-            raise ValueError(
-                f"safety_radii has {len(self.safety_radii)} entries for {n} obstacles"
-            )
+            raise ValueError(f"safety_radii has {len(self.safety_radii)} entries for {n} obstacles")
         if self.obstacle_names and len(self.obstacle_names) != n:
             raise ValueError(
                 f"obstacle_names has {len(self.obstacle_names)} entries for {n} obstacles"
@@ -136,7 +134,9 @@ def check_log(log: RunLog, scene: Scene) -> None:
         raise ValueError("the log has no rows")
     n_log = log["obs_y"].shape[1]
     if n_log != scene.n_obstacles:
-        raise ValueError(f"the log has {n_log} obstacles but the scene describes {scene.n_obstacles}")
+        raise ValueError(
+            f"the log has {n_log} obstacles but the scene describes {scene.n_obstacles}"
+        )
 
 
 def obstacle_tracks(log: RunLog) -> tuple[Array, Array, NDArray[np.bool_]]:
@@ -241,7 +241,13 @@ def draw_obstacles_at(
             ax.add_patch(patch)
         if labels and c is not None:
             ax.text(
-                xy[0], xy[1], str(j), ha="center", va="center", fontsize=7, zorder=4,
+                xy[0],
+                xy[1],
+                str(j),
+                ha="center",
+                va="center",
+                fontsize=7,
+                zorder=4,
                 color="black",
             )
         discs.append(disc)
@@ -254,10 +260,26 @@ def draw_markers(ax: Axes, scene: Scene) -> None:
     if scene.reference_path is not None:
         ref = scene.reference_path
         ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.2, zorder=2, gid="reference-path")
-    ax.plot(*scene.start, marker="o", color="tab:green", markersize=9, markeredgecolor="black",
-            linestyle="none", zorder=6, gid="start")
-    ax.plot(*scene.goal, marker="*", color="gold", markersize=15, markeredgecolor="black",
-            linestyle="none", zorder=6, gid="goal")
+    ax.plot(
+        *scene.start,
+        marker="o",
+        color="tab:green",
+        markersize=9,
+        markeredgecolor="black",
+        linestyle="none",
+        zorder=6,
+        gid="start",
+    )
+    ax.plot(
+        *scene.goal,
+        marker="*",
+        color="gold",
+        markersize=15,
+        markeredgecolor="black",
+        linestyle="none",
+        zorder=6,
+        gid="goal",
+    )
 
 
 def _set_limits(ax: Axes, scene: Scene, y: Array, z: Array) -> None:
@@ -291,28 +313,48 @@ def draw_trajectory(
     draw_obstacles_at(ax, scene, start_centres)
     for j in np.flatnonzero(moving):
         color = obstacle_color(int(j))
-        ax.plot(oy[:, j], oz[:, j], linestyle=":", color=color, linewidth=1.5, zorder=2,
-                gid=f"obstacle-path-{j}")
+        ax.plot(
+            oy[:, j],
+            oz[:, j],
+            linestyle=":",
+            color=color,
+            linewidth=1.5,
+            zorder=2,
+            gid=f"obstacle-path-{j}",
+        )
         end = _last_finite(oy[:, j], oz[:, j])
         if end is not None:
-            ax.add_patch(Circle(end, scene.obstacle_radii[j], facecolor=color, edgecolor=color,
-                                alpha=0.18, linestyle=":", zorder=2, gid=f"obstacle-final-{j}"))
+            ax.add_patch(
+                Circle(
+                    end,
+                    scene.obstacle_radii[j],
+                    facecolor=color,
+                    edgecolor=color,
+                    alpha=0.18,
+                    linestyle=":",
+                    zorder=2,
+                    gid=f"obstacle-final-{j}",
+                )
+            )
     draw_markers(ax, scene)
 
     artist: LineCollection | Line2D
     if color_by_time and len(y) > 1:
         pts = np.column_stack([y, z])
-        segments = np.stack([pts[:-1], pts[1:]], axis=1)
+        segments = list(np.stack([pts[:-1], pts[1:]], axis=1))
         lc = LineCollection(
-            segments, cmap="viridis", norm=Normalize(float(t[0]), float(t[-1])),
-            linewidth=2.0, zorder=5, gid="vehicle-path",
+            segments,
+            cmap="viridis",
+            norm=Normalize(float(t[0]), float(t[-1])),
+            linewidth=2.0,
+            zorder=5,
+            gid="vehicle-path",
         )
         lc.set_array(0.5 * (t[:-1] + t[1:]))
         ax.add_collection(lc)
         artist = lc
     else:
-        (artist,) = ax.plot(y, z, color=VEHICLE_COLOR, linewidth=2.0, zorder=5,
-                            gid="vehicle-path")
+        (artist,) = ax.plot(y, z, color=VEHICLE_COLOR, linewidth=2.0, zorder=5, gid="vehicle-path")
     _set_limits(ax, scene, y, z)
     ax.set_xlabel("y [m]")
     ax.set_ylabel("z [m]")
@@ -329,10 +371,25 @@ def _trajectory_legend(
     path_color = "tab:olive" if color_by_time else VEHICLE_COLOR
     handles: list[Any] = [
         Line2D([], [], color=path_color, linewidth=2, label="vehicle path"),
-        Line2D([], [], marker="o", color="tab:green", markeredgecolor="black",
-               linestyle="none", label="start"),
-        Line2D([], [], marker="*", color="gold", markersize=12, markeredgecolor="black",
-               linestyle="none", label="goal"),
+        Line2D(
+            [],
+            [],
+            marker="o",
+            color="tab:green",
+            markeredgecolor="black",
+            linestyle="none",
+            label="start",
+        ),
+        Line2D(
+            [],
+            [],
+            marker="*",
+            color="gold",
+            markersize=12,
+            markeredgecolor="black",
+            linestyle="none",
+            label="goal",
+        ),
     ]
     if scene.reference_path is not None:
         handles.append(Line2D([], [], color="black", linestyle="--", label="reference path"))
@@ -342,8 +399,14 @@ def _trajectory_legend(
     if np.any(moving):
         handles.append(Line2D([], [], color="0.3", linestyle=":", label="obstacle path"))
         handles.append(Patch(facecolor="0.6", alpha=0.3, label="obstacle (end)"))
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3,
-              fontsize=8, frameon=False)
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.12),
+        ncol=3,
+        fontsize=8,
+        frameon=False,
+    )
 
 
 def trajectory_figure(log: RunLog, scene: Scene, *, color_by_time: bool = True) -> Figure:
@@ -351,13 +414,13 @@ def trajectory_figure(log: RunLog, scene: Scene, *, color_by_time: bool = True) 
 
     See :func:`draw_trajectory`; with ``color_by_time`` a colorbar gives the time.
     """
-    fig = new_figure((7.0, 7.6), layout="constrained")
+    fig = new_figure((7.0, 7.4), layout="constrained")
     ax = fig.add_subplot()
     artist = draw_trajectory(ax, log, scene, color_by_time=color_by_time)
     if isinstance(artist, LineCollection):
         fig.colorbar(artist, ax=ax, label="time [s]", shrink=0.8, pad=0.02)
     if scene.title:
-        fig.suptitle(scene.title)
+        ax.set_title(scene.title)
     return fig
 
 
@@ -369,8 +432,9 @@ def draw_positions(ax: Axes, log: RunLog, scene: Scene) -> None:
     t = log["t"]
     ax.plot(t, log["y"], color=Y_COLOR, label="y")
     ax.plot(t, log["z"], color=Z_COLOR, label="z")
-    ax.axhline(scene.goal[0], color=Y_COLOR, linestyle="--", linewidth=1, label="goal y")
-    ax.axhline(scene.goal[1], color=Z_COLOR, linestyle="--", linewidth=1, label="goal z")
+    # interleaved dashes: both goal lines stay visible when the goal's y and z are equal
+    ax.axhline(scene.goal[0], color=Y_COLOR, linestyle=(0, (4, 4)), linewidth=1.2, label="goal y")
+    ax.axhline(scene.goal[1], color=Z_COLOR, linestyle=(4, (4, 4)), linewidth=1.2, label="goal z")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("position [m]")
     ax.set_title("Position vs time")
@@ -404,21 +468,28 @@ def draw_controls(axes: tuple[Axes, Axes, Axes], log: RunLog) -> None:
     ax_phi, ax_u1, ax_u2 = axes
     t = log["t"]
     sat = np.asarray(log["saturated"], dtype=bool)
-    ax_phi.plot(t, np.degrees(log["phi_d"]), color="tab:red", linestyle="--", linewidth=1.2,
-                label=r"$\phi_d$")
-    ax_phi.plot(t, np.degrees(log["phi"]), color="tab:purple", linewidth=1.4, label=r"$\phi$")
+    ax_phi.plot(t, np.degrees(log["phi"]), color="tab:purple", linewidth=1.6, label=r"$\phi$")
+    ax_phi.plot(
+        t,
+        np.degrees(log["phi_d"]),
+        color="black",
+        linestyle="--",
+        linewidth=1.0,
+        label=r"$\phi_d$ (desired)",
+    )
     ax_phi.set_ylabel("roll [deg]")
     ax_phi.set_title("Orientation & control vs time")
-    ax_u1.plot(t, log["u1d"], color="tab:gray", linestyle="--", linewidth=1.2,
-               label=r"$u_{1d}$ (desired)")
-    ax_u1.plot(t, log["u1"], color="tab:green", linewidth=1.4, label=r"$u_1$")
+    ax_u1.plot(t, log["u1"], color="tab:green", linewidth=1.6, label=r"$u_1$")
+    ax_u1.plot(
+        t, log["u1d"], color="black", linestyle="--", linewidth=1.0, label=r"$u_{1d}$ (desired)"
+    )
     ax_u1.set_ylabel("thrust [N]")
     ax_u2.plot(t, log["u2"], color="tab:brown", linewidth=1.2, label=r"$u_2$")
     ax_u2.set_ylabel("moment [N·m]")
     ax_u2.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
     ax_u2.set_xlabel("time [s]")
-    for ax in axes:
-        _shade(ax, t, sat, "tab:red", "rotor saturated")
+    for k, ax in enumerate(axes):
+        _shade(ax, t, sat, "tab:red", "rotor saturated" if k == 0 else "_nolegend_")
         ax.legend(fontsize=8, loc="best", ncol=3)
         _finish_time_axis(ax, t)
 
@@ -437,79 +508,102 @@ def controls_figure(log: RunLog, scene: Scene) -> Figure:
 
 
 def draw_certificates(axes: tuple[Axes, Axes, Axes, Axes], log: RunLog, scene: Scene) -> None:
-    """CLFs ``V_p``, ``V_o`` (log scale) and CBFs (each obstacle's ``h``, the smallest wall
-    ``h`` and the tilt ``h``) vs time, into four axes. Times when a CBF slack was non-zero
-    (a relaxed safety constraint) are shaded red."""
+    """Certificates vs time, into four axes: the CLFs ``V_p`` and ``V_o`` (log scale), each
+    obstacle's CBF ``h_j = |p - o_j|² - R_j²`` (symmetric-log scale: linear within 1 m² of
+    the boundary ``h = 0``, logarithmic beyond), and the smallest wall barrier (m) with the
+    tilt barrier ``φ_max² - φ²`` (rad², right axis). Times when a CBF slack was non-zero (a
+    relaxed safety constraint) are shaded red."""
     ax_vp, ax_vo, ax_h, ax_w = axes
     t = log["t"]
-    for ax, key, label, color in (
-        (ax_vp, "V_p", r"$V_p$ (position CLF)", "tab:blue"),
-        (ax_vo, "V_o", r"$V_o$ (attitude CLF)", "tab:purple"),
+    for ax, key, name, color in (
+        (ax_vp, "V_p", "position CLF", "tab:blue"),
+        (ax_vo, "V_o", "attitude CLF", "tab:purple"),
     ):
         v = np.asarray(log[key], dtype=float)
-        v = np.where(v > 0, v, np.nan)  # log scale: zero is "converged", not plottable
-        ax.plot(t, v, color=color, label=label)
+        v = np.where(v > 0, v, np.nan)  # log scale: an exact zero is not plottable
+        sym = f"$V_{key[-1]}$"
+        ax.plot(t, v, color=color, linewidth=1.2, label=f"{sym} ({name})")
         if np.any(np.isfinite(v)):
             ax.set_yscale("log")
-        ax.set_ylabel(label.split(" ")[0])
-        ax.legend(fontsize=8, loc="best")
+        ax.set_ylabel(sym)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         _finish_time_axis(ax, t)
     ax_vp.set_title("Control Lyapunov functions")
-
-    h = np.asarray(log["h_obstacle"], dtype=float)
-    for j in range(h.shape[1]):
-        hj = h[:, j]
-        if not np.any(np.isfinite(hj)):
-            continue
-        ax_h.plot(t, hj, color=obstacle_color(j), linewidth=1.3,
-                  label=f"{scene.obstacle_name(j)} (min {np.nanmin(hj):.2f})")
-    ax_h.axhline(0.0, color="black", linewidth=1.0, linestyle="--")
-    ax_h.set_ylabel(r"$h_j = \|p-o_j\|^2 - R_j^2$ [m²]")
-    ax_h.set_title("Control barrier functions")
-    if h.shape[1]:
-        ax_h.legend(fontsize=7, loc="best", ncol=min(4, max(1, h.shape[1] // 3)))
-
-    walls = np.asarray(log["h_wall"], dtype=float)
-    if np.any(np.isfinite(walls)):
-        w_min = np.nanmin(np.where(np.isfinite(walls), walls, np.inf), axis=1)
-        w_min = np.where(np.isfinite(w_min), w_min, np.nan)
-        ax_w.plot(t, w_min, color="black", linewidth=1.3,
-                  label=f"nearest wall (min {np.nanmin(w_min):.2f} m)")
-    ax_w.axhline(0.0, color="black", linewidth=1.0, linestyle="--")
-    ax_w.set_ylabel(r"$h_{wall}$ [m]")
-    ax_w.set_xlabel("time [s]")
-    tilt = np.asarray(log["h_tilt"], dtype=float)
-    handles, labels = ax_w.get_legend_handles_labels()
-    if np.any(np.isfinite(tilt) & (tilt != 0)):
-        ax_t = ax_w.twinx()
-        (line,) = ax_t.plot(t, tilt, color="tab:red", linewidth=1.0, alpha=0.8,
-                            label=r"tilt $\phi_{max}^2-\phi^2$")
-        ax_t.set_ylabel(r"$h_{tilt}$ [rad²]", color="tab:red")
-        ax_t.tick_params(axis="y", colors="tab:red")
-        handles.append(line)
-        labels.append(str(line.get_label()))
 
     relaxed = np.zeros(len(t), dtype=bool)
     for key in ("delta_p_cbf", "delta_o_cbf"):
         relaxed |= np.nan_to_num(np.asarray(log[key], dtype=float)) > 1e-9
-    for ax in (ax_h, ax_w):
-        _shade(ax, t, relaxed, "tab:red", "CBF relaxed (slack > 0)")
-        _finish_time_axis(ax, t)
-    h2, l2 = ax_w.get_legend_handles_labels()
-    for hd, lb in zip(h2, l2, strict=True):
-        if lb not in labels:
-            handles.append(hd)
-            labels.append(lb)
+
+    h = np.asarray(log["h_obstacle"], dtype=float)
+    for j in range(h.shape[1]):
+        hj = h[:, j]
+        if np.any(np.isfinite(hj)):
+            ax_h.plot(
+                t,
+                hj,
+                color=obstacle_color(j),
+                linewidth=1.3,
+                label=f"{scene.obstacle_name(j)} (min {np.nanmin(hj):.3g} m²)",
+            )
+    ax_h.axhline(0.0, color="black", linewidth=1.0, linestyle="--")
+    ax_h.set_yscale("symlog", linthresh=1.0)
+    ax_h.set_ylabel(r"$h_j = \|p-o_j\|^2 - R_j^2$ [m²]")
+    ax_h.set_title("Control barrier functions")
+    _shade(ax_h, t, relaxed, "tab:red", "CBF relaxed (slack > 0)")
+    _finish_time_axis(ax_h, t)
+    if ax_h.get_legend_handles_labels()[0]:
+        ax_h.legend(
+            fontsize=7,
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            ncol=max(1, 1 + (h.shape[1] - 1) // 8),
+        )
+
+    walls = np.asarray(log["h_wall"], dtype=float)
+    finite_rows = np.any(np.isfinite(walls), axis=1)
+    if np.any(finite_rows):
+        w_min = np.full(len(t), np.nan)
+        w_min[finite_rows] = np.nanmin(walls[finite_rows], axis=1)
+        ax_w.plot(
+            t,
+            w_min,
+            color="black",
+            linewidth=1.3,
+            label=f"nearest wall (min {np.nanmin(w_min):.3g} m)",
+        )
+    ax_w.axhline(0.0, color="black", linewidth=1.0, linestyle="--")
+    ax_w.set_ylabel(r"$h_{wall}$ [m]")
+    ax_w.set_xlabel("time [s]")
+    _shade(ax_w, t, relaxed, "tab:red", "CBF relaxed (slack > 0)")
+    _finish_time_axis(ax_w, t)
+    handles, labels = ax_w.get_legend_handles_labels()
+    tilt = np.asarray(log["h_tilt"], dtype=float)
+    anchor = (1.01, 1.0)
+    if np.any(np.isfinite(tilt) & (tilt != 0)):
+        ax_t = ax_w.twinx()
+        (line,) = ax_t.plot(
+            t,
+            tilt,
+            color="tab:red",
+            linewidth=1.0,
+            alpha=0.8,
+            label=r"tilt $\phi_{max}^2-\phi^2$ (right)",
+        )
+        lo, hi = float(np.nanmin(tilt)), float(np.nanmax(tilt))
+        ax_t.set_ylim(min(0.0, lo) * 1.05, max(hi, 0.0) * 1.15 + 1e-12)
+        ax_t.set_ylabel(r"$h_{tilt}$ [rad²]", color="tab:red")
+        ax_t.tick_params(axis="y", colors="tab:red")
+        handles.append(line)
+        labels.append(str(line.get_label()))
+        anchor = (1.09, 1.0)  # clear the right axis' labels
     if handles:
-        ax_w.legend(handles, labels, fontsize=8, loc="best")
-    if np.any(relaxed):
-        ax_h.legend(fontsize=7, loc="best", ncol=min(4, max(1, h.shape[1] // 3)))
+        ax_w.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=anchor)
 
 
 def certificates_figure(log: RunLog, scene: Scene) -> Figure:
     """CLF values ``V_p``, ``V_o`` and CBF values vs time (paper Fig. 6)."""
     check_log(log, scene)
-    fig = new_figure((9.0, 9.0), layout="constrained")
+    fig = new_figure((11.0, 9.0), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True, height_ratios=[2, 2, 3, 2])
     draw_certificates((axes[0], axes[1], axes[2], axes[3]), log, scene)
     if scene.title:

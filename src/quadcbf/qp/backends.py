@@ -14,6 +14,29 @@ Backend = Callable[[QP], QPResult]
 
 _INF = 1e30  # what DAQP takes as "no bound"
 
+try:
+    from daqp import solve as _daqp_solve
+except ImportError:  # pragma: no cover - daqp is a dependency
+    _daqp_solve = None
+
+
+def solve_daqp_buffers(
+    H: np.ndarray,
+    f: np.ndarray,
+    A: np.ndarray,
+    bu: np.ndarray,
+    bl: np.ndarray,
+    sense: np.ndarray,
+) -> tuple[np.ndarray, QPStatus, np.ndarray]:
+    """DAQP on ready-made buffers (``bl <= [x; Ax] <= bu``, ±1e30 for no bound): the hot
+    path of the controllers, with no copies. Same settings as the ``daqp`` backend.
+    Returns ``x``, the status and the multipliers of ``[bounds; rows]`` (non-zero where
+    the constraint is active)."""
+    x, _fval, flag, info = _daqp_solve(H, f, A, bu, bl, sense, eps_prox=-1)
+    if flag in (1, 2):
+        return x, QPStatus.OPTIMAL, info["lam"]
+    return x, QPStatus.INFEASIBLE if flag == -1 else QPStatus.FAILED, info["lam"]
+
 
 def _daqp(qp: QP) -> QPResult:
     """DAQP, a dual active-set solver for small dense QPs; a semidefinite ``H`` is handled
@@ -25,7 +48,10 @@ def _daqp(qp: QP) -> QPResult:
     sense = np.zeros(upper.shape[0], dtype=np.int32)
     start = time.perf_counter()
     # eps_prox < 0: DAQP regularises by itself only when H is singular (linear slack costs)
-    x, fval, flag, _info = daqp.solve(qp.H, qp.f, qp.A, upper, lower, sense, eps_prox=-1)
+    H = np.ascontiguousarray(qp.H, dtype=float)
+    f = np.ascontiguousarray(qp.f, dtype=float)
+    A = np.ascontiguousarray(qp.A, dtype=float)
+    x, _fval, flag, _info = daqp.solve(H, f, A, upper, lower, sense, eps_prox=-1)
     elapsed = time.perf_counter() - start
     if flag in (1, 2):
         status = QPStatus.OPTIMAL
@@ -34,7 +60,8 @@ def _daqp(qp: QP) -> QPResult:
     else:
         status = QPStatus.FAILED
     x = np.asarray(x, dtype=float)
-    return QPResult(x, status, float(fval), elapsed, "daqp", int(flag))
+    # DAQP's own fval is inexact after proximal iterations: report the objective at x
+    return QPResult(x, status, qp.objective(x), elapsed, "daqp", int(flag))
 
 
 QUADPROG_REGULARISATION = 1e-9
@@ -97,15 +124,30 @@ def _qpsolvers(name: str) -> Backend:
             solution = qpsolvers.solve_problem(problem, solver=name)
         except Exception as exc:  # a backend's own error is a failed solve, reported
             return QPResult(
-                np.full(qp.n, np.nan), QPStatus.FAILED, np.nan,
-                time.perf_counter() - start, f"qpsolvers:{name}", -1, str(exc),
+                np.full(qp.n, np.nan),
+                QPStatus.FAILED,
+                np.nan,
+                time.perf_counter() - start,
+                f"qpsolvers:{name}",
+                -1,
+                str(exc),
             )
         elapsed = time.perf_counter() - start
         if solution.found and solution.x is not None:
             x = np.asarray(solution.x, dtype=float)
             return QPResult(x, QPStatus.OPTIMAL, qp.objective(x), elapsed, f"qpsolvers:{name}")
+        # a solve that found nothing is INFEASIBLE only when the solver certifies it
+        # (the status some backends leave in ``extras``); otherwise it FAILED
+        status_text = str(getattr(solution, "extras", {}).get("status", ""))
+        certified = "infeasible" in status_text.lower() and "almost" not in status_text.lower()
         return QPResult(
-            np.full(qp.n, np.nan), QPStatus.INFEASIBLE, np.nan, elapsed, f"qpsolvers:{name}", -1
+            np.full(qp.n, np.nan),
+            QPStatus.INFEASIBLE if certified else QPStatus.FAILED,
+            np.nan,
+            elapsed,
+            f"qpsolvers:{name}",
+            -1,
+            status_text or "no solution found",
         )
 
     return run
@@ -148,5 +190,13 @@ def available_backends() -> list[str]:
 
 
 def solve(qp: QP, backend: str = "daqp") -> QPResult:
-    """Solve ``qp`` with the named backend; never raises for an infeasible or failed solve."""
-    return get_backend(backend)(qp)
+    """Solve ``qp`` with the named backend; never raises for an infeasible or failed solve.
+
+    Crossed bounds (``lower > upper`` or ``lb > ub``) are infeasible whatever the backend
+    would say (DAQP, for one, would report a row with crossed bounds solved)."""
+    run = get_backend(backend)
+    if np.any(qp.lower > qp.upper) or np.any(qp.lb > qp.ub):
+        return QPResult(
+            np.full(qp.n, np.nan), QPStatus.INFEASIBLE, np.nan, 0.0, backend, -1, "crossed bounds"
+        )
+    return run(qp)

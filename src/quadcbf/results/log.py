@@ -79,7 +79,7 @@ class RunLog:
 
     def save(self, path: Path) -> None:
         """Write the columns as an uncompressed ``.npz`` archive."""
-        np.savez(path, **self.trimmed())
+        np.savez(path, **self.trimmed())  # type: ignore[arg-type]
 
     @staticmethod
     def load(path: Path) -> RunLog:

@@ -34,7 +34,9 @@ def _version(dist: str) -> str:
         return "unknown"
 
 
-def run_record(seed: int, solver: str, outcome: str, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_record(
+    seed: int, solver: str, outcome: str, extra: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Seed, package version, QP solver and its version, and the platform of a run."""
     solver_dist = solver.split(":", 1)[-1]
     rec = {
@@ -69,7 +71,9 @@ def write_run(
     """Write a complete run folder at ``out_dir`` (atomically: temp folder, then rename)."""
     out_dir = Path(out_dir)
     if out_dir.exists() and any(out_dir.iterdir()) and not force:
-        raise QuadcbfError(f"out: '{out_dir}' already holds files (choose another folder or --force)")
+        raise QuadcbfError(
+            f"out: '{out_dir}' already holds files (choose another folder or --force)"
+        )
     if out_dir.exists() and not out_dir.is_dir():
         raise QuadcbfError(f"out: '{out_dir}' exists and is not a folder")
     parent = out_dir.parent

@@ -38,7 +38,9 @@ def make_motion(spec: MotionSpec) -> Motion:
         return ConstantVelocity(np.array(spec.position), np.array(spec.velocity), spec.t0)
     if isinstance(spec, SinusoidMotion):
         return Sinusoid(
-            np.array(spec.center), np.array(spec.amplitude), np.array(spec.omega),
+            np.array(spec.center),
+            np.array(spec.amplitude),
+            np.array(spec.omega),
             np.array(spec.phase),
         )
     return Waypoints(np.array(spec.points), spec.speed, spec.loop)
@@ -68,7 +70,10 @@ def make_reference(scenario: Scenario) -> Reference:
 def make_controller(scenario: Scenario) -> HierarchicalController:
     """The hierarchical controller configured by the scenario."""
     return HierarchicalController(
-        scenario.controller, scenario.vehicle, make_reference(scenario), make_arena(scenario),
+        scenario.controller,
+        scenario.vehicle,
+        make_reference(scenario),
+        make_arena(scenario),
         scenario.rates,
     )
 

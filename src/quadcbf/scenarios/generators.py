@@ -34,7 +34,9 @@ def _arena_box(scenario: Scenario, inset: float) -> tuple[float, float, float, f
     return a.y_min + inset, a.y_max - inset, a.z_min + inset, a.z_max - inset
 
 
-def _static_field(scenario: Scenario, field: RandomField, rng: np.random.Generator) -> list[ObstacleSpec]:
+def _static_field(
+    scenario: Scenario, field: RandomField, rng: np.random.Generator
+) -> list[ObstacleSpec]:
     keep = _keepout(scenario, field)
     start, goal = np.array(scenario.start), np.array(scenario.goal)
     axis = goal - start
@@ -72,7 +74,9 @@ def _static_field(scenario: Scenario, field: RandomField, rng: np.random.Generat
     return out
 
 
-def _dynamic_field(scenario: Scenario, field: RandomField, rng: np.random.Generator) -> list[ObstacleSpec]:
+def _dynamic_field(
+    scenario: Scenario, field: RandomField, rng: np.random.Generator
+) -> list[ObstacleSpec]:
     keep = _keepout(scenario, field)
     times = np.linspace(0.0, scenario.duration, 200)
     out: list[ObstacleSpec] = []
@@ -126,8 +130,10 @@ def _dynamic_field(scenario: Scenario, field: RandomField, rng: np.random.Genera
             seg = np.linspace(0.0, 1.0, 100)[:, None]
             path = a[None, :] + seg * (b - a)[None, :]
         if not (
-            np.all(path[:, 0] >= y0) and np.all(path[:, 0] <= y1)
-            and np.all(path[:, 1] >= z0) and np.all(path[:, 1] <= z1)
+            np.all(path[:, 0] >= y0)
+            and np.all(path[:, 0] <= y1)
+            and np.all(path[:, 1] >= z0)
+            and np.all(path[:, 1] <= z1)
         ):
             continue
         if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
@@ -154,6 +160,8 @@ def resolve(scenario: Scenario) -> Scenario:
         return scenario
     extra = generate(scenario)
     data = scenario.model_dump()
-    data["obstacles"] = [o.model_dump() for o in scenario.obstacles] + [o.model_dump() for o in extra]
+    data["obstacles"] = [o.model_dump() for o in scenario.obstacles] + [
+        o.model_dump() for o in extra
+    ]
     data["random_obstacles"] = None
     return Scenario.model_validate(data)

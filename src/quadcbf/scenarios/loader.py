@@ -30,9 +30,15 @@ def builtin_text(name: str) -> str:
 def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
     """The first error of ``exc`` as ``field.path: problem`` on one line."""
     err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"] if not isinstance(p, str) or not p.startswith("function-"))
+    loc = ".".join(
+        str(p) for p in err["loc"] if not isinstance(p, str) or not p.startswith("function-")
+    )
     # discriminated unions put the tag in the path: drop it so the path is the user's key
-    parts = [p for p in loc.split(".") if p not in {"static", "constant_velocity", "sinusoid", "waypoints"}]
+    parts = [
+        p
+        for p in loc.split(".")
+        if p not in {"static", "constant_velocity", "sinusoid", "waypoints"}
+    ]
     loc = ".".join(parts)
     msg = str(err["msg"])
     for head in ("Value error, ", "Assertion failed, "):

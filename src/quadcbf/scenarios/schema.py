@@ -173,7 +173,7 @@ class Scenario(Strict):
     stop_at_goal: bool = True
     duration: PositiveFloat = 30.0
     seed: Annotated[int, Field(ge=0)] = 0
-    obstacles: list[ObstacleSpec] = []
+    obstacles: list[ObstacleSpec] = Field(default_factory=list)
     random_obstacles: RandomField | None = None
     vehicle: VehicleParams = VehicleParams()
     controller: ControllerSettings = ControllerSettings()

@@ -1,0 +1,213 @@
+"""Where trials run: in this process, on a local process pool, or on a Dask cluster.
+
+Every executor has one method, :meth:`Executor.run`, that takes the trials and yields
+``(trial, row)`` as each one finishes, in whatever order they finish; the campaign writes
+each row down the moment it arrives. No executor retries or reorders anything itself: the
+identity of a trial and the sort of the table make the order irrelevant.
+
+- :class:`SerialExecutor`: one after the other, in this process (debugging, tiny runs).
+- :class:`PoolExecutor`: a ``concurrent.futures.ProcessPoolExecutor`` of ``spawn``-ed
+  workers, one per core by default.
+- :class:`DaskExecutor`: ``dask.distributed`` — a scheduler address (``tcp://host:8786``) or
+  an existing ``Client``. The workers must run the same quadcbf version as this process
+  (checked before the first trial is sent).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.experiments.plan import Trial
+from quadcbf.experiments.trial import base_row, run_trial, worker_version
+
+
+class ExecutionError(RuntimeError):
+    """The executor itself failed (a worker process died, the cluster went away): the
+    trials finished so far are saved; rerunning the same command runs the rest."""
+
+
+def error_row(trial: Trial, message: str) -> dict[str, Any]:
+    """The row of a trial whose execution failed outside :func:`run_trial`."""
+    row = base_row(trial)
+    row["status"] = "error"
+    row["message"] = message
+    row["quadcbf_version"] = worker_version()
+    return row
+
+
+class Executor(Protocol):
+    """Runs trials and yields their rows as they finish."""
+
+    name: str
+
+    def run(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
+        """Yield ``(trial, row)`` for every trial, in completion order."""
+        ...
+
+    def describe(self) -> str:
+        """One line for the progress output."""
+        ...
+
+
+class SerialExecutor:
+    """Trials one after the other in this process."""
+
+    name = "serial"
+
+    def run(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
+        """Fly each trial in turn."""
+        for t in trials:
+            yield t, run_trial(t)
+
+    def describe(self) -> str:
+        """``serial``."""
+        return "serial (this process)"
+
+
+class PoolExecutor:
+    """A local pool of worker processes (``spawn``: no state inherited from this one)."""
+
+    name = "pool"
+
+    def __init__(self, workers: int | None = None) -> None:
+        n = workers if workers is not None else (os.cpu_count() or 1)
+        if n < 1:
+            raise QuadcbfError("--workers: must be at least 1")
+        self.workers = n
+
+    def describe(self) -> str:
+        """``local pool of N processes``."""
+        return f"local process pool, {self.workers} workers"
+
+    def run(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
+        """Submit every trial; yield rows as futures complete."""
+        if not trials:
+            return
+        ctx = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(trials)), mp_context=ctx)
+        pending: dict[Future[dict[str, Any]], Trial] = {}
+        clean = False
+        try:
+            for t in trials:
+                pending[pool.submit(run_trial, t)] = t
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    t = pending.pop(fut)
+                    exc = fut.exception()
+                    if isinstance(exc, BrokenProcessPool):
+                        raise ExecutionError(
+                            "a worker process died (killed, or out of memory) while running "
+                            f"a trial; {len(pending) + 1} trials did not finish"
+                        )
+                    if exc is not None and not isinstance(exc, Exception):
+                        raise exc  # KeyboardInterrupt / SystemExit in a worker
+                    if exc is not None:
+                        yield t, error_row(t, f"{type(exc).__name__}: {exc}")
+                    else:
+                        yield t, fut.result()
+            clean = True
+        finally:
+            if clean:
+                pool.shutdown(wait=True)
+            else:
+                # interrupted: drop what has not started, stop the workers now
+                for fut in pending:
+                    fut.cancel()
+                procs = list(getattr(pool, "_processes", {}).values())
+                pool.shutdown(wait=False, cancel_futures=True)
+                for p in procs:
+                    if p.is_alive():
+                        p.terminate()
+                for p in procs:
+                    p.join(timeout=5)
+
+
+class DaskExecutor:
+    """Trials on a ``dask.distributed`` cluster (a scheduler address or a ``Client``)."""
+
+    name = "dask"
+
+    def __init__(self, address: str | None = None, client: Any = None,
+                 timeout: float = 20.0) -> None:
+        try:
+            from dask.distributed import Client
+        except ImportError as exc:  # pragma: no cover - dask is a dependency
+            raise QuadcbfError(f"--scheduler: dask.distributed is not installed ({exc})") from None
+        self._own = client is None
+        if client is None:
+            if not address:
+                raise QuadcbfError("--scheduler: give a scheduler address (tcp://HOST:PORT)")
+            try:
+                client = Client(address, timeout=timeout)
+            except (OSError, TimeoutError) as exc:
+                raise QuadcbfError(f"--scheduler: cannot reach '{address}': {exc}") from None
+        self.client = client
+        self.address = address or str(getattr(client.scheduler, "address", "?"))
+        self._check_workers(timeout)
+
+    def _check_workers(self, timeout: float) -> None:
+        try:
+            self.client.wait_for_workers(1, timeout=timeout)
+        except TimeoutError:
+            self.close()
+            raise QuadcbfError(
+                f"--scheduler: no worker joined '{self.address}' within {timeout:g} s"
+            ) from None
+        here = worker_version()
+        versions = self.client.run(worker_version)
+        wrong = {w: v for w, v in versions.items() if v != here}
+        if wrong:
+            self.close()
+            w, v = next(iter(wrong.items()))
+            raise QuadcbfError(
+                f"--scheduler: worker {w} runs quadcbf {v}, this process {here}: rows from "
+                "different versions must not mix (install the same version on the workers)"
+            )
+
+    def describe(self) -> str:
+        """``dask cluster at ADDRESS (N workers)``."""
+        n = len(self.client.scheduler_info().get("workers", {}))
+        return f"dask cluster at {self.address}, {n} workers"
+
+    def close(self) -> None:
+        """Close the client if this executor opened it."""
+        if self._own:
+            self.client.close()
+
+    def run(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
+        """Submit every trial (keyed by its identity); yield rows as futures complete."""
+        from dask.distributed import as_completed
+
+        if not trials:
+            return
+        by_key: dict[str, Trial] = {}
+        futures = []
+        for t in trials:
+            key = f"quadcbf-trial-{t.trial_id}"
+            by_key[key] = t
+            futures.append(self.client.submit(run_trial, t, key=key, pure=False, retries=0))
+        clean = False
+        try:
+            for fut in as_completed(futures):
+                t = by_key[fut.key]
+                if fut.status == "error":
+                    exc = fut.exception()
+                    yield t, error_row(t, f"dask: {type(exc).__name__}: {exc}")
+                elif fut.status == "cancelled":
+                    raise ExecutionError(
+                        "the Dask cluster cancelled a trial (scheduler restarted or lost)"
+                    )
+                else:
+                    yield t, fut.result()
+                fut.release()
+            clean = True
+        finally:
+            if not clean:
+                self.client.cancel(futures)

@@ -1,0 +1,674 @@
+"""The report of a results table: summary tables, figures, and the paper's claims beside ours.
+
+It only reads a results table (``results.parquet``) and writes ``report.md`` with PNG figures
+next to it (relative links). Figures are drawn on their own Agg canvases, without
+``pyplot``, so no display is needed and the caller's matplotlib state is left alone.
+
+Definitions (per family × setting, over the trials that ran; error rows are counted apart):
+
+- *success*: the goal was reached (``goal_reached``); *collision*: the vehicle's disc touched
+  an obstacle or a wall (``collision``); *safe separation* = no collision. Rates carry a
+  95% Wilson score interval.
+- *final error %*: the distance to the goal when the flight ended, in % of the start-goal
+  distance (``final_error_pct``).
+- *min clearance*: the smallest gap between the vehicle's disc and any obstacle's over the
+  flight (m; negative is a collision).
+- *QP failure trials*: trials in which a position or attitude QP failed at least once;
+  *barrier slack trials*: trials in which a barrier row was relaxed at least once
+  (``barrier_relaxed_steps > 0``); *emergency trials*: trials that used the emergency
+  fallback at least once.
+- *control step*: one position update and the attitude steps until the next one (the
+  trial's median, ``control_period_time_p50_us``); *tick p99*: the 99th percentile of one
+  attitude tick (``step_time_p99_us``). Both are wall-clock: machine-dependent.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadcbf.experiments.stats import Rate, wilson
+from quadcbf.experiments.store import read_results
+
+MAX_OVERLAYS = 8
+
+#: The paper's numbers (§III and §IV) that the built-in ``paper`` campaign measures.
+PAPER = {
+    "safe_separation_pct": 98.5,
+    "static_error_pct": 5.0,
+    "dynamic_error_pct": 10.0,
+    "degradation_beyond": 12,
+    "step_ms_10_dynamic": 20.0,
+}
+
+
+@dataclass
+class Report:
+    """A written report: the markdown file, its figures, and the text of its tables."""
+
+    path: Path
+    figures: list[Path] = field(default_factory=list)
+    text: str = ""
+    tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------- helpers
+
+
+def _bool_count(s: Any) -> int:
+    return int(s.fillna(False).astype(bool).sum())
+
+
+def _finite(s: Any) -> Any:
+    x = np.asarray(s.dropna().to_numpy(dtype=float), dtype=float)
+    return x[np.isfinite(x)]
+
+
+def _num(x: float, fmt: str = ".2f") -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+
+def _pctl(x: Any, q: float) -> float:
+    return float(np.percentile(x, q)) if len(x) else math.nan
+
+
+def _median(x: Any) -> float:
+    return float(np.median(x)) if len(x) else math.nan
+
+
+def _mean(x: Any) -> float:
+    return float(np.mean(x)) if len(x) else math.nan
+
+
+def _col(df: Any, name: str) -> Any:
+    import pandas as pd
+
+    if name in df.columns:
+        return df[name]
+    return pd.Series([None] * len(df), index=df.index, dtype=object)
+
+
+def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
+    """A GitHub markdown table of ``rows`` (dicts), columns in order."""
+    if not rows:
+        return "_(no rows)_"
+    cols = list(columns or rows[0].keys())
+    out = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for r in rows:
+        out.append("| " + " | ".join(str(r.get(c, "")) for c in cols) + " |")
+    return "\n".join(out)
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_") or "x"
+
+
+def _ok(df: Any) -> Any:
+    return df[df["status"] == "ok"] if "status" in df.columns else df
+
+
+def _groups(df: Any) -> list[tuple[str, str, Any]]:
+    """(family, setting, rows) in first-appearance order of the families and settings."""
+    out = []
+    fams = list(dict.fromkeys(df["family"]))
+    sets = list(dict.fromkeys(df["setting"]))
+    for f in fams:
+        for s in sets:
+            g = df[(df["family"] == f) & (df["setting"] == s)]
+            if len(g):
+                out.append((f, s, g))
+    return out
+
+
+def _order_by_plan(df: Any, meta: dict[str, Any]) -> Any:
+    """Rows in plan order (families, then settings as the spec lists them, then index)."""
+    fam_order = {f: i for i, f in enumerate(meta.get("families") or [])}
+    spec = meta.get("spec") or {}
+    set_order = {s["name"]: i for i, s in enumerate(spec.get("settings") or [])}
+    key_f = df["family"].map(lambda f: fam_order.get(f, len(fam_order)))
+    key_s = _col(df, "base_setting").map(lambda s: set_order.get(s, len(set_order)))
+    point = _col(df, "point").fillna(-1)
+    out = df.assign(_kf=key_f, _ks=key_s, _kp=point)
+    sort = ["_kf", "_ks", "_kp", "setting", "index"] if "index" in df.columns else \
+        ["_kf", "_ks", "_kp", "setting"]
+    return out.sort_values(sort, kind="stable").drop(columns=["_kf", "_ks", "_kp"])
+
+
+# ---------------------------------------------------------------------------- summaries
+
+
+def group_stats(g: Any) -> dict[str, Any]:
+    """The numbers of one group of trials (see the module docstring for definitions)."""
+    ok = _ok(g)
+    n = len(ok)
+    errors = len(g) - n
+    succ = wilson(_bool_count(_col(ok, "goal_reached")), n)
+    coll = wilson(_bool_count(_col(ok, "collision")), n)
+    err = _finite(_col(ok, "final_error_pct"))
+    clr = _finite(_col(ok, "min_clearance_m"))
+    fails = (_col(ok, "position_qp_failures").fillna(0).astype(float)
+             + _col(ok, "attitude_qp_failures").fillna(0).astype(float))
+    solves = (_col(ok, "position_solves").fillna(0).astype(float)
+              + _col(ok, "attitude_solves").fillna(0).astype(float))
+    emerg = (_col(ok, "position_emergency").fillna(0).astype(float)
+             + _col(ok, "attitude_emergency").fillna(0).astype(float))
+    slack = _col(ok, "barrier_relaxed_steps").fillna(0).astype(float)
+    period = _finite(_col(ok, "control_period_time_p50_us")) / 1000.0
+    tick50 = _finite(_col(ok, "step_time_p50_us"))
+    tick99 = _finite(_col(ok, "step_time_p99_us"))
+    solve99 = _finite(_col(ok, "position_solve_time_p99_us"))
+    total_solves = float(solves.sum())
+    return {
+        "n": n,
+        "errors": errors,
+        "success": succ,
+        "collision": coll,
+        "safe": wilson(n - coll.k, n),
+        "error_mean": _mean(err),
+        "error_median": _median(err),
+        "error_p95": _pctl(err, 95),
+        "clearance_min": float(np.min(clr)) if len(clr) else math.nan,
+        "clearance_p5": _pctl(clr, 5),
+        "clearance_median": _median(clr),
+        "qp_fail": wilson(int((fails > 0).sum()), n),
+        "qp_fail_per_1k": 1000.0 * float(fails.sum()) / total_solves if total_solves else math.nan,
+        "slack": wilson(int((slack > 0).sum()), n),
+        "emergency": wilson(int((emerg > 0).sum()), n),
+        "period_ms_median": _median(period),
+        "period_ms_p99": _pctl(period, 99),
+        "tick_us_p50": _median(tick50),
+        "tick_us_p99": _pctl(tick99, 99),
+        "solve_us_p99": _pctl(solve99, 99),
+        "roll_rate_rms": _mean(_finite(_col(ok, "roll_rate_rms"))),
+        "u2_tv": _mean(_finite(_col(ok, "u2_total_variation"))),
+    }
+
+
+def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Two tables per family × setting: outcomes, and solver health and timing."""
+    outcomes, solver = [], []
+    for fam, setting, g in _groups(df):
+        s = group_stats(g)
+        outcomes.append({
+            "family": fam, "setting": setting, "n": s["n"], "errors": s["errors"],
+            "success": s["success"].pct(), "collision": s["collision"].pct(),
+            "final error % mean / median": f"{_num(s['error_mean'])} / {_num(s['error_median'])}",
+            "min clearance m: min / p5 / median": (
+                f"{_num(s['clearance_min'], '.3f')} / {_num(s['clearance_p5'], '.3f')} / "
+                f"{_num(s['clearance_median'], '.3f')}"
+            ),
+        })
+        solver.append({
+            "family": fam, "setting": setting,
+            "QP failure trials": s["qp_fail"].pct(ci=False),
+            "QP failures / 1k solves": _num(s["qp_fail_per_1k"], ".2f"),
+            "barrier slack trials": s["slack"].pct(ci=False),
+            "emergency trials": s["emergency"].pct(ci=False),
+            "roll-rate RMS rad/s": _num(s["roll_rate_rms"], ".3f"),
+            "control step ms p50 / p99": (
+                f"{_num(s['period_ms_median'], '.2f')} / {_num(s['period_ms_p99'], '.2f')}"
+            ),
+            "tick us p50 / p99": f"{_num(s['tick_us_p50'], '.0f')} / {_num(s['tick_us_p99'], '.0f')}",
+            "position solve us p99": _num(s["solve_us_p99"], ".0f"),
+        })
+    return outcomes, solver
+
+
+def error_rows(df: Any) -> list[dict[str, Any]]:
+    """The error messages, grouped: message, count, families, an example trial id."""
+    if "status" not in df.columns:
+        return []
+    bad = df[df["status"] == "error"]
+    out = []
+    for msg, g in bad.groupby(_col(bad, "message").fillna("(no message)"), sort=True):
+        out.append({
+            "count": len(g), "families": ", ".join(sorted(set(g["family"]))),
+            "example trial": str(g["trial_id"].iloc[0])[:16], "message": str(msg),
+        })
+    return sorted(out, key=lambda r: -int(r["count"]))
+
+
+def equal_work(df: Any) -> dict[str, Any] | None:
+    """Whether every setting of a family flew the same obstacle field for a given seed
+    (one ``field_id`` per family and seed). ``None`` when the table has no field ids."""
+    ok = _ok(df)
+    if "field_id" not in ok.columns or not len(ok):
+        return None
+    n_fields = ok.groupby(["family", "seed"])["field_id"].nunique()
+    return {"pairs": len(n_fields), "identical": int((n_fields == 1).sum()),
+            "families_differing": sorted({f for (f, _s), k in n_fields.items() if k > 1})}
+
+
+# ---------------------------------------------------------------------------- figures
+
+
+def _save(fig: Any, path: Path) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _panels(n: int, width: float = 4.2, height: float = 3.2) -> tuple[Any, list[Any]]:
+    from matplotlib.figure import Figure
+
+    cols = min(n, 3)
+    rows = math.ceil(n / cols)
+    fig = Figure(figsize=(width * cols, height * rows), layout="constrained")
+    axes = [fig.add_subplot(rows, cols, i + 1) for i in range(n)]
+    return fig, axes
+
+
+def histogram_figure(df: Any, column: str, xlabel: str, path: Path,
+                     marker: float | None = None) -> Path | None:
+    """One panel per family; the distribution of ``column`` for each setting."""
+    ok = _ok(df)
+    fams = [f for f in dict.fromkeys(ok["family"]) if len(_finite(ok[ok["family"] == f][column]))]
+    if column not in ok.columns or not fams:
+        return None
+    fig, axes = _panels(len(fams))
+    for ax, fam in zip(axes, fams, strict=True):
+        g = ok[ok["family"] == fam]
+        values = _finite(g[column])
+        lo, hi = float(np.min(values)), float(np.max(values))
+        if hi <= lo:
+            hi = lo + 1e-3
+        bins = np.linspace(lo, hi, 31)
+        settings = list(dict.fromkeys(g["setting"]))
+        if len(settings) > MAX_OVERLAYS:
+            ax.hist(values, bins=bins, color="tab:blue", alpha=0.8,
+                    label=f"all {len(settings)} settings")
+        else:
+            for s in settings:
+                ax.hist(_finite(g[g["setting"] == s][column]), bins=bins, histtype="step",
+                        linewidth=1.5, label=s)
+        if marker is not None and lo <= marker <= hi:
+            ax.axvline(marker, color="tab:red", linestyle="--", linewidth=1)
+        ax.set_title(fam)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("trials")
+        ax.legend(fontsize="small")
+    return _save(fig, path)
+
+
+def _rate_by(ok: Any, by: str, col: str) -> tuple[list[float], list[Rate]]:
+    xs, rates = [], []
+    for x, g in ok.groupby(by, sort=True):
+        xs.append(float(x))
+        rates.append(wilson(_bool_count(g[col]), len(g)))
+    return xs, rates
+
+
+def rate_curve_figure(df: Any, by: str, xlabel: str, path: Path,
+                      kinds: Sequence[str] | None = None) -> Path | None:
+    """Success and collision rates (95% Wilson bars) against ``by``, one line for each
+    field kind and setting that has at least two values of ``by``."""
+    ok = _ok(df)
+    if by not in ok.columns:
+        return None
+    ok = ok[ok[by].notna()]
+    if kinds is not None:
+        ok = ok[ok["cfg.field_kind"].isin(kinds)]
+    lines = []
+    for (kind, setting), g in ok.groupby(["cfg.field_kind", "base_setting"], sort=False):
+        if g[by].nunique() >= 2:
+            lines.append((f"{setting} ({kind})", g))
+    if not lines:
+        return None
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 3.6), layout="constrained")
+    axes = [fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)]
+    for ax, col, title in ((axes[0], "goal_reached", "success rate"),
+                           (axes[1], "collision", "collision rate")):
+        for label, g in lines[:MAX_OVERLAYS]:
+            xs, rates = _rate_by(g, by, col)
+            y = np.array([r.value for r in rates])
+            err = np.array([[r.value - r.low for r in rates], [r.high - r.value for r in rates]])
+            ax.errorbar(xs, 100 * y, yerr=100 * err, marker="o", capsize=3, label=label)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(f"{title} [%]")
+        ax.set_ylim(-3, 103)
+        ax.set_title(f"{title} (95% Wilson interval)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    return _save(fig, path)
+
+
+HEAT_PANELS: tuple[tuple[str, str, str], ...] = (
+    ("safe", "safety: safe-separation rate [%]", "RdYlGn"),
+    ("roll_rate_rms", "smoothness: roll-rate RMS [rad/s] (lower is smoother)", "viridis_r"),
+    ("success", "success rate [%]", "RdYlGn"),
+)
+
+
+def heatmap_figure(g: Any, title: str, path: Path) -> Path | None:
+    """Safety, smoothness and success over the (α, β) grid of one family and setting;
+    grid cells refused by validation (β² < 4α) are hatched."""
+    ok = _ok(g)
+    alphas = sorted(set(_finite(_col(g, "cfg.alpha"))) | set(_finite(_col(ok, "cfg.alpha"))))
+    betas = sorted(set(_finite(_col(g, "cfg.beta"))))
+    if len(alphas) < 2 or len(betas) < 2:
+        return None
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.0 * len(HEAT_PANELS), 0.45 * len(betas) + 3.2), layout="constrained")
+    for k, (key, label, cmap) in enumerate(HEAT_PANELS):
+        ax = fig.add_subplot(1, len(HEAT_PANELS), k + 1)
+        grid = np.full((len(betas), len(alphas)), np.nan)
+        for i, b in enumerate(betas):
+            for j, a in enumerate(alphas):
+                cell = ok[(ok["cfg.alpha"] == a) & (ok["cfg.beta"] == b)]
+                if not len(cell):
+                    continue
+                if key == "roll_rate_rms":
+                    grid[i, j] = _mean(_finite(cell["roll_rate_rms"]))
+                else:
+                    s = group_stats(cell)
+                    grid[i, j] = 100 * s[key].value
+        masked = np.ma.masked_invalid(grid)
+        kw = {"vmin": 0, "vmax": 100} if key != "roll_rate_rms" else {}
+        im = ax.imshow(masked, origin="lower", cmap=cmap, aspect="auto", **kw)
+        fig.colorbar(im, ax=ax, shrink=0.85)
+        for i, b in enumerate(betas):
+            for j, a in enumerate(alphas):
+                if not math.isnan(grid[i, j]):
+                    ax.text(j, i, f"{grid[i, j]:.0f}" if key != "roll_rate_rms"
+                            else f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=8)
+                elif b * b < 4 * a:
+                    ax.add_patch(_hatch(j, i))
+                    ax.text(j, i, "β²<4α", ha="center", va="center", fontsize=7, color="0.3")
+        ax.set_xticks(range(len(alphas)), [f"{a:g}" for a in alphas])
+        ax.set_yticks(range(len(betas)), [f"{b:g}" for b in betas])
+        ax.set_xlabel("α")
+        ax.set_ylabel("β")
+        ax.set_title(label, fontsize=9)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def _hatch(j: int, i: int) -> Any:
+    from matplotlib.patches import Rectangle
+
+    return Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="///", edgecolor="0.6")
+
+
+# ---------------------------------------------------------------------------- the paper
+
+
+def _subset(df: Any, families: Sequence[str] | None = None, settings: Sequence[str] | None = None,
+            kinds: Sequence[str] | None = None) -> Any:
+    ok = _ok(df)
+    if families is not None:
+        ok = ok[ok["family"].isin(families)]
+    if settings is not None:
+        ok = ok[ok["base_setting"].isin(settings)]
+    if kinds is not None:
+        ok = ok[ok["cfg.field_kind"].isin(kinds)]
+    return ok
+
+
+MAIN_FAMILIES = ("sparse", "dense", "dynamic")
+
+
+def paper_rows(df: Any) -> list[dict[str, Any]]:
+    """The paper's §III/§IV claims beside our numbers (the ``paper`` campaign's names:
+    families ``sparse``, ``dense``, ``dynamic`` and ``dynamic_N``; settings ``tuned``,
+    ``strict``, ``lenient``, ``time_invariant``). A row whose trials are missing says so."""
+    rows: list[dict[str, Any]] = []
+
+    def add(claim: str, paper: str, ours: str, n: int, verdict: str) -> None:
+        rows.append({"claim": claim, "paper": paper, "ours": ours, "trials": n,
+                     "verdict": verdict if n else "not measured"})
+
+    main = _subset(df, MAIN_FAMILIES, ["tuned"])
+    s = group_stats(main) if len(main) else None
+    if s is not None:
+        safe: Rate = s["safe"]
+        p = PAPER["safe_separation_pct"] / 100
+        verdict = ("consistent" if safe.low <= p <= safe.high else
+                   ("better than the paper" if safe.value > p else "below the paper"))
+        add("safe separation (no contact), tuned, sparse + dense + dynamic", "98.5% of trials",
+            safe.pct(), s["n"], verdict)
+    else:
+        add("safe separation (no contact)", "98.5% of trials", "-", 0, "")
+    for label, kinds, bound in (("static", ("sparse", "dense"), PAPER["static_error_pct"]),
+                                ("dynamic", ("dynamic",), PAPER["dynamic_error_pct"])):
+        g = _subset(df, MAIN_FAMILIES, ["tuned"], kinds)
+        err = _finite(_col(g, "final_error_pct"))
+        ours = (f"mean {_num(_mean(err))}%, median {_num(_median(err))}%, "
+                f"p95 {_num(_pctl(err, 95))}%") if len(err) else "-"
+        add(f"tracking error, {label} fields (final distance to goal, % of start-goal)",
+            f"< {bound:g}% (average)", ours, len(err),
+            "consistent" if len(err) and _mean(err) < bound else "above the paper's bound")
+    g = _subset(df, ["dynamic"], ["tuned"])
+    if len(g):
+        c = group_stats(g)["collision"]
+        add("TV-CBF among 10 moving obstacles: collisions", "none observed", c.pct(), c.n,
+            "consistent" if c.k == 0 else f"{c.k} collisions")
+    else:
+        add("TV-CBF among 10 moving obstacles: collisions", "none observed", "-", 0, "")
+    tv, ti = _subset(df, ["dynamic"], ["tuned"]), _subset(df, ["dynamic"], ["time_invariant"])
+    if len(tv) and len(ti):
+        a, b = group_stats(tv), group_stats(ti)
+        ca, cb = a["collision"], b["collision"]
+        if ca.high < cb.low:
+            verdict = "consistent (intervals apart)"
+        elif ca.value < cb.value:
+            verdict = "consistent in direction (intervals overlap)"
+        elif ca.value == cb.value:
+            verdict = "no difference measured"
+        else:
+            verdict = "opposite: TI collided less"
+        add("time-varying vs time-invariant CBF, 10 moving obstacles: collision rate",
+            "TV-CBF anticipates, TI is reactive and may fail", f"TV {ca.pct()} vs TI {cb.pct()}",
+            ca.n + cb.n, verdict)
+        add("time-varying vs time-invariant CBF: success rate", "(not given)",
+            f"TV {a['success'].pct()} vs TI {b['success'].pct()}", ca.n + cb.n, "—")
+    else:
+        add("time-varying vs time-invariant CBF", "TV safer", "-", 0, "")
+    st, le = _subset(df, MAIN_FAMILIES, ["strict"]), _subset(df, MAIN_FAMILIES, ["lenient"])
+    if len(st) and len(le):
+        a, b = group_stats(st), group_stats(le)
+        add("strict (8, 7) vs lenient (1, 2.5): min clearance, median [m]",
+            "strict keeps a conservative distance; lenient passes very close",
+            f"strict {_num(a['clearance_median'], '.3f')} vs lenient "
+            f"{_num(b['clearance_median'], '.3f')}", a["n"] + b["n"],
+            "consistent" if a["clearance_median"] > b["clearance_median"] else "opposite")
+        add("strict vs lenient: roll-rate RMS [rad/s] (oscillation)",
+            "strict oscillates (roll, moment); lenient is smoother",
+            f"strict {_num(a['roll_rate_rms'], '.3f')} vs lenient {_num(b['roll_rate_rms'], '.3f')}",
+            a["n"] + b["n"],
+            "consistent" if a["roll_rate_rms"] > b["roll_rate_rms"] else "opposite")
+        add("strict vs lenient: collision rate", "lenient risked collisions",
+            f"strict {a['collision'].pct()} vs lenient {b['collision'].pct()}", a["n"] + b["n"],
+            "consistent" if b["collision"].value >= a["collision"].value else "opposite")
+    else:
+        add("strict vs lenient", "strict safer, lenient smoother", "-", 0, "")
+    dyn = _subset(df, None, ["tuned"], ["dynamic"])
+    if len(dyn) and dyn["cfg.n_obstacles"].nunique() >= 2:
+        by_n = {int(n): group_stats(g) for n, g in dyn.groupby("cfg.n_obstacles", sort=True)}
+        text = ", ".join(f"{n}: {s['success'].pct(ci=False)}" for n, s in by_n.items())
+        limit = PAPER["degradation_beyond"]
+        low = [s["success"] for n, s in by_n.items() if n <= limit]
+        high = [s["success"] for n, s in by_n.items() if n > limit]
+        if low and high:
+            lo_rate = wilson(sum(r.k for r in low), sum(r.n for r in low))
+            hi_rate = wilson(sum(r.k for r in high), sum(r.n for r in high))
+            if hi_rate.high < lo_rate.low:
+                verdict = f"consistent: {hi_rate.pct(False)} beyond {limit} vs {lo_rate.pct(False)}"
+            elif hi_rate.value < lo_rate.value:
+                verdict = (f"lower beyond {limit} ({hi_rate.pct(False)} vs {lo_rate.pct(False)}), "
+                           "intervals overlap")
+            else:
+                verdict = f"no degradation beyond {limit} measured"
+        else:
+            verdict = f"needs counts on both sides of {limit}"
+        add("success rate by number of moving obstacles (tuned)",
+            f"degrades beyond {limit} moving obstacles", text, len(dyn), verdict)
+        coll = ", ".join(f"{n}: {s['collision'].pct(ci=False)}" for n, s in by_n.items())
+        add("collision rate by number of moving obstacles (tuned)", "(not given)", coll,
+            len(dyn), "—")
+    else:
+        add("scaling with the number of moving obstacles", "degrades beyond 12", "-", 0, "")
+    g10 = dyn[dyn["cfg.n_obstacles"] == 10] if len(dyn) else dyn
+    period = _finite(_col(g10, "control_period_time_p50_us")) / 1000.0
+    if len(period):
+        bound = PAPER["step_ms_10_dynamic"]
+        add("compute time per control step, 10 moving obstacles (1 position + 10 attitude QPs "
+            "and plant steps; trials' medians)", f"< {bound:g} ms",
+            f"median {_num(_median(period))} ms, worst trial {_num(float(np.max(period)))} ms",
+            len(period), "consistent" if float(np.max(period)) < bound else "above the bound")
+    else:
+        add("compute time per control step, 10 moving obstacles", "< 20 ms", "-", 0, "")
+    return rows
+
+
+# ---------------------------------------------------------------------------- the report
+
+
+def _provenance(df: Any, meta: dict[str, Any], results: Path) -> list[str]:
+    lines = [f"- results: `{results}`"]
+    if meta:
+        lines += [
+            f"- {meta.get('kind', 'campaign')} `{meta.get('name', '?')}`, quadcbf "
+            f"{meta.get('quadcbf_version', '?')}, spec sha256 `{str(meta.get('spec_sha256', ''))[:16]}`",
+            f"- trials: {meta.get('trials_in_table', len(df))} in the table of "
+            f"{meta.get('trials_planned', '?')} planned"
+            + ("" if meta.get("complete", True) else " — **incomplete: rerun the campaign**")
+            + f"; {meta.get('trials_failed', 0)} error rows",
+            f"- written {meta.get('written_at', '?')} on {meta.get('platform', '?')}, "
+            f"executor {meta.get('executor', '?')}",
+        ]
+        versions = meta.get("versions_in_table") or []
+        if len(versions) > 1:
+            lines.append(f"- **rows from several quadcbf versions: {', '.join(versions)}**")
+    return lines
+
+
+def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
+              figures: list[Path], tables: dict[str, list[dict[str, Any]]]) -> list[str]:
+    spec = meta.get("spec") or {}
+    name = meta.get("name") or spec.get("name") or "results"
+    md = [f"# Report: {name}", ""]
+    if spec.get("description"):
+        md += [str(spec["description"]), ""]
+    md += _provenance(df, meta, results) + [""]
+
+    outcomes, solver = summary_rows(df)
+    tables["outcomes"], tables["solver"] = outcomes, solver
+    md += ["## Outcomes per family and setting", "",
+           "Success = goal reached; collision = the vehicle's disc touched an obstacle or a "
+           "wall; rates with 95% Wilson intervals.", "", markdown_table(outcomes), ""]
+    md += ["## Solver health and timing", "",
+           "Wall-clock times depend on the machine and its load.", "",
+           markdown_table(solver), ""]
+
+    if spec.get("paper_comparison"):
+        rows = paper_rows(df)
+        tables["paper"] = rows
+        md += ["## The paper's claims beside ours", "", markdown_table(rows), ""]
+
+    skipped = meta.get("skipped_points") or []
+    if skipped:
+        rows = [{"point": s["point"], "settings": s["label"], "why": s["message"]}
+                for s in skipped]
+        tables["skipped"] = rows
+        md += ["## Sweep points not flown", "",
+               "Validation refused these points; they have no rows.", "",
+               markdown_table(rows), ""]
+
+    eq = equal_work(df)
+    if eq is not None and df["setting"].nunique() > 1:
+        md += ["## Equal work", ""]
+        if eq["families_differing"]:
+            md.append(
+                f"{eq['identical']} of {eq['pairs']} (family, seed) pairs flew one obstacle "
+                f"field under every setting; in {', '.join(eq['families_differing'])} the "
+                "settings change the field itself (obstacle count, speed, ...)."
+            )
+        else:
+            md.append(f"All {eq['pairs']} (family, seed) pairs flew the same obstacle field "
+                      "under every setting.")
+        md.append("")
+
+    figs: list[tuple[str, Path | None]] = []
+    ok = _ok(df)
+    if meta.get("kind") == "sweep" and ok["cfg.alpha"].nunique() >= 2 \
+            and ok["cfg.beta"].nunique() >= 2:
+        for (fam, base), g in df.groupby(["family", "base_setting"], sort=False):
+            title = f"{fam}" + (f", {base}" if base and base != "default" else "")
+            other = [c for c in df.columns if c.startswith("param.")
+                     and not c.endswith((".alpha", ".beta")) and g[c].nunique() > 1]
+            if other:
+                title += " (averaged over " + ", ".join(c[6:] for c in other) + ")"
+            figs.append((f"(α, β) heat map: {title}",
+                         heatmap_figure(g, title, out / f"heatmap_{_slug(fam)}_{_slug(base)}.png")))
+    figs.append(("minimum clearance to obstacles",
+                 histogram_figure(df, "min_clearance_m", "min clearance [m]",
+                                  out / "clearance_hist.png", marker=0.0)))
+    figs.append(("final error",
+                 histogram_figure(df, "final_error_pct", "final error [% of start-goal]",
+                                  out / "error_hist.png")))
+    figs.append(("success and collision vs number of obstacles",
+                 rate_curve_figure(df, "cfg.n_obstacles", "number of obstacles",
+                                   out / "success_vs_obstacles.png")))
+    figs.append(("success and collision vs obstacle speed",
+                 rate_curve_figure(df, "cfg.speed_max", "obstacle speed, upper end [m/s]",
+                                   out / "success_vs_speed.png", kinds=["dynamic"])))
+    drawn = [(t, p) for t, p in figs if p is not None]
+    if drawn:
+        md += ["## Figures", ""]
+        for title, p in drawn:
+            figures.append(p)
+            md += [f"### {title[0].upper() + title[1:]}", "", f"![{title}]({p.name})", ""]
+
+    errs = error_rows(df)
+    if errs:
+        tables["errors"] = errs
+        md += ["## Trials that raised", "", markdown_table(errs), ""]
+    return md
+
+
+def write_report(results: str | Path, out: str | Path | None = None) -> Report:
+    """Write ``report.md`` and its figures for a results folder or table."""
+    df, meta, folder = read_results(results)
+    from quadcbf.errors import QuadcbfError
+
+    for col in ("family", "setting", "status"):
+        if col not in df.columns:
+            raise QuadcbfError(f"results: '{results}' has no '{col}' column: not a campaign table")
+    if "base_setting" not in df.columns:
+        df["base_setting"] = df["setting"]
+    df = _order_by_plan(df, meta)
+    dest = Path(out) if out is not None else folder / "report"
+    try:
+        dest.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise QuadcbfError(f"--out: cannot create '{dest}': {exc.strerror}") from None
+    figures: list[Path] = []
+    tables: dict[str, list[dict[str, Any]]] = {}
+    md = _sections(df, meta, Path(results), dest, figures, tables)
+    text = "\n".join(md)
+    path = dest / "report.md"
+    path.write_text(text)
+    return Report(path=path, figures=figures, text=_console(tables), tables=tables)
+
+
+def _console(tables: dict[str, list[dict[str, Any]]]) -> str:
+    parts = []
+    titles: dict[str, str] = {"outcomes": "Outcomes", "solver": "Solver health and timing",
+                              "paper": "The paper's claims beside ours",
+                              "skipped": "Sweep points not flown", "errors": "Trials that raised"}
+    for key, title in titles.items():
+        if key in tables:
+            parts += [title, markdown_table(tables[key]), ""]
+    return "\n".join(parts)
+

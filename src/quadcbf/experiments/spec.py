@@ -1,0 +1,283 @@
+"""Campaign and sweep specifications: validated data, loaded from YAML (a file or a built-in).
+
+A **campaign** flies ``trials`` seeded trials of each scenario *family* under each controller
+*setting*::
+
+    name: demo
+    trials: 50            # seeds per family: trial i flies seed + i
+    seed: 0
+    set: {duration: 30}   # overrides applied to every trial (dotted keys)
+    families:
+      - name: sparse
+        scenario: tuned   # optional base: a built-in scenario or a YAML file (default: none)
+        set: {random_obstacles: {kind: sparse, count: 6}}
+    settings:
+      - name: tuned
+        set: {controller.position.cbf.alpha: 3, controller.position.cbf.beta: 4}
+      - name: time_invariant
+        set: {controller.position.obstacle_barrier: time_invariant}
+        families: [dynamic]   # optional: only these families
+
+A **sweep** is a campaign whose settings are generated: a ``grid`` (the Cartesian product
+of value lists) or ``random`` samples, each point crossed with the ``settings`` (default:
+one unnamed setting) and flown on the same families and seeds as every other point.
+
+Overrides are applied in this order: the base scenario, ``set``, the family's ``set``, the
+setting's ``set``, the sweep point, and last ``set_last`` (where the command line's
+``--set`` goes).
+"""
+
+from __future__ import annotations
+
+import re
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import Field, ValidationError, model_validator
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.scenarios.loader import format_validation_error
+from quadcbf.settings import FiniteFloat, Strict
+
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+=,-]*$"
+Name = Annotated[str, Field(pattern=NAME_PATTERN, max_length=80)]
+Overrides = dict[str, Any]
+
+
+def _check_keys(overrides: Overrides) -> Overrides:
+    for key in overrides:
+        if not key or any(not part for part in key.split(".")):
+            raise ValueError(f"'{key}' is not a dotted setting name")
+    return overrides
+
+
+class FamilySpec(Strict):
+    """A scenario family: a base scenario and the overrides that make it (e.g. a random
+    obstacle field); its trials differ only by their seed."""
+
+    name: Name
+    description: str = ""
+    scenario: str | None = None
+    set: Overrides = {}
+
+    @model_validator(mode="after")
+    def _keys(self) -> FamilySpec:
+        _check_keys(self.set)
+        return self
+
+
+class SettingSpec(Strict):
+    """A controller setting: overrides applied on top of each family (``families``: only
+    these families; default all)."""
+
+    name: Name
+    description: str = ""
+    set: Overrides = {}
+    families: list[str] | None = None
+
+    @model_validator(mode="after")
+    def _keys(self) -> SettingSpec:
+        _check_keys(self.set)
+        return self
+
+
+class CampaignSpec(Strict):
+    """N seeded trials of each family under each setting (see the module docstring)."""
+
+    name: Name
+    description: str = ""
+    trials: Annotated[int, Field(ge=1, le=1_000_000)]
+    seed: Annotated[int, Field(ge=0)] = 0
+    set: Overrides = {}
+    set_last: Overrides = {}
+    families: Annotated[list[FamilySpec], Field(min_length=1)]
+    settings: Annotated[list[SettingSpec], Field(min_length=1)] = [SettingSpec(name="default")]
+    paper_comparison: bool = False
+
+    @model_validator(mode="after")
+    def _names(self) -> CampaignSpec:
+        _check_keys(self.set)
+        _check_keys(self.set_last)
+        for label, items in (("families", self.families), ("settings", self.settings)):
+            seen: set[str] = set()
+            for item in items:
+                if item.name in seen:
+                    raise ValueError(f"{label}: the name '{item.name}' is used twice")
+                seen.add(item.name)
+        known = {f.name for f in self.families}
+        for s in self.settings:
+            for f in s.families or []:
+                if f not in known:
+                    raise ValueError(
+                        f"settings: '{s.name}' names the family '{f}', which is not defined "
+                        f"(families: {', '.join(sorted(known))})"
+                    )
+            if s.families is not None and not s.families:
+                raise ValueError(f"settings: '{s.name}' has an empty families list")
+        return self
+
+
+class RandomParam(Strict):
+    """One randomly sampled setting: uniform in ``[low, high]`` (log-uniform if ``log``,
+    rounded if ``integer``), or drawn from ``choices``."""
+
+    low: FiniteFloat | None = None
+    high: FiniteFloat | None = None
+    log: bool = False
+    integer: bool = False
+    choices: list[Any] | None = None
+
+    @model_validator(mode="after")
+    def _shape(self) -> RandomParam:
+        if self.choices is not None:
+            if self.low is not None or self.high is not None:
+                raise ValueError("give either 'choices' or 'low'/'high', not both")
+            if not self.choices:
+                raise ValueError("choices: must not be empty")
+            return self
+        if self.low is None or self.high is None:
+            raise ValueError("give 'low' and 'high' (or 'choices')")
+        if self.high < self.low:
+            raise ValueError(f"high {self.high:g} is below low {self.low:g}")
+        if self.log and self.low <= 0:
+            raise ValueError("log: needs low > 0")
+        return self
+
+
+class RandomSampling(Strict):
+    """``samples`` points drawn with their own ``seed`` (independent of the trial seeds)."""
+
+    samples: Annotated[int, Field(ge=1, le=100_000)]
+    seed: Annotated[int, Field(ge=0)] = 0
+    params: dict[str, RandomParam]
+
+    @model_validator(mode="after")
+    def _nonempty(self) -> RandomSampling:
+        if not self.params:
+            raise ValueError("params: give at least one setting to sample")
+        _check_keys(dict.fromkeys(self.params))
+        return self
+
+
+class SweepSpec(CampaignSpec):
+    """A campaign whose points are a ``grid`` or ``random`` samples of settings."""
+
+    kind: Literal["sweep"] = "sweep"
+    grid: dict[str, list[Any]] | None = None
+    random: RandomSampling | None = None
+
+    @model_validator(mode="after")
+    def _points(self) -> SweepSpec:
+        if (self.grid is None) == (self.random is None):
+            raise ValueError("a sweep needs exactly one of 'grid' or 'random'")
+        if self.grid is not None:
+            if not self.grid:
+                raise ValueError("grid: give at least one setting to sweep")
+            _check_keys(self.grid)
+            for key, values in self.grid.items():
+                if not isinstance(values, list) or not values:
+                    raise ValueError(f"grid.{key}: give a non-empty list of values")
+        return self
+
+
+# ---------------------------------------------------------------------------- loading
+
+BUILTIN_FOLDER = "builtin"
+
+
+def builtin_specs() -> list[str]:
+    """Names of the built-in campaign and sweep specs."""
+    folder = resources.files("quadcbf.experiments") / BUILTIN_FOLDER
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def _builtin_text(name: str) -> str:
+    return (resources.files("quadcbf.experiments") / BUILTIN_FOLDER / f"{name}.yaml").read_text()
+
+
+def read_spec_source(source: str) -> tuple[dict[str, Any], Path | None]:
+    """The raw mapping of a built-in spec name or a YAML file, and the file's folder
+    (relative scenario paths in a spec file are read from there)."""
+    folder: Path | None = None
+    if source in builtin_specs() and not Path(source).is_file():
+        text = _builtin_text(source)
+    else:
+        path = Path(source)
+        if not path.exists():
+            raise QuadcbfError(
+                f"spec: '{source}' is neither a file nor a built-in spec "
+                f"(built-ins: {', '.join(builtin_specs())})"
+            )
+        if path.is_dir():
+            raise QuadcbfError(f"spec: '{source}' is a folder, not a spec file")
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise QuadcbfError(f"spec: cannot read '{source}': {exc.strerror}") from exc
+        folder = path.resolve().parent
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise QuadcbfError(f"spec: '{source}' is not valid YAML{where}") from exc
+    if not isinstance(data, dict):
+        raise QuadcbfError(f"spec: '{source}' must hold a mapping (name, trials, families, ...)")
+    return data, folder
+
+
+def parse_set(items: list[str]) -> Overrides:
+    """``key=value`` strings (values read as YAML, like ``quadcbf run --set``) as a mapping."""
+    out: Overrides = {}
+    for item in items:
+        if "=" not in item:
+            raise QuadcbfError(f"--set {item}: expected key=value")
+        key, raw = item.split("=", 1)
+        key = key.strip()
+        if not key or any(not part for part in key.split(".")):
+            raise QuadcbfError(f"--set {item}: '{key}' is not a dotted setting name")
+        try:
+            out[key] = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise QuadcbfError(f"--set {key}: value is not valid YAML") from exc
+    return out
+
+
+def _float_like(value: Any) -> Any:
+    # PyYAML reads 1e4 (no dot) as a string: accept it as the number it means
+    if isinstance(value, str) and re.fullmatch(r"[-+]?\d+(\.\d*)?[eE][-+]?\d+", value):
+        return float(value)
+    return value
+
+
+def load_spec(
+    source: str,
+    kind: Literal["campaign", "sweep"],
+    trials: int | None = None,
+    overrides: list[str] | None = None,
+) -> tuple[CampaignSpec, Path | None]:
+    """A validated campaign or sweep spec, with ``--trials`` and ``--set`` folded in."""
+    data, folder = read_spec_source(source)
+    if kind == "campaign" and ("grid" in data or "random" in data or data.get("kind") == "sweep"):
+        raise QuadcbfError(f"spec: '{source}' is a sweep spec: run it with 'quadcbf sweep'")
+    if kind == "sweep" and "grid" not in data and "random" not in data:
+        raise QuadcbfError(
+            f"spec: '{source}' has no 'grid' or 'random' section: a campaign spec is run with "
+            "'quadcbf campaign'"
+        )
+    if trials is not None:
+        if trials < 1:
+            raise QuadcbfError("--trials: must be at least 1")
+        data["trials"] = trials
+    if overrides:
+        last = dict(data.get("set_last") or {})
+        last.update({k: _float_like(v) for k, v in parse_set(overrides).items()})
+        data["set_last"] = last
+    model = SweepSpec if kind == "sweep" else CampaignSpec
+    try:
+        spec = model.model_validate(data)
+    except ValidationError as exc:
+        raise QuadcbfError(format_validation_error(exc, prefix="spec")) from None
+    return spec, folder

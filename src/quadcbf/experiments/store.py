@@ -1,0 +1,261 @@
+"""The results folder: durable one-file-a-trial parts, compacted into one table.
+
+Layout of a results folder::
+
+    OUT/
+      parts/<trial_id>.json   one finished trial (its row), written as it finishes
+      results.parquet         the table: one row a trial, sorted by trial id
+      results.csv             the same table as CSV
+      results.json            sidecar: package version, the spec, counts, skipped points
+      .lock                   held (flock) while a campaign runs in the folder
+
+Durability: a part is written to a temporary file in ``parts/``, flushed and fsync'ed, then
+renamed onto ``<trial_id>.json`` (``os.replace`` is atomic). A process killed at any
+instant (``kill -9``) leaves either the complete part or none, plus at most a temporary
+file that the next run deletes; so a rerun sees each finished trial exactly once (the
+file name *is* the identity) and flies only the missing ones. The table, the CSV and the
+sidecar are replaced the same way, so a reader never sees half of one. The parts are the
+source of truth and are kept; the table is rebuilt from them at the end of every run
+(also an interrupted one).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import math
+import os
+import platform
+from collections.abc import Iterator
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.experiments.trial import ID_COLUMNS, nondeterministic
+
+PARTS = "parts"
+TABLE = "results.parquet"
+CSV = "results.csv"
+SIDECAR = "results.json"
+LOCK = ".lock"
+METADATA_KEY = b"quadcbf"
+FORMAT = 1
+
+
+def _json_default(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def _fsync_dir(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a fsync'ed temporary file and an atomic rename."""
+    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+class ResultsFolder:
+    """A campaign's results folder (see the module docstring)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.parts = self.path / PARTS
+        self._lock_fd: int | None = None
+
+    # -- locking -----------------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[ResultsFolder]:
+        """Hold the folder's lock (one campaign at a time; released even by ``kill -9``)."""
+        if self.path.exists() and not self.path.is_dir():
+            raise QuadcbfError(f"out: '{self.path}' exists and is not a folder")
+        try:
+            self.parts.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise QuadcbfError(f"out: cannot create '{self.path}': {exc.strerror}") from exc
+        fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise QuadcbfError(
+                f"out: '{self.path}' is in use by another campaign (wait for it or choose "
+                "another folder)"
+            ) from None
+        self._lock_fd = fd
+        try:
+            self._clean_temporaries()
+            yield self
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+            self._lock_fd = None
+
+    def _clean_temporaries(self) -> None:
+        for p in list(self.parts.glob(".*.tmp")) + list(self.path.glob(".*.tmp")):
+            with contextlib.suppress(OSError):
+                p.unlink()
+
+    # -- parts -------------------------------------------------------------------------
+
+    def write_part(self, row: dict[str, Any]) -> None:
+        """Record one finished trial, durably and atomically."""
+        text = json.dumps(row, default=_json_default, sort_keys=True)
+        atomic_write(self.parts / f"{row['trial_id']}.json", text.encode())
+
+    def finished(self) -> dict[str, dict[str, Any]]:
+        """Every finished trial in ``parts/``: identity → row. A part that cannot be read
+        (only possible after a crash of the machine itself) is deleted and counts as not
+        finished."""
+        out: dict[str, dict[str, Any]] = {}
+        if not self.parts.is_dir():
+            return out
+        for p in sorted(self.parts.glob("*.json")):
+            try:
+                row = json.loads(p.read_text())
+                if row.get("trial_id") != p.stem:
+                    raise ValueError("identity does not match the file name")
+            except (OSError, ValueError):
+                with contextlib.suppress(OSError):
+                    p.unlink()
+                continue
+            out[p.stem] = row
+        return out
+
+    # -- the table ---------------------------------------------------------------------
+
+    def compact(self, ids: list[str], meta: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+        """Rebuild the table, CSV and sidecar from the parts of the trials ``ids``.
+
+        Returns the number of rows and the metadata written."""
+        rows_by_id = self.finished()
+        rows = [rows_by_id[i] for i in sorted(set(ids)) if i in rows_by_id]
+        table = rows_to_table(rows)
+        versions = sorted({str(r.get("quadcbf_version")) for r in rows})
+        errors = sum(1 for r in rows if r.get("status") == "error")
+        meta = dict(meta)
+        meta.update({
+            "format": FORMAT,
+            "trials_in_table": len(rows),
+            "trials_failed": errors,
+            "complete": len(rows) == len(set(ids)),
+            "versions_in_table": versions,
+            "parts_outside_spec": len(set(rows_by_id) - set(ids)),
+            "nondeterministic_columns": [c for c in table.column_names if nondeterministic(c)],
+            "written_at": datetime.now(UTC).isoformat(timespec="seconds"),
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+        })
+        write_table(table, meta, self.path)
+        return len(rows), meta
+
+
+def _column_values(rows: list[dict[str, Any]], col: str) -> list[Any]:
+    values = [r.get(col) for r in rows]
+    if any(isinstance(v, float) for v in values):
+        values = [float(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
+                  for v in values]
+    return values
+
+
+def rows_to_table(rows: list[dict[str, Any]]) -> Any:
+    """A pyarrow table from rows (columns: identity and labels, ``param.*``, ``cfg.*``, then
+    the metrics in name order; a column a row lacks is null in it)."""
+    import pyarrow as pa
+
+    keys: set[str] = set()
+    for r in rows:
+        keys.update(k for k in r if not k.startswith("_"))
+    head = [c for c in ID_COLUMNS if c in keys or not rows]
+    params = sorted(k for k in keys if k.startswith("param."))
+    cfg = sorted(k for k in keys if k.startswith("cfg."))
+    rest = sorted(keys - set(head) - set(params) - set(cfg))
+    columns = head + params + cfg + rest
+    arrays = {}
+    for col in columns:
+        values = _column_values(rows, col)
+        try:
+            arrays[col] = pa.array(values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError):
+            arrays[col] = pa.array(
+                [None if v is None else json.dumps(v, default=_json_default) for v in values],
+                type=pa.string(),
+            )
+    if not rows:
+        return pa.table({c: pa.array([], type=pa.string()) for c in columns})
+    return pa.table(arrays)
+
+
+def write_table(table: Any, meta: dict[str, Any], folder: Path) -> None:
+    """Write ``results.parquet`` (metadata in the schema), ``results.csv`` and the sidecar."""
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    text = json.dumps(meta, default=_json_default, sort_keys=True)
+    with_meta = table.replace_schema_metadata({METADATA_KEY: text.encode()})
+    tmp = folder / f".{TABLE}.{os.getpid()}.tmp"
+    pq.write_table(with_meta, tmp)
+    with open(tmp, "rb") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, folder / TABLE)
+    tmp_csv = folder / f".{CSV}.{os.getpid()}.tmp"
+    csv_table = table.select(
+        [c for c in table.column_names if str(table.schema.field(c).type) != "null"]
+    ) if table.num_columns else table
+    pacsv.write_csv(csv_table, tmp_csv)
+    os.replace(tmp_csv, folder / CSV)
+    atomic_write(folder / SIDECAR, (json.dumps(meta, indent=2, default=_json_default,
+                                               sort_keys=True) + "\n").encode())
+    _fsync_dir(folder)
+
+
+def read_results(source: str | Path) -> tuple[Any, dict[str, Any], Path]:
+    """The table (pandas), its metadata and its folder, from a results folder or a
+    ``.parquet`` file."""
+    import pyarrow.parquet as pq
+
+    path = Path(source)
+    if path.is_dir():
+        path = path / TABLE
+    if not path.exists():
+        raise QuadcbfError(
+            f"results: '{source}' is not a results folder or a .parquet file (no {path.name})"
+        )
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:
+        raise QuadcbfError(f"results: cannot read '{path}': {exc}") from None
+    raw = (table.schema.metadata or {}).get(METADATA_KEY)
+    meta: dict[str, Any] = json.loads(raw) if raw else {}
+    df = table.to_pandas()
+    return df, meta, path.parent
+
+
+def deterministic_view(df: Any) -> Any:
+    """The table without its wall-clock columns, rows sorted by trial id: two runs of the
+    same trials agree on it exactly, whichever executor ran them and in which order."""
+    keep = [c for c in df.columns if not nondeterministic(c)]
+    return df[keep].sort_values("trial_id").reset_index(drop=True)
+
+
+def finite_or_none(x: Any) -> Any:
+    """``None`` for NaN (JSON has no NaN)."""
+    return None if isinstance(x, float) and math.isnan(x) else x

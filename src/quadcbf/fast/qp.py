@@ -1,0 +1,556 @@
+"""An exact solver for the small dense QPs of the two control layers, compiled with numba.
+
+Problem (the form of :class:`quadcbf.qp.QP`, with a *diagonal* Hessian)::
+
+    minimise ½ xᵀ diag(h) x + fᵀx   s.t.   lb <= x <= ub,   lower <= A x <= upper,
+
+``n`` (3 or 4 here, at most :data:`N_MAX`) variables, ``m`` rows. ``h >= 0``: a zero entry is
+a slack with a linear cost (``h_i = 0``, ``f_i > 0``, ``lb_i = 0``), which makes the
+Hessian only semidefinite. Bounds of magnitude ``>= 1e30`` (or infinite) are absent, as in
+DAQP.
+
+Method
+------
+1. **Semi-proximal outer iterations** (as DAQP does for a semidefinite diagonal ``H``): each
+   zero diagonal entry gets ``ε = EPS_PROX · max(1, max h)`` and its linear cost is shifted
+   by ``-ε x̄_i`` around the previous iterate ``x̄`` (initially 0). Each inner problem is
+   strictly convex and the fixed point ``x = x̄`` is the solution of the original problem.
+2. **Inner solver**: the dual active-set method of Goldfarb and Idnani (1983) for a
+   strictly convex QP, with the factorisation ``J = L⁻ᵀQ``, ``Qᵀ L⁻¹ N_A = [R; 0]`` of the
+   active normals ``N_A`` kept up to date by Givens rotations (``G = LLᵀ``, here
+   ``L = diag(√g)``). It starts from the face where every regularised coordinate sits at
+   its lower bound (dual feasible since their costs are positive), adds the most violated
+   constraint (scaled by its row norm) and drops the active one whose multiplier reaches
+   zero. Infeasibility is proved when a violated constraint is linearly dependent on the
+   active ones with no multiplier to reduce (the dual is unbounded).
+3. **Exact polish**: the working set ``W`` of the inner solution identifies the answer. The
+   KKT system of the *unregularised* problem on ``W``,
+   ``diag(h) x + f = N_Wᵀλ``, ``N_W x = b_W``, is solved by Gaussian elimination with
+   partial pivoting. If it is regular, ``λ >= 0`` and ``x`` satisfies every constraint (to
+   ``1e-9`` of the constraint's scale), ``x`` is the exact optimum (KKT conditions of a
+   convex QP) and is returned. Otherwise the outer iteration continues from the inner
+   solution; it also stops when ``‖x - x̄‖∞`` stagnates below ``1e-13`` of the scale.
+
+So the answer is the solution of a linear system of at most 8 unknowns on the optimal active
+set: it agrees with DAQP's to rounding (see ``tests/test_fast_qp.py``: 1e-8 relative on
+100 000+ instances).
+
+Status codes are those of :class:`quadcbf.qp.QPStatus`: ``0`` optimal, ``1`` infeasible,
+``2`` failed (iteration limit, singular or non-finite data).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.qp.problem import QP, QPResult, QPStatus
+
+Array = NDArray[np.float64]
+
+N_MAX = 4
+BIG = 1e30  # |bound| >= BIG is no bound (DAQP's convention)
+EPS_PROX = 1e-6  # ε of the semi-proximal regularisation, relative to max(1, max h)
+MAX_OUTER = 60
+PRIMAL_TOL = 1e-12  # a constraint is added when violated by more than this (relative)
+CHECK_TOL = 1e-9  # feasibility and multiplier-sign tolerance of the polish (relative)
+DEP_TOL = 1e-24  # |d₂|² <= DEP_TOL |d|²: the new normal depends on the active ones
+
+OPTIMAL, INFEASIBLE, FAILED = 0, 1, 2
+
+# float workspace layout (n = N_MAX)
+_J = 0
+_R = _J + N_MAX * N_MAX
+_U = _R + N_MAX * N_MAX
+_D = _U + N_MAX + 1
+_Z = _D + N_MAX
+_RR = _Z + N_MAX
+_G = _RR + N_MAX
+_F = _G + N_MAX
+_XB = _F + N_MAX
+_XP = _XB + N_MAX
+_K = _XP + N_MAX
+_KW = 2 * N_MAX + 1
+_KS = _K + 2 * N_MAX * _KW
+_FW_FIXED = _KS + 2 * N_MAX
+# int workspace: active constraint index [N_MAX], side [N_MAX], then per-constraint side marks
+_IW_FIXED = 2 * N_MAX
+
+
+def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
+    """Float and integer scratch for :func:`solve_qp` with up to ``m_max`` rows."""
+    fw = np.zeros(_FW_FIXED + 2 * (m_max + N_MAX))
+    iw = np.zeros(_IW_FIXED + m_max + N_MAX, dtype=np.int64)
+    return fw, iw
+
+
+@njit(cache=True)
+def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
+    """``b`` of the one-sided constraint ``Nᵀx >= b`` (side ``s`` = +1 lower, -1 upper)."""
+    if c < n:
+        return lb[c] if s > 0 else -ub[c]
+    return lower[c - n] if s > 0 else -upper[c - n]
+
+
+@njit(cache=True)
+def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
+    """``Nᵀx`` of constraint ``c`` with side ``s``."""
+    if c < n:
+        return s * x[c]
+    j = c - n
+    acc = 0.0
+    for i in range(n):
+        acc += A[j, i] * x[i]
+    return s * acc
+
+
+@njit(cache=True)
+def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
+    """``d = Jᵀ N`` for the normal ``N`` of constraint ``c`` with side ``s``."""
+    if c < n:
+        for k in range(n):
+            d[k] = s * J[c, k]
+        return
+    j = c - n
+    for k in range(n):
+        acc = 0.0
+        for i in range(n):
+            acc += J[i, k] * A[j, i]
+        d[k] = s * acc
+
+
+@njit(cache=True)
+def _add_active(n, q, J, R, d):  # type: ignore[no-untyped-def]
+    """Rotate ``d[q:]`` onto ``d[q]`` (columns of ``J`` follow) and append column ``q`` of
+    ``R``. Returns ``False`` if the new normal depends on the active ones."""
+    for i in range(n - 1, q, -1):
+        a = d[i - 1]
+        b = d[i]
+        if b == 0.0:
+            continue
+        rho = math.hypot(a, b)
+        c = a / rho
+        s = b / rho
+        d[i - 1] = rho
+        d[i] = 0.0
+        for k in range(n):
+            j1 = J[k, i - 1]
+            j2 = J[k, i]
+            J[k, i - 1] = c * j1 + s * j2
+            J[k, i] = -s * j1 + c * j2
+    for k in range(q + 1):
+        R[k, q] = d[k]
+    return d[q] != 0.0
+
+
+@njit(cache=True)
+def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
+    """Remove active constraint number ``k`` of ``q`` and restore ``R`` to triangular."""
+    for j in range(k, q - 1):
+        for i in range(q):
+            R[i, j] = R[i, j + 1]
+        u[j] = u[j + 1]
+        act[j] = act[j + 1]
+        side[j] = side[j + 1]
+    for i in range(q):
+        R[i, q - 1] = 0.0
+    for i in range(k, q - 1):
+        a = R[i, i]
+        b = R[i + 1, i]
+        if b == 0.0:
+            continue
+        rho = math.hypot(a, b)
+        c = a / rho
+        s = b / rho
+        for j in range(i, q - 1):
+            r1 = R[i, j]
+            r2 = R[i + 1, j]
+            R[i, j] = c * r1 + s * r2
+            R[i + 1, j] = -s * r1 + c * r2
+        for r in range(n):
+            j1 = J[r, i]
+            j2 = J[r, i + 1]
+            J[r, i] = c * j1 + s * j2
+            J[r, i + 1] = -s * j1 + c * j2
+    return q - 1
+
+
+@njit(cache=True)
+def _goldfarb_idnani(  # type: ignore[no-untyped-def]
+    n, m, h, g, f, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw
+):
+    """Dual active-set solve of the strictly convex QP with Hessian ``diag(g)``.
+
+    Returns ``(status, q)``; the working set is ``iw[:q]`` (constraint numbers, bounds first
+    then rows) with sides ``iw[N_MAX:N_MAX+q]`` and multipliers ``fw[_U:_U+q]``.
+    """
+    J = fw[_J : _J + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
+    R = fw[_R : _R + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
+    u = fw[_U : _U + N_MAX + 1]
+    d = fw[_D : _D + N_MAX]
+    z = fw[_Z : _Z + N_MAX]
+    r = fw[_RR : _RR + N_MAX]
+    act = iw[0:N_MAX]
+    side = iw[N_MAX : 2 * N_MAX]
+    mark = iw[_IW_FIXED : _IW_FIXED + n + m]
+    for i in range(n + m):
+        mark[i] = 0
+    for i in range(N_MAX):
+        for k in range(N_MAX):
+            J[i, k] = 0.0
+            R[i, k] = 0.0
+    for i in range(n):
+        J[i, i] = 1.0 / math.sqrt(g[i])
+        x[i] = -f[i] / g[i]
+    q = 0
+    # regularised slacks at their lower bounds (multiplier g lb + f >= 0): a dual feasible
+    # start that keeps the iterates at the problem's scale
+    for i in range(n):
+        if h[i] == 0.0 and lb[i] > -BIG and x[i] < lb[i]:
+            mult = g[i] * lb[i] + f[i]
+            if mult >= 0.0:
+                _jt_normal(i, 1, n, A, J, d)
+                _add_active(n, q, J, R, d)
+                act[q] = i
+                side[q] = 1
+                u[q] = mult
+                mark[i] = 1
+                x[i] = lb[i]
+                q += 1
+    max_iter = 10 * (n + m) + 50
+    it = 0
+    while True:
+        # step 1: the most violated constraint (violation / row norm)
+        best = 0.0
+        p = -1
+        sp = 0
+        for c in range(n + m):
+            nrm = rnorm[c]
+            if c < n:
+                val = x[c]
+                lo = lb[c]
+                hi = ub[c]
+            else:
+                j = c - n
+                val = 0.0
+                for i in range(n):
+                    val += A[j, i] * x[i]
+                lo = lower[j]
+                hi = upper[j]
+            tol = PRIMAL_TOL * cscale[c]
+            if mark[c] != 1 and lo > -BIG and lo - val > tol:
+                if nrm == 0.0:
+                    return INFEASIBLE, q
+                v = (lo - val) / nrm
+                if v > best:
+                    best = v
+                    p = c
+                    sp = 1
+            if mark[c] != -1 and hi < BIG and val - hi > tol:
+                if nrm == 0.0:
+                    return INFEASIBLE, q
+                v = (val - hi) / nrm
+                if v > best:
+                    best = v
+                    p = c
+                    sp = -1
+        if p < 0:
+            return OPTIMAL, q
+        bp = _bound_of(p, sp, n, lb, ub, lower, upper)
+        u[q] = 0.0
+        while True:
+            it += 1
+            if it > max_iter:
+                return FAILED, q
+            # step 2a: primal direction z = J₂ d₂ and dual direction r = R⁻¹ d₁
+            _jt_normal(p, sp, n, A, J, d)
+            d2 = 0.0
+            dd = 0.0
+            for k in range(n):
+                dd += d[k] * d[k]
+                if k >= q:
+                    d2 += d[k] * d[k]
+            for i in range(n):
+                acc = 0.0
+                for k in range(q, n):
+                    acc += J[i, k] * d[k]
+                z[i] = acc
+            for k in range(q - 1, -1, -1):
+                acc = d[k]
+                for j in range(k + 1, q):
+                    acc -= R[k, j] * r[j]
+                r[k] = acc / R[k, k]
+            # step 2b: partial (dual) step t1 and full step t2
+            t1 = math.inf
+            kdrop = -1
+            for k in range(q):
+                if r[k] > 0.0:
+                    tk = u[k] / r[k]
+                    if tk < t1:
+                        t1 = tk
+                        kdrop = k
+            dependent = d2 <= DEP_TOL * dd
+            if dependent:
+                if kdrop < 0:
+                    return INFEASIBLE, q
+                for k in range(q):
+                    u[k] -= t1 * r[k]
+                u[q] += t1
+                up = u[q]
+                mark[act[kdrop]] = 0
+                q = _drop_active(n, q, kdrop, J, R, u, act, side)
+                u[q] = up
+                continue
+            viol = bp - _dot_row(p, sp, n, A, x)
+            t2 = viol / d2
+            if t2 < 0.0:
+                t2 = 0.0
+            t = t2 if t2 <= t1 else t1
+            for i in range(n):
+                x[i] += t * z[i]
+            for k in range(q):
+                u[k] -= t * r[k]
+            u[q] += t
+            if t2 <= t1:
+                up = u[q]
+                if not _add_active(n, q, J, R, d):
+                    return FAILED, q
+                act[q] = p
+                side[q] = sp
+                u[q] = up
+                mark[p] = sp
+                q += 1
+                break
+            up = u[q]
+            mark[act[kdrop]] = 0
+            q = _drop_active(n, q, kdrop, J, R, u, act, side)
+            u[q] = up
+
+
+@njit(cache=True)
+def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):  # type: ignore[no-untyped-def]
+    """Solve the unregularised KKT system on the working set; ``x`` gets the answer if it is
+    regular, primal feasible and dual feasible. Returns whether it was accepted."""
+    act = iw[0:N_MAX]
+    side = iw[N_MAX : 2 * N_MAX]
+    K = fw[_K : _K + 2 * N_MAX * _KW].reshape((2 * N_MAX, _KW))
+    sol = fw[_KS : _KS + 2 * N_MAX]
+    xp = fw[_XP : _XP + N_MAX]
+    size = n + q
+    for i in range(size):
+        for j in range(size + 1):
+            K[i, j] = 0.0
+    # stationarity rows: h_i x_i - Σ_j λ_j N_ji = -f_i ; active rows: N_j x = b_j
+    for i in range(n):
+        K[i, i] = h[i]
+        K[i, size] = -f[i]
+    for jj in range(q):
+        c = act[jj]
+        s = side[jj]
+        if c < n:
+            K[c, n + jj] = -s
+            K[n + jj, c] = s
+        else:
+            for i in range(n):
+                K[i, n + jj] = -s * A[c - n, i]
+                K[n + jj, i] = s * A[c - n, i]
+        K[n + jj, size] = _bound_of(c, s, n, lb, ub, lower, upper)
+    kmax = 0.0
+    for i in range(size):
+        for j in range(size):
+            v = abs(K[i, j])
+            if v > kmax:
+                kmax = v
+    # Gaussian elimination with partial pivoting
+    for col in range(size):
+        piv = col
+        pv = abs(K[col, col])
+        for i in range(col + 1, size):
+            if abs(K[i, col]) > pv:
+                pv = abs(K[i, col])
+                piv = i
+        if pv <= 1e-13 * kmax:
+            return False
+        if piv != col:
+            for j in range(col, size + 1):
+                tmp = K[col, j]
+                K[col, j] = K[piv, j]
+                K[piv, j] = tmp
+        for i in range(col + 1, size):
+            fac = K[i, col] / K[col, col]
+            if fac != 0.0:
+                for j in range(col, size + 1):
+                    K[i, j] -= fac * K[col, j]
+    for i in range(size - 1, -1, -1):
+        acc = K[i, size]
+        for j in range(i + 1, size):
+            acc -= K[i, j] * sol[j]
+        sol[i] = acc / K[i, i]
+    lam_max = 0.0
+    for jj in range(q):
+        if abs(sol[n + jj]) > lam_max:
+            lam_max = abs(sol[n + jj])
+    for jj in range(q):
+        if sol[n + jj] < -CHECK_TOL * (1.0 + lam_max):
+            return False
+    xmax = 0.0
+    for i in range(n):
+        xp[i] = sol[i]
+        if not math.isfinite(xp[i]):
+            return False
+        if abs(xp[i]) > xmax:
+            xmax = abs(xp[i])
+    for c in range(n + m):
+        if c < n:
+            val = xp[c]
+            lo = lb[c]
+            hi = ub[c]
+        else:
+            j = c - n
+            val = 0.0
+            for i in range(n):
+                val += A[j, i] * xp[i]
+            lo = lower[j]
+            hi = upper[j]
+        tol = CHECK_TOL * cscale[c] * (1.0 + xmax)
+        if lo > -BIG and lo - val > tol:
+            return False
+        if hi < BIG and val - hi > tol:
+            return False
+    for i in range(n):
+        x[i] = xp[i]
+    return True
+
+
+@njit(cache=True)
+def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw):  # type: ignore[no-untyped-def]
+    """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
+
+    ``A`` may be a larger buffer: only ``A[:m, :n]``, ``lower[:m]``, ``upper[:m]``,
+    ``h[:n]`` ... are read. ``fw, iw`` come from :func:`make_workspace`. Returns the status
+    code (0 optimal, 1 infeasible, 2 failed).
+    """
+    g = fw[_G : _G + N_MAX]
+    fr = fw[_F : _F + N_MAX]
+    xb = fw[_XB : _XB + N_MAX]
+    base = _FW_FIXED
+    rnorm = fw[base : base + n + m]
+    cscale = fw[base + n + m : base + 2 * (n + m)]
+    if n > N_MAX or n < 1:
+        return FAILED
+    hmax = 1.0
+    for i in range(n):
+        if not (math.isfinite(h[i]) and math.isfinite(f[i])) or h[i] < 0.0:
+            return FAILED
+        if h[i] > hmax:
+            hmax = h[i]
+        if math.isnan(lb[i]) or math.isnan(ub[i]):
+            return FAILED
+    eps = EPS_PROX * hmax
+    n_prox = 0
+    for i in range(n):
+        rnorm[i] = 1.0
+        b = 0.0
+        if abs(lb[i]) < BIG:
+            b = abs(lb[i])
+        if abs(ub[i]) < BIG and abs(ub[i]) > b:
+            b = abs(ub[i])
+        cscale[i] = 1.0 + b
+        if h[i] == 0.0:
+            n_prox += 1
+    for j in range(m):
+        acc = 0.0
+        for i in range(n):
+            a = A[j, i]
+            if not math.isfinite(a):
+                return FAILED
+            acc += a * a
+        rnorm[n + j] = math.sqrt(acc)
+        if math.isnan(lower[j]) or math.isnan(upper[j]):
+            return FAILED
+        b = 0.0
+        if abs(lower[j]) < BIG:
+            b = abs(lower[j])
+        if abs(upper[j]) < BIG and abs(upper[j]) > b:
+            b = abs(upper[j])
+        cscale[n + j] = 1.0 + b + rnorm[n + j]
+    for i in range(n):
+        xb[i] = 0.0
+    for _outer in range(MAX_OUTER):
+        for i in range(n):
+            if h[i] == 0.0:
+                g[i] = eps
+                fr[i] = f[i] - eps * xb[i]
+            else:
+                g[i] = h[i]
+                fr[i] = f[i]
+        status, q = _goldfarb_idnani(
+            n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw
+        )
+        if status != OPTIMAL:
+            return status
+        if _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):
+            return OPTIMAL
+        if n_prox == 0:
+            return OPTIMAL
+        diff = 0.0
+        scale = 1.0
+        for i in range(n):
+            if abs(x[i] - xb[i]) > diff:
+                diff = abs(x[i] - xb[i])
+            if abs(x[i]) > scale:
+                scale = abs(x[i])
+            xb[i] = x[i]
+        if diff <= 1e-13 * scale:
+            return OPTIMAL
+    return FAILED
+
+
+@njit(cache=True)
+def solve_batch(h, f, A, lower, upper, lb, ub, n, m, x, status):  # type: ignore[no-untyped-def]
+    """Solve ``K`` padded instances (leading axis) in one compiled loop."""
+    fw, iw = np.zeros(_FW_FIXED + 2 * (A.shape[1] + N_MAX)), np.zeros(
+        _IW_FIXED + A.shape[1] + N_MAX, dtype=np.int64
+    )
+    for k in range(h.shape[0]):
+        status[k] = solve_qp(
+            h[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x[k], fw, iw
+        )
+
+
+def diagonal_of(H: Array) -> Array:
+    """The diagonal of ``H``; raises :class:`QuadcbfError` if ``H`` is not diagonal with a
+    non-negative diagonal (the only Hessians this solver takes)."""
+    H = np.asarray(H, dtype=float)
+    h = np.diag(H).copy()
+    if np.any(H - np.diag(h)) or np.any(h < 0):
+        raise QuadcbfError("fast QP: the Hessian must be diagonal with non-negative entries")
+    return h
+
+
+def solve(qp: QP) -> QPResult:
+    """Solve a :class:`quadcbf.qp.QP` (diagonal ``H``) like ``quadcbf.qp.solve``."""
+    n, m = qp.n, qp.m
+    if n > N_MAX:
+        raise QuadcbfError(f"fast QP: at most {N_MAX} variables (got {n})")
+    h = diagonal_of(qp.H)
+    fw, iw = make_workspace(m)
+    x = np.zeros(n)
+    A = np.ascontiguousarray(qp.A, dtype=float).reshape(m, n)
+    t0 = time.perf_counter()
+    code = solve_qp(
+        h, np.asarray(qp.f, dtype=float), A, np.asarray(qp.lower, dtype=float),
+        np.asarray(qp.upper, dtype=float), np.asarray(qp.lb, dtype=float),
+        np.asarray(qp.ub, dtype=float), n, m, x, fw, iw,
+    )
+    elapsed = time.perf_counter() - t0
+    status = QPStatus(int(code))
+    if status != QPStatus.OPTIMAL:
+        x = np.full(n, np.nan)
+        return QPResult(x, status, math.nan, elapsed, "fast", int(code))
+    return QPResult(x, status, qp.objective(x), elapsed, "fast", 0)
