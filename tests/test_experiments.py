@@ -130,7 +130,7 @@ def dask_cluster() -> Any:
     from dask.distributed import LocalCluster
 
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None)
+                           dashboard_address="127.0.0.1:0")
     yield cluster
     cluster.close()
 
@@ -150,10 +150,11 @@ def test_dask_cluster_matches_serial(
 
 
 def test_dask_refuses_workers_of_another_version(dask_cluster: Any, monkeypatch: Any) -> None:
-    import quadcbf.experiments.executors as ex
+    import quadcbf
 
-    monkeypatch.setattr(ex, "worker_version", lambda: "0.0.0-other")
-    with pytest.raises(QuadcbfError, match="runs quadcbf"):
+    # this process claims another version than the one the workers import
+    monkeypatch.setattr(quadcbf, "__version__", "0.0.0-other")
+    with pytest.raises(QuadcbfError, match=r"runs quadcbf 0\.1.* this process 0\.0\.0-other"):
         DaskExecutor(dask_cluster.scheduler_address)
 
 
@@ -171,8 +172,10 @@ def test_sigkill_midway_then_rerun_completes_without_duplicates(
     tiny_spec: Path, serial_results: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "killed"
+    # twice the trials of the reference (seeds 5..10): the first half are the same trials
     cmd = [sys.executable, "-m", "quadcbf.cli", "campaign", str(tiny_spec), "--out", str(out),
-           "--workers", "2"]
+           "--workers", "2", "--trials", "6"]
+    total = 2 * TINY_TRIALS
     env = dict(os.environ, MPLBACKEND="Agg")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True, env=env)
@@ -184,24 +187,26 @@ def test_sigkill_midway_then_rerun_completes_without_duplicates(
     proc.wait(timeout=30)
     before = _parts(out)
     assert proc.returncode == -signal.SIGKILL
-    assert 3 <= len(before) < TINY_TRIALS, f"the kill came too late ({len(before)} parts)"
+    assert 3 <= len(before) < total, f"the kill came too late ({len(before)} parts)"
     assert not (out / "results.parquet").exists()
 
     done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=180)
     assert done.returncode == 0, done.stderr
-    assert f"{len(before)} already done, ran {TINY_TRIALS - len(before)}" in done.stdout
+    assert f"{len(before)} already done, ran {total - len(before)}" in done.stdout
     after = _parts(out)
-    assert len(after) == TINY_TRIALS
+    assert len(after) == total
     # the trials that had finished were not flown again
     assert {k: after[k] for k in before} == before
     df = _table(out)
-    assert len(df) == TINY_TRIALS and df["trial_id"].is_unique
-    pd.testing.assert_frame_equal(deterministic_view(_table(serial_results)),
-                                  deterministic_view(df))
+    assert len(df) == total and df["trial_id"].is_unique
+    ref = _table(serial_results)
+    assert set(ref["trial_id"]) < set(df["trial_id"])
+    pd.testing.assert_frame_equal(deterministic_view(ref),
+                                  deterministic_view(df[df["trial_id"].isin(ref["trial_id"])]))
     # a third run has nothing left to do
     again = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
-    assert f"{TINY_TRIALS} already done, ran 0" in again.stdout
-    assert len(_table(out)) == TINY_TRIALS
+    assert f"{total} already done, ran 0" in again.stdout
+    assert len(_table(out)) == total
 
 
 def test_parts_survive_torn_writes_and_the_lock_excludes_a_second_campaign(tmp_path: Path) -> None:
@@ -467,7 +472,9 @@ def test_builtin_specs_plan(capsys: pytest.CaptureFixture[str]) -> None:
         assert main([kind, name, "--dry-run", "--out", "/nonexistent/x"]) == 0
 
 
-def test_small_paper_campaign_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_small_paper_campaign_end_to_end(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "paper"
     rc = main(["campaign", "paper", "--trials", "1", "--set", "duration=1.5", "--out", str(out),
                "--report"])

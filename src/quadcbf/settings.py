@@ -120,7 +120,7 @@ class PositionSettings(Strict):
     max_tilt: Annotated[float, Field(gt=0, lt=math.pi / 2, allow_inf_nan=False)] = math.radians(35)
     fallback_cbf_weight: PositiveFloat = 1e6
     selection: bool = True
-    selection_horizon: PositiveFloat = 1.0
+    selection_horizon: PositiveFloat = 0.5
 
 
 class AttitudeSettings(Strict):

@@ -42,7 +42,8 @@ def barrier_rows(
     """Fill rows ``G a >= c`` of ``ḧ + βḣ + αh >= 0`` for every obstacle, then the walls,
     and mark in ``keep`` those that constraint selection lets into the QP.
 
-    ``params = [inflation, α, β, horizon, accel_bound, y_min, y_max, z_min, z_max]``;
+    ``params = [inflation, α, β, horizon, accel_bound, y_min, y_max, z_min, z_max,
+    accel_guess]``;
     ``obstacle_mode``: 0 none, 1 time-varying, 2 time-invariant (``ȯ = ö = 0``).
 
     Obstacle ``j``: ``d = p - o``, ``w = v - ȯ``, ``h = |d|² - R²``, ``ḣ = 2dᵀw``,
@@ -50,10 +51,11 @@ def barrier_rows(
     ``e``): ``h = nᵀp - e - r``, ``G = n``, ``c = -βnᵀv - αh``.
 
     Selection keeps a row when its gap to the safety boundary (``|d| - R``, or ``h`` for a
-    wall) could close within the horizon ``T`` under the worst relative motion:
-    ``gap <= max(closing speed, 0) T + ½ (a_bound + |ö|) T²``. Rows left out are checked
-    against the answer afterwards (:func:`violated_rows`), so selection never changes it.
-    Returns the number of rows.
+    wall) could close within the horizon ``T`` under the worst relative motion,
+    ``gap <= max(closing speed, 0) T + ½ (a_bound + |ö|) T²``, or when the row could bind
+    for an acceleration as large as ``accel_guess`` (the last answer's size plus a margin),
+    ``c > -|G| accel_guess``. Rows left out are checked against the answer afterwards
+    (:func:`violated_rows`), so selection never changes it. Returns the number of rows.
     """
     py = state[0]
     vy = state[1]
@@ -64,6 +66,7 @@ def barrier_rows(
     beta = params[2]
     T = params[3]
     abound = params[4]
+    guess = params[9]
     k = 0
     if obstacle_mode != 0:
         for j in range(obs_rad.shape[0]):
@@ -91,7 +94,9 @@ def barrier_rows(
                 dist = math.sqrt(dd)
                 closing = -(dy * wy + dz * wz) / dist if dist > 0.0 else math.inf
                 acc = abound + math.sqrt(ay * ay + az * az)
-                keep[k] = dist - R <= max(closing, 0.0) * T + 0.5 * acc * T * T
+                keep[k] = (dist - R <= max(closing, 0.0) * T + 0.5 * acc * T * T) or (
+                    c[k] > -2.0 * dist * guess
+                )
             else:
                 keep[k] = True
             k += 1
@@ -113,7 +118,7 @@ def barrier_rows(
             c[k] = -beta * hd - alpha * hi
             h[k] = hi
             if selection:
-                keep[k] = hi <= max(-hd, 0.0) * T + 0.5 * abound * T * T
+                keep[k] = (hi <= max(-hd, 0.0) * T + 0.5 * abound * T * T) or (c[k] > -guess)
             else:
                 keep[k] = True
             k += 1
@@ -393,7 +398,7 @@ def warm_up() -> None:
     G = np.zeros((8, 2))
     v = np.zeros(8)
     keep = np.ones(8, dtype=np.bool_)
-    params = np.array([0.1, 1.0, 2.0, 1.0, 10.0, 0.0, 10.0, 0.0, 10.0])
+    params = np.array([0.1, 1.0, 2.0, 1.0, 10.0, 0.0, 10.0, 0.0, 10.0, 1.0])
     n = barrier_rows(x, z2 + 1, z2, z2, z1, params, 1, True, True, G, v, v.copy(), keep)
     violated_rows(n, G, v, keep, 0.0, 0.0, 1e-9)
     H = np.zeros((4, 4))

@@ -72,6 +72,7 @@ class HierarchicalController:
         self._u1d = self.vehicle.mass * self.vehicle.gravity
         self._phi_d = 0.0
         self._pos_diag = LayerDiagnostics()
+        self.position.reset()
 
     def step(self, t: float, state: Array, obstacles: ObstacleSnapshot) -> Command:
         """Compute ``u = (u1, u2)`` at time ``t`` for ``state = [y, ẏ, z, ż, φ, φ̇]``."""

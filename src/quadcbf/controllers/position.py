@@ -42,6 +42,7 @@ Array = NDArray[np.float64]
 INF = math.inf
 BRAKE_GAIN = 2.0
 MAX_RESOLVES = 8
+ACCEL_MARGIN = 2.0  # m/s², added to the last answer's |a| by constraint selection
 _MODES = {"none": 0, "time_varying": 1, "time_invariant": 2}
 _CBF_SLACK = {"none": 0, "shared": 1, "separate": 2}
 
@@ -172,6 +173,7 @@ class PositionController:
                 s.selection_horizon,
                 self.accel_bound,
                 *self._walls,
+                self.accel_bound,  # guess of |a|, updated after each solve
             ]
         )
         self._qp_params = np.array(
@@ -189,6 +191,10 @@ class PositionController:
         self._use_walls = s.wall_barrier and self.arena is not None
         self._linear = s.clf_slack == "linear"
         self._slack_mode = _CBF_SLACK[s.cbf_slack]
+
+    def reset(self) -> None:
+        """Forget the last answer (constraint selection's guess of its size)."""
+        self._row_params[9] = self.accel_bound
 
     def fill_rows(self, state: Array, obstacles: ObstacleSnapshot) -> BarrierBuffers:
         """Compute every barrier row at ``state`` into the reused buffers, and mark the
@@ -288,6 +294,8 @@ class PositionController:
             mode, weight = 2, self.settings.fallback_cbf_weight
             rows.keep[: rows.count] = True
         diag.rows_in_qp = m - 3
+        # the next selection guesses the answer's size from this one (+ a margin)
+        self._row_params[9] = min(math.hypot(x[0], x[1]) + ACCEL_MARGIN, self.accel_bound)
         diag.clf_slack = max(float(x[2]), 0.0)
         if qp.n == 4:
             diag.cbf_slack = max(float(x[3]), 0.0)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.experiments.spec import CampaignSpec, SweepSpec, _float_like
+from quadcbf.experiments.spec import CampaignSpec, SweepSpec, float_like
 from quadcbf.scenarios.loader import read_source, validate
 from quadcbf.scenarios.schema import Scenario
 
@@ -138,7 +138,7 @@ def sweep_points(spec: SweepSpec) -> list[dict[str, Any]]:
     random samples (drawn from ``random.seed``, independent of the trial seeds)."""
     if spec.grid is not None:
         keys = list(spec.grid)
-        values = [[_float_like(v) for v in spec.grid[k]] for k in keys]
+        values = [[float_like(v) for v in spec.grid[k]] for k in keys]
         return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
     assert spec.random is not None
     rng = np.random.default_rng(spec.random.seed)
@@ -154,7 +154,7 @@ def sweep_points(spec: SweepSpec) -> list[dict[str, Any]]:
                 x = math.exp(rng.uniform(math.log(prm.low), math.log(prm.high)))
             else:
                 x = float(rng.uniform(prm.low, prm.high))
-            p[key] = int(round(x)) if prm.integer else float(f"{x:.6g}")
+            p[key] = round(x) if prm.integer else float(f"{x:.6g}")
         points.append(p)
     return points
 
@@ -266,8 +266,8 @@ def plan(spec: CampaignSpec, folder: Path | None = None) -> Plan:
         trials.extend(point_trials)
         kept_points.append(point)
     if is_sweep and not trials:
-        first = skipped[0].message if skipped else "no points"
-        raise QuadcbfError(f"sweep: every point was refused by validation (first: {first})")
+        why = skipped[0].message if skipped else "no points"
+        raise QuadcbfError(f"sweep: every point was refused by validation (first: {why})")
     return Plan(spec=spec, trials=trials, skipped=skipped, points=kept_points)
 
 

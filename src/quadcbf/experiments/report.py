@@ -214,7 +214,9 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             "control step ms p50 / p99": (
                 f"{_num(s['period_ms_median'], '.2f')} / {_num(s['period_ms_p99'], '.2f')}"
             ),
-            "tick us p50 / p99": f"{_num(s['tick_us_p50'], '.0f')} / {_num(s['tick_us_p99'], '.0f')}",
+            "tick us p50 / p99": (
+                f"{_num(s['tick_us_p50'], '.0f')} / {_num(s['tick_us_p99'], '.0f')}"
+            ),
             "position solve us p99": _num(s["solve_us_p99"], ".0f"),
         })
     return outcomes, solver
@@ -374,8 +376,8 @@ def heatmap_figure(g: Any, title: str, path: Path) -> Path | None:
                     s = group_stats(cell)
                     grid[i, j] = 100 * s[key].value
         masked = np.ma.masked_invalid(grid)
-        kw = {"vmin": 0, "vmax": 100} if key != "roll_rate_rms" else {}
-        im = ax.imshow(masked, origin="lower", cmap=cmap, aspect="auto", **kw)
+        vmin, vmax = (0.0, 100.0) if key != "roll_rate_rms" else (None, None)
+        im = ax.imshow(masked, origin="lower", cmap=cmap, aspect="auto", vmin=vmin, vmax=vmax)
         fig.colorbar(im, ax=ax, shrink=0.85)
         for i, b in enumerate(betas):
             for j, a in enumerate(alphas):
@@ -484,7 +486,8 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
             "consistent" if a["clearance_median"] > b["clearance_median"] else "opposite")
         add("strict vs lenient: roll-rate RMS [rad/s] (oscillation)",
             "strict oscillates (roll, moment); lenient is smoother",
-            f"strict {_num(a['roll_rate_rms'], '.3f')} vs lenient {_num(b['roll_rate_rms'], '.3f')}",
+            f"strict {_num(a['roll_rate_rms'], '.3f')} vs lenient "
+            f"{_num(b['roll_rate_rms'], '.3f')}",
             a["n"] + b["n"],
             "consistent" if a["roll_rate_rms"] > b["roll_rate_rms"] else "opposite")
         add("strict vs lenient: collision rate", "lenient risked collisions",
@@ -539,7 +542,8 @@ def _provenance(df: Any, meta: dict[str, Any], results: Path) -> list[str]:
     if meta:
         lines += [
             f"- {meta.get('kind', 'campaign')} `{meta.get('name', '?')}`, quadcbf "
-            f"{meta.get('quadcbf_version', '?')}, spec sha256 `{str(meta.get('spec_sha256', ''))[:16]}`",
+            f"{meta.get('quadcbf_version', '?')}, spec sha256 "
+            f"`{str(meta.get('spec_sha256', ''))[:16]}`",
             f"- trials: {meta.get('trials_in_table', len(df))} in the table of "
             f"{meta.get('trials_planned', '?')} planned"
             + ("" if meta.get("complete", True) else " — **incomplete: rerun the campaign**")
@@ -560,7 +564,7 @@ def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
     md = [f"# Report: {name}", ""]
     if spec.get("description"):
         md += [str(spec["description"]), ""]
-    md += _provenance(df, meta, results) + [""]
+    md += [*_provenance(df, meta, results), ""]
 
     outcomes, solver = summary_rows(df)
     tables["outcomes"], tables["solver"] = outcomes, solver

@@ -60,7 +60,7 @@ class FamilySpec(Strict):
     name: Name
     description: str = ""
     scenario: str | None = None
-    set: Overrides = {}
+    set: Overrides = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _keys(self) -> FamilySpec:
@@ -74,7 +74,7 @@ class SettingSpec(Strict):
 
     name: Name
     description: str = ""
-    set: Overrides = {}
+    set: Overrides = Field(default_factory=dict)
     families: list[str] | None = None
 
     @model_validator(mode="after")
@@ -90,10 +90,12 @@ class CampaignSpec(Strict):
     description: str = ""
     trials: Annotated[int, Field(ge=1, le=1_000_000)]
     seed: Annotated[int, Field(ge=0)] = 0
-    set: Overrides = {}
-    set_last: Overrides = {}
+    set: Overrides = Field(default_factory=dict)
+    set_last: Overrides = Field(default_factory=dict)
     families: Annotated[list[FamilySpec], Field(min_length=1)]
-    settings: Annotated[list[SettingSpec], Field(min_length=1)] = [SettingSpec(name="default")]
+    settings: Annotated[list[SettingSpec], Field(min_length=1)] = Field(
+        default_factory=lambda: [SettingSpec(name="default")]
+    )
     paper_comparison: bool = False
 
     @model_validator(mode="after")
@@ -245,7 +247,7 @@ def parse_set(items: list[str]) -> Overrides:
     return out
 
 
-def _float_like(value: Any) -> Any:
+def float_like(value: Any) -> Any:
     # PyYAML reads 1e4 (no dot) as a string: accept it as the number it means
     if isinstance(value, str) and re.fullmatch(r"[-+]?\d+(\.\d*)?[eE][-+]?\d+", value):
         return float(value)
@@ -273,7 +275,7 @@ def load_spec(
         data["trials"] = trials
     if overrides:
         last = dict(data.get("set_last") or {})
-        last.update({k: _float_like(v) for k, v in parse_set(overrides).items()})
+        last.update({k: float_like(v) for k, v in parse_set(overrides).items()})
         data["set_last"] = last
     model = SweepSpec if kind == "sweep" else CampaignSpec
     try:

@@ -46,4 +46,5 @@ def wilson(k: int, n: int, z: float = Z95) -> Rate:
     denom = 1.0 + z2 / n
     centre = (p + z2 / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / denom
-    return Rate(k, n, max(0.0, centre - half), min(1.0, centre + half))
+    # clamp rounding: the interval lies in [0, 1] and holds p
+    return Rate(k, n, min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half)))

@@ -23,7 +23,8 @@ WALL_CLOCK_SUFFIX = "_us"
 
 #: The columns that describe the trial (before the metrics), in table order.
 ID_COLUMNS = (
-    "trial_id", "campaign", "family", "setting", "base_setting", "point", "index", "seed", "status", "message",
+    "trial_id", "campaign", "family", "setting", "base_setting", "point", "index", "seed",
+    "status", "message",
 )
 MESSAGE_LIMIT = 500
 TRACEBACK_KEY = "_traceback"
