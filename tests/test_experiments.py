@@ -209,6 +209,45 @@ def test_sigkill_midway_then_rerun_completes_without_duplicates(
     assert len(_table(out)) == total
 
 
+def _pool_workers(pid: int) -> list[int]:
+    """The spawned pool workers among the children of ``pid``."""
+    out = []
+    for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
+        try:
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmdline:
+            out.append(int(child))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_a_worker_killed_midway_costs_no_trial(
+    tiny_spec: Path, serial_results: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "worker"
+    cmd = [sys.executable, "-m", "quadcbf.cli", "campaign", str(tiny_spec), "--out", str(out),
+           "--workers", "2", "--trials", "6"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(_parts(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    workers = _pool_workers(proc.pid)
+    assert workers, "no pool worker to kill"
+    os.kill(workers[0], signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=180)
+    assert proc.returncode == 0, stderr
+    df = _table(out)
+    assert len(df) == 2 * TINY_TRIALS and df["trial_id"].is_unique
+    assert (df["status"] == "ok").all()
+    ref = _table(serial_results)
+    pd.testing.assert_frame_equal(deterministic_view(ref),
+                                  deterministic_view(df[df["trial_id"].isin(ref["trial_id"])]))
+    assert "worker process died; restarting the pool" in stderr
+
+
 def test_parts_survive_torn_writes_and_the_lock_excludes_a_second_campaign(tmp_path: Path) -> None:
     folder = ResultsFolder(tmp_path / "r")
     with folder.locked():

@@ -200,9 +200,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, default=20.0)
     p.set_defaults(func=cmd_animate)
 
-    from quadcbf.experiments.cli import add_commands
+    from quadcbf.bench.cli import add_commands as add_bench
+    from quadcbf.experiments.cli import add_commands as add_experiments
 
-    add_commands(sub)
+    add_experiments(sub)
+    add_bench(sub)
     return parser
 
 

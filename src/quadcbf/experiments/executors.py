@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -71,15 +72,21 @@ class SerialExecutor:
 
 
 class PoolExecutor:
-    """A local pool of worker processes (``spawn``: no state inherited from this one)."""
+    """A local pool of worker processes (``spawn``: no state inherited from this one).
+
+    A worker that dies (killed, out of memory) breaks a ``ProcessPoolExecutor`` for every
+    trial in flight; the pool is then started again for the trials that have no row yet,
+    up to ``restarts`` times, after which :class:`ExecutionError` is raised.
+    """
 
     name = "pool"
 
-    def __init__(self, workers: int | None = None) -> None:
+    def __init__(self, workers: int | None = None, restarts: int = 3) -> None:
         n = workers if workers is not None else (os.cpu_count() or 1)
         if n < 1:
             raise QuadcbfError("--workers: must be at least 1")
         self.workers = n
+        self.restarts = restarts
 
     def describe(self) -> str:
         """``local pool of N processes``."""
@@ -87,8 +94,27 @@ class PoolExecutor:
 
     def run(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
         """Submit every trial; yield rows as futures complete."""
-        if not trials:
-            return
+        remaining = list(trials)
+        broken = 0
+        while remaining:
+            finished: set[str] = set()
+            try:
+                for t, row in self._round(remaining):
+                    finished.add(t.trial_id)
+                    yield t, row
+                return
+            except BrokenProcessPool:
+                broken += 1
+                remaining = [t for t in remaining if t.trial_id not in finished]
+                if broken > self.restarts:
+                    raise ExecutionError(
+                        f"worker processes died {broken} times (killed, or out of memory); "
+                        f"{len(remaining)} trials did not finish"
+                    ) from None
+                print(f"quadcbf: note: a worker process died; restarting the pool for the "
+                      f"{len(remaining)} trials left", file=sys.stderr)
+
+    def _round(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
         ctx = multiprocessing.get_context("spawn")
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(trials)), mp_context=ctx)
         pending: dict[Future[dict[str, Any]], Trial] = {}
@@ -102,10 +128,7 @@ class PoolExecutor:
                     t = pending.pop(fut)
                     exc = fut.exception()
                     if isinstance(exc, BrokenProcessPool):
-                        raise ExecutionError(
-                            "a worker process died (killed, or out of memory) while running "
-                            f"a trial; {len(pending) + 1} trials did not finish"
-                        )
+                        raise exc
                     if exc is not None and not isinstance(exc, Exception):
                         raise exc  # KeyboardInterrupt / SystemExit in a worker
                     if exc is not None:
@@ -117,10 +140,10 @@ class PoolExecutor:
             if clean:
                 pool.shutdown(wait=True)
             else:
-                # interrupted: drop what has not started, stop the workers now
+                # interrupted or broken: drop what has not started, stop the workers now
                 for fut in pending:
                     fut.cancel()
-                procs = list(getattr(pool, "_processes", {}).values())
+                procs = list((getattr(pool, "_processes", None) or {}).values())
                 pool.shutdown(wait=False, cancel_futures=True)
                 for p in procs:
                     if p.is_alive():

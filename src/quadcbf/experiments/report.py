@@ -492,7 +492,9 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
             "consistent" if a["roll_rate_rms"] > b["roll_rate_rms"] else "opposite")
         add("strict vs lenient: collision rate", "lenient risked collisions",
             f"strict {a['collision'].pct()} vs lenient {b['collision'].pct()}", a["n"] + b["n"],
-            "consistent" if b["collision"].value >= a["collision"].value else "opposite")
+            "no difference measured" if b["collision"].k * a["collision"].n
+            == a["collision"].k * b["collision"].n
+            else ("consistent" if b["collision"].value > a["collision"].value else "opposite"))
     else:
         add("strict vs lenient", "strict safer, lenient smoother", "-", 0, "")
     dyn = _subset(df, None, ["tuned"], ["dynamic"])

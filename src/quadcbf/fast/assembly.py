@@ -64,6 +64,7 @@ from quadcbf.fast.layout import (
     P_Z_MAX,
     P_Z_MIN,
 )
+from quadcbf.fast.clock import cycles
 from quadcbf.fast.qp import OPTIMAL, solve_qp
 
 INF = math.inf
@@ -216,14 +217,17 @@ def _n_active(n, m, k, A, lo, up, ub, xs):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def position_layer(t, x, ref, k, G, c, P, I, qb, fw, iw, xs, out, a):  # type: ignore[no-untyped-def]
+def position_layer(t, x, ref, k, G, c, P, I, qb, fw, iw, xs, out, a, timing):  # type: ignore[no-untyped-def]
     """``PositionController.solve``: ``a`` (2) and ``out = (status, fallback, clf slack,
-    cbf slack, V, n_active)``. ``qb = (h, f, A, lo, up, lb, ub, L)`` are QP buffers."""
+    cbf slack, V, n_active)``. ``qb = (h, f, A, lo, up, lb, ub, L)`` are QP buffers.
+    Returns the cycles spent in QP solves (0 unless ``timing``)."""
     h, f, A, lo, up, lb, ub, L = qb
     mode = I[I_CBF_SLACK]
     use_w = mode == CBF_SEPARATE
     n, m, V = position_qp(x, ref, k, G, c, P, I, use_w, P[P_CBF_W], h, f, A, lo, up, lb, ub, L)
+    c0 = cycles() if timing else 0
     status = solve_qp(h, f, A, lo, up, lb, ub, n, m, xs, fw, iw)
+    spent = cycles() - c0 if timing else 0
     out[0] = status
     out[1] = 0.0
     out[2] = 0.0
@@ -234,7 +238,10 @@ def position_layer(t, x, ref, k, G, c, P, I, qb, fw, iw, xs, out, a):  # type: i
         n, m, _ = position_qp(
             x, ref, k, G, c, P, I, True, P[P_FALLBACK_W], h, f, A, lo, up, lb, ub, L
         )
+        c0 = cycles() if timing else 0
         retry = solve_qp(h, f, A, lo, up, lb, ub, n, m, xs, fw, iw)
+        if timing:
+            spent += cycles() - c0
         if retry == OPTIMAL:
             out[1] = 1.0
         else:
@@ -247,7 +254,7 @@ def position_layer(t, x, ref, k, G, c, P, I, qb, fw, iw, xs, out, a):  # type: i
             a0 = min(max(a0, -lim), lim)
             a[0] = a0
             a[1] = a1
-            return
+            return spent
     out[2] = max(xs[2], 0.0)
     if n > 3:
         out[3] = max(xs[3], 0.0)
@@ -262,6 +269,7 @@ def position_layer(t, x, ref, k, G, c, P, I, qb, fw, iw, xs, out, a):  # type: i
     out[5] = _n_active(n, m, k, A, lo, up, ub, xs)
     a[0] = xs[0]
     a[1] = xs[1]
+    return spent
 
 
 @njit(cache=True)
@@ -353,12 +361,14 @@ def attitude_qp(x, u1d, phi_d, k, G, c, P, I, h, f, A, lo, up, lb, ub):  # type:
 
 
 @njit(cache=True)
-def attitude_layer(x, u1d, phi_d, k, G, c, P, I, qb, fw, iw, xs, out, u):  # type: ignore[no-untyped-def]
+def attitude_layer(x, u1d, phi_d, k, G, c, P, I, qb, fw, iw, xs, out, u, timing):  # type: ignore[no-untyped-def]
     """``AttitudeController.solve``: ``u`` (2) and ``out = (status, fallback, clf slack,
-    cbf slack, V, tilt h)``."""
+    cbf slack, V, tilt h)``. Returns the cycles spent in the QP solve (0 unless ``timing``)."""
     h, f, A, lo, up, lb, ub, _L = qb
     m, V = attitude_qp(x, u1d, phi_d, k, G, c, P, I, h, f, A, lo, up, lb, ub)
+    c0 = cycles() if timing else 0
     status = solve_qp(h, f, A, lo, up, lb, ub, 4, m, xs, fw, iw)
+    spent = cycles() - c0 if timing else 0
     phi = x[4]
     mt = P[P_A_MAX_TILT]
     out[0] = status
@@ -373,8 +383,9 @@ def attitude_layer(x, u1d, phi_d, k, G, c, P, I, qb, fw, iw, xs, out, u):  # typ
         acc = -(P[P_A_P12] * e + P[P_A_P22] * x[5]) / P[P_A_R]
         u[0] = min(max(u1d, 0.0), P[P_TWO_FMAX])
         u[1] = acc * P[P_INERTIA]
-        return
+        return spent
     out[2] = max(xs[2], 0.0)
     out[3] = max(xs[3], 0.0)
     u[0] = xs[0]
     u[1] = xs[1] * P[P_ARM]
+    return spent

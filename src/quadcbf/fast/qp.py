@@ -90,6 +90,14 @@ def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
 
 
 @njit(cache=True)
+def make_workspace_nb(m_max):  # type: ignore[no-untyped-def]
+    """:func:`make_workspace` inside compiled code."""
+    fw = np.zeros(_FW_FIXED + 2 * (m_max + N_MAX))
+    iw = np.zeros(_IW_FIXED + m_max + N_MAX, dtype=np.int64)
+    return fw, iw
+
+
+@njit(cache=True)
 def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     """``b`` of the one-sided constraint ``Nᵀx >= b`` (side ``s`` = +1 lower, -1 upper)."""
     if c < n:
@@ -514,9 +522,7 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw):  # type: ignore[no
 @njit(cache=True)
 def solve_batch(h, f, A, lower, upper, lb, ub, n, m, x, status):  # type: ignore[no-untyped-def]
     """Solve ``K`` padded instances (leading axis) in one compiled loop."""
-    fw, iw = np.zeros(_FW_FIXED + 2 * (A.shape[1] + N_MAX)), np.zeros(
-        _IW_FIXED + A.shape[1] + N_MAX, dtype=np.int64
-    )
+    fw, iw = make_workspace_nb(A.shape[1])
     for k in range(h.shape[0]):
         status[k] = solve_qp(
             h[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x[k], fw, iw

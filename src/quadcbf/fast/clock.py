@@ -1,0 +1,35 @@
+"""A cycle counter for compiled code (``llvm.readcyclecounter``, RDTSC on x86-64).
+
+Only used where :data:`AVAILABLE` (x86-64): on other CPUs the instruction may trap in user
+space, so the flight leaves its timing columns NaN there. Cycles are turned into seconds
+by calibrating against ``time.perf_counter`` over the same flight.
+"""
+
+from __future__ import annotations
+
+import platform
+
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+AVAILABLE = platform.machine().lower() in ("x86_64", "amd64")
+
+
+@intrinsic
+def cycles(typingctx):  # type: ignore[no-untyped-def]
+    """The CPU's cycle counter as an int64 (call only where :data:`AVAILABLE`)."""
+    sig = types.int64()
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        fnty = ir.FunctionType(ir.IntType(64), [])
+        fn = builder.module.declare_intrinsic("llvm.readcyclecounter", fnty=fnty)
+        return builder.call(fn, [])
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def cycle_count():  # type: ignore[no-untyped-def]
+    """The cycle counter, callable from Python."""
+    return cycles()
