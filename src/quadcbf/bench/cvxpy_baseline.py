@@ -163,7 +163,10 @@ class CvxpyHierarchicalController:
         self.gt.value = tb.g * self.gain
         self.ct.value = tb.c
         self.att.solve(solver=self.solver)
-        return np.array([float(self.u1.value), float(self.mu.value) * v.arm_length])
+        u1, mu = self.u1.value, self.mu.value
+        if u1 is None or mu is None:
+            raise QuadcbfError(f"bench: the cvxpy baseline's attitude QP failed ({self.att.status})")
+        return np.array([float(u1), float(mu) * v.arm_length])
 
     @property
     def last_acceleration(self) -> Any:

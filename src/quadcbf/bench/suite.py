@@ -81,6 +81,11 @@ def full_step_controller(scenario: Scenario, **updates: Any) -> Any:
     return build(resolve(sc)).controller
 
 
+def stepper(ctrl: Any) -> Callable[[Sample], object]:
+    """``ctrl.step`` on a recorded sample."""
+    return lambda s: ctrl.step(s[0], s[1], s[2])
+
+
 @dataclass
 class LatencyRow:
     """One path at one obstacle count."""
@@ -156,9 +161,6 @@ def latency(
         inputs = record(scenario, 3.0, max(3000 // samples, 1))[:samples]
         paths: list[tuple[str, Callable[[Sample], object], int]] = []
 
-        def stepper(ctrl: Any) -> Callable[[Sample], object]:
-            return lambda s: ctrl.step(s[0], s[1], s[2])
-
         paths.append(("default (daqp, selection)", stepper(full_step_controller(scenario)), 0))
         paths.append(
             ("daqp, no selection", stepper(full_step_controller(scenario, selection=False)), 0)
@@ -173,7 +175,7 @@ def latency(
             base = CvxpyHierarchicalController(
                 sc.controller, sc.vehicle, make_reference(sc), make_arena(sc), len(sc.obstacles)
             )
-            paths.append(("cvxpy baseline (Clarabel)", lambda s: base.step(s[0], s[1], s[2]), 2))
+            paths.append(("cvxpy baseline (Clarabel)", stepper(base), 2))
         default_median = math.nan
         for name, fn, kind in paths:
             if progress is not None:
@@ -194,7 +196,7 @@ def _one_trial(args: tuple[int, int, str]) -> tuple[str, int]:
     seed, n, engine = args
     scenario = bench_scenario(n, seed=seed)
     if engine == "fast":
-        from quadcbf.fast import run_fast  # type: ignore[attr-defined]
+        from quadcbf.fast import run_fast
 
         result = run_fast(scenario)
     else:

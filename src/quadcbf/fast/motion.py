@@ -92,7 +92,7 @@ def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped
         return
     s = speed * t
     if loop:
-        s = math.fmod(s, total)
+        s = np.fmod(s, total)  # exact, as math.fmod
         if s < 0:
             s += total
     elif s >= total:
