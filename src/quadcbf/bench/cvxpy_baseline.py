@@ -165,7 +165,8 @@ class CvxpyHierarchicalController:
         self.att.solve(solver=self.solver)
         u1, mu = self.u1.value, self.mu.value
         if u1 is None or mu is None:
-            raise QuadcbfError(f"bench: the cvxpy baseline's attitude QP failed ({self.att.status})")
+            status = self.att.status
+            raise QuadcbfError(f"bench: the cvxpy baseline's attitude QP failed ({status})")
         return np.array([float(u1), float(mu) * v.arm_length])
 
     @property
