@@ -237,7 +237,7 @@ def test_a_worker_killed_midway_costs_no_trial(
     workers = _pool_workers(proc.pid)
     assert workers, "no pool worker to kill"
     os.kill(workers[0], signal.SIGKILL)
-    stdout, stderr = proc.communicate(timeout=180)
+    _stdout, stderr = proc.communicate(timeout=180)
     assert proc.returncode == 0, stderr
     df = _table(out)
     assert len(df) == 2 * TINY_TRIALS and df["trial_id"].is_unique
@@ -265,7 +265,9 @@ def test_parts_survive_torn_writes_and_the_lock_excludes_a_second_campaign(tmp_p
         assert not (folder.parts / f"{'c' * 64}.json").exists()
 
 
-def test_more_trials_later_reuses_the_finished_ones(tmp_path: Path) -> None:
+def test_more_trials_later_reuses_the_finished_ones(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     spec = _write(tmp_path / "grow.yaml", """
 name: grow
 trials: 2
@@ -285,6 +287,11 @@ families:
     assert main(["campaign", str(spec), "--out", str(out), "--executor", "serial"]) == 0
     df, meta, _ = read_results(out)
     assert len(df) == 2 and meta["parts_outside_spec"] == 1
+    # renaming a setting renames its rows; the flights are the same, none is flown again
+    _write(spec, spec.read_text() + "settings:\n  - name: renamed\n")
+    assert main(["campaign", str(spec), "--out", str(out), "--executor", "serial"]) == 0
+    assert "2 already done, ran 0" in capsys.readouterr().out
+    assert set(_table(out)["setting"]) == {"renamed"}
 
 
 # ---------------------------------------------------------------------------- error rows

@@ -101,7 +101,7 @@ def run_plan(
         finally:
             if bar is not None:
                 bar.close()
-            rows, meta = folder.compact(ids, meta)
+            rows, meta = folder.compact(plan.trials, meta)
     return Summary(
         out=Path(out), planned=len(ids), already_done=done_before, ran=ran, failed=failed,
         rows=rows, complete=bool(meta["complete"]), wall_time_s=time.perf_counter() - t0,

@@ -24,7 +24,6 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
-import math
 import os
 import platform
 from collections.abc import Iterator
@@ -35,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.experiments.trial import ID_COLUMNS, nondeterministic
+from quadcbf.experiments.plan import Trial
+from quadcbf.experiments.trial import ID_COLUMNS, nondeterministic, relabel
 
 PARTS = "parts"
 TABLE = "results.parquet"
@@ -142,12 +142,15 @@ class ResultsFolder:
 
     # -- the table ---------------------------------------------------------------------
 
-    def compact(self, ids: list[str], meta: dict[str, Any]) -> tuple[int, dict[str, Any]]:
-        """Rebuild the table, CSV and sidecar from the parts of the trials ``ids``.
+    def compact(self, trials: list[Trial], meta: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+        """Rebuild the table, CSV and sidecar from the parts of ``trials`` (labelled as the
+        current plan names them).
 
         Returns the number of rows and the metadata written."""
         rows_by_id = self.finished()
-        rows = [rows_by_id[i] for i in sorted(set(ids)) if i in rows_by_id]
+        by_id = {t.trial_id: t for t in trials}
+        ids = sorted(by_id)
+        rows = [relabel(rows_by_id[i], by_id[i]) for i in ids if i in rows_by_id]
         table = rows_to_table(rows)
         versions = sorted({str(r.get("quadcbf_version")) for r in rows})
         errors = sum(1 for r in rows if r.get("status") == "error")
@@ -156,7 +159,7 @@ class ResultsFolder:
             "format": FORMAT,
             "trials_in_table": len(rows),
             "trials_failed": errors,
-            "complete": len(rows) == len(set(ids)),
+            "complete": len(rows) == len(ids),
             "versions_in_table": versions,
             "parts_outside_spec": len(set(rows_by_id) - set(ids)),
             "nondeterministic_columns": [c for c in table.column_names if nondeterministic(c)],
@@ -254,8 +257,3 @@ def deterministic_view(df: Any) -> Any:
     same trials agree on it exactly, whichever executor ran them and in which order."""
     keep = [c for c in df.columns if not nondeterministic(c)]
     return df[keep].sort_values("trial_id").reset_index(drop=True)
-
-
-def finite_or_none(x: Any) -> Any:
-    """``None`` for NaN (JSON has no NaN)."""
-    return None if isinstance(x, float) and math.isnan(x) else x

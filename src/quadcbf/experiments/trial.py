@@ -54,8 +54,9 @@ def _one_line(exc: BaseException) -> str:
     return text if len(text) <= MESSAGE_LIMIT else text[: MESSAGE_LIMIT - 3] + "..."
 
 
-def base_row(trial: Trial) -> dict[str, Any]:
-    """The columns a trial has before it flies: labels, seed, configuration."""
+def label_columns(trial: Trial) -> dict[str, Any]:
+    """The columns that name a trial in its spec (not part of its identity): the campaign,
+    family, setting and sweep point names, the overrides that made it, its index."""
     row: dict[str, Any] = {
         "trial_id": trial.trial_id,
         "campaign": trial.campaign,
@@ -65,12 +66,27 @@ def base_row(trial: Trial) -> dict[str, Any]:
         "point": trial.point,
         "index": trial.index,
         "seed": trial.seed,
-        "status": "ok",
-        "message": None,
         "overrides": canonical_json(trial.overrides),
     }
     for key, value in trial.params.items():
         row[f"param.{key}"] = canonical_json(value) if isinstance(value, dict | list) else value
+    return row
+
+
+def relabel(row: dict[str, Any], trial: Trial) -> dict[str, Any]:
+    """A stored row with the labels of ``trial`` (the same flight, named by the current
+    spec: a renamed setting or a spec reached by other overrides keeps its finished
+    trials under the new names)."""
+    out = {k: v for k, v in row.items() if not k.startswith("param.")}
+    out.update(label_columns(trial))
+    return out
+
+
+def base_row(trial: Trial) -> dict[str, Any]:
+    """The columns a trial has before it flies: labels, seed, status."""
+    row = label_columns(trial)
+    row["status"] = "ok"
+    row["message"] = None
     return row
 
 

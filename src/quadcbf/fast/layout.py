@@ -8,7 +8,7 @@ from __future__ import annotations
     P_MASS, P_INERTIA, P_ARM, P_G, P_FMAX, P_TWO_FMAX, P_RADIUS,
     # position layer
     P_P11, P_P12, P_P22, P_GAMMA, P_CLF_W, P_ALPHA, P_BETA, P_INFLATION, P_CBF_W,
-    P_TAN_TILT, P_AZ_MAX, P_FALLBACK_W,
+    P_TAN_TILT, P_AZ_MAX, P_FALLBACK_W, P_HORIZON, P_ACCEL_BOUND,
     # attitude layer
     P_A_P11, P_A_P12, P_A_P22, P_A_GAMMA, P_A_R, P_MOMENT_W, P_A_CLF_W, P_A_CBF_W,
     P_TILT_ALPHA, P_TILT_BETA, P_A_MAX_TILT, P_GAIN,
@@ -18,7 +18,7 @@ from __future__ import annotations
     P_GOAL_Y, P_GOAL_Z, P_GOAL_TOL, P_GOAL_SPEED,
     # reference (see motion.reference_state)
     P_REF,
-) = range(43)
+) = range(45)
 P_REF_WIDTH = 7
 P_SIZE = P_REF + P_REF_WIDTH
 
@@ -35,9 +35,10 @@ P_SIZE = P_REF + P_REF_WIDTH
     I_SUBSTEPS,
     I_N_TICKS,
     I_STOP_AT_GOAL,
-    I_TIMING,  # 1: measure step and solve times with clock_gettime
-) = range(12)
-I_SIZE = 12
+    I_TIMING,  # 1: measure step and solve times with the cycle counter
+    I_SELECTION,  # constraint selection of the position layer
+) = range(13)
+I_SIZE = 13
 
 CBF_NONE, CBF_SHARED, CBF_SEPARATE = 0, 1, 2
 OBS_TIME_VARYING, OBS_TIME_INVARIANT, OBS_NONE = 0, 1, 2

@@ -78,8 +78,11 @@ _K = _XP + N_MAX
 _KW = 2 * N_MAX + 1
 _KS = _K + 2 * N_MAX * _KW
 _FW_FIXED = _KS + 2 * N_MAX
-# int workspace: active constraint index [N_MAX], side [N_MAX], then per-constraint side marks
-_IW_FIXED = 2 * N_MAX
+# int workspace: active constraint index [N_MAX], side [N_MAX], working-set size, then
+# per-constraint side marks
+IW_Q = 2 * N_MAX
+_IW_FIXED = 2 * N_MAX + 1
+U_OFFSET = _U  # fw[U_OFFSET + j]: multiplier of active constraint j at the answer
 
 
 def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
@@ -430,8 +433,11 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):  # type:
             return False
         if hi < BIG and val - hi > tol:
             return False
+    u = fw[_U : _U + N_MAX + 1]
     for i in range(n):
         x[i] = xp[i]
+    for jj in range(q):
+        u[jj] = sol[n + jj]
     return True
 
 
@@ -500,6 +506,7 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw):  # type: ignore[no
         status, q = _goldfarb_idnani(
             n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw
         )
+        iw[IW_Q] = q
         if status != OPTIMAL:
             return status
         if _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):
