@@ -209,20 +209,42 @@ def test_sigkill_midway_then_rerun_completes_without_duplicates(
     assert len(_table(out)) == total
 
 
+def test_ctrl_c_saves_what_finished_and_writes_a_partial_table(
+    tiny_spec: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "interrupted"
+    cmd = [sys.executable, "-m", "quadcbf.cli", "campaign", str(tiny_spec), "--out", str(out),
+           "--workers", "2", "--trials", "6"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(_parts(out)) < 3 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
+    _stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "run the same command again" in stderr and "Traceback" not in stderr
+    meta = json.loads((out / "results.json").read_text())
+    assert meta["complete"] is False
+    assert meta["trials_in_table"] == len(_parts(out)) < 2 * TINY_TRIALS
+    assert len(_table(out)) == meta["trials_in_table"]
+
+
 def _pool_workers(pid: int) -> list[int]:
-    """The spawned pool workers among the children of ``pid``."""
+    """The spawned pool workers among the children of ``pid`` (read from /proc)."""
     out = []
-    for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
+    for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
-        except OSError:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except (OSError, IndexError):
             continue
-        if b"spawn_main" in cmdline:
-            out.append(int(child))
+        if int(fields[1]) == pid and b"spawn_main" in cmdline:
+            out.append(int(stat.parent.name))
     return out
 
 
-@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_a_worker_killed_midway_costs_no_trial(
     tiny_spec: Path, serial_results: Path, tmp_path: Path
 ) -> None:
@@ -386,6 +408,29 @@ def test_sweep_points_fly_identical_scenarios(tmp_path: Path) -> None:
     assert any(len(set(v.values())) > 1 for v in fields2.values())
 
 
+def test_random_sweep_points_are_seeded_and_in_bounds(tmp_path: Path) -> None:
+    text = SWEEP.split("grid:")[0] + """random:
+  samples: 6
+  seed: 11
+  params:
+    controller.position.cbf.alpha: {low: 0.5, high: 2.0, log: true}
+    random_obstacles.count: {low: 2, high: 5, integer: true}
+    controller.position.obstacle_barrier: {choices: [time_varying, time_invariant]}
+"""
+    path = _write(tmp_path / "rnd.yaml", text)
+    plans = [make_plan(*load_spec(str(path), "sweep")) for _ in range(2)]
+    assert plans[0].ids() == plans[1].ids()  # the same points every time
+    points = plans[0].points
+    assert len(points) == 6 and not plans[0].skipped
+    for p in points:
+        assert 0.5 <= p["controller.position.cbf.alpha"] <= 2.0
+        assert p["random_obstacles.count"] in {2, 3, 4, 5}
+        assert p["controller.position.obstacle_barrier"] in {"time_varying", "time_invariant"}
+    assert len({p["controller.position.cbf.alpha"] for p in points}) == 6
+    # every point flies the same seeds
+    assert {t.seed for t in plans[0].trials} == {3, 4}
+
+
 @pytest.fixture(scope="module")
 def sweep_results(tmp_path_factory: pytest.TempPathFactory) -> Path:
     base = tmp_path_factory.mktemp("sweep")
@@ -440,7 +485,7 @@ def _fake_rows(family: str, setting: str, kind: str, n_obst: int, n: int, collis
             "goal_reached": i < successes, "collision": i < collisions,
             "final_error_pct": error_pct, "min_clearance_m": clearance + 0.001 * i,
             "roll_rate_rms": roll, "position_qp_failures": 0, "attitude_qp_failures": 0,
-            "position_solves": 100, "attitude_solves": 1000, "barrier_relaxed_steps": 0,
+            "position_solves": 100, "attitude_solves": 1000, "position_barrier_relaxed_steps": 0,
             "control_period_time_p50_us": period_us, "step_time_p99_us": 300.0,
         })
     return rows
@@ -487,6 +532,16 @@ def test_paper_table_from_a_crafted_results_file(tmp_path: Path) -> None:
     assert (rep.path.parent / "success_vs_obstacles.png").exists()
     assert "success_vs_obstacles.png" in text
     assert "The paper's claims beside ours" in rep.text
+
+
+def test_report_of_error_rows_only(tmp_path: Path) -> None:
+    rows = [{"trial_id": f"{i:064d}", "campaign": "paper", "family": "dynamic",
+             "setting": "tuned", "status": "error", "message": "boom"} for i in range(3)]
+    write_table(rows_to_table(rows), {"spec": {"paper_comparison": True}}, tmp_path)
+    rep = write_report(tmp_path)
+    text = rep.path.read_text()
+    assert "| 3 | dynamic |" in text and "boom" in text
+    assert "not measured" in text and rep.figures == []
 
 
 def test_wilson_interval_known_values() -> None:

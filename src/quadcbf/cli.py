@@ -41,7 +41,10 @@ def _summary(name: str, m: dict[str, Any]) -> str:
             f"{m['position_relaxed'] + m['attitude_relaxed']} / "
             f"{m['position_emergency'] + m['attitude_emergency']}",
         ),
-        ("barrier slack steps", str(m["barrier_relaxed_steps"])),
+        (
+            "barrier slack steps pos / att",
+            f"{m['position_barrier_relaxed_steps']} / {m['attitude_barrier_relaxed_steps']}",
+        ),
         ("roll-rate RMS [rad/s]", f"{m['roll_rate_rms']:.3f}"),
         ("control period p50 [us]", f(m["control_period_time_p50_us"], ".0f")),
     ]

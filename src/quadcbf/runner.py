@@ -37,7 +37,10 @@ class RunResult:
             self.scenario.seed,
             self.scenario.controller.solver,
             str(self.simulation.outcome),
-            {"collided_with": self.simulation.collided_with, "scenario": self.scenario.name},
+            {
+                "collided_with": self.simulation.collided_with or None,
+                "scenario": self.scenario.name,
+            },
         )
         return write_run(
             out_dir, self.log, self.metrics, self.scenario.model_dump(mode="json"), rec, force
@@ -63,5 +66,5 @@ def run(scenario: Scenario, progress: Callable[[float], None] | None = None) -> 
     setup = build(resolved)
     sim = setup.simulator.run(resolved.start_state(), progress=progress)
     metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
-    metrics["collided_with"] = sim.collided_with
+    metrics["collided_with"] = sim.collided_with or None
     return RunResult(resolved, sim, metrics)

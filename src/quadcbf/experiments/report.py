@@ -14,9 +14,10 @@ Definitions (per family × setting, over the trials that ran; error rows are cou
 - *min clearance*: the smallest gap between the vehicle's disc and any obstacle's over the
   flight (m; negative is a collision).
 - *QP failure trials*: trials in which a position or attitude QP failed at least once;
-  *barrier slack trials*: trials in which a barrier row was relaxed at least once
-  (``barrier_relaxed_steps > 0``); *emergency trials*: trials that used the emergency
-  fallback at least once.
+  *barrier slack trials*: trials in which a barrier row was relaxed at least once, in the
+  position layer (``delta_p_cbf_steps > 0``: only with a CBF slack setting or a fallback)
+  and in the attitude layer (``delta_o_cbf_steps > 0``: the paper's eq. 12 slack);
+  *emergency trials*: trials that used the emergency fallback at least once.
 - *control step*: one position update and the attitude steps until the next one (the
   trial's median, ``control_period_time_p50_us``); *tick p99*: the 99th percentile of one
   attitude tick (``step_time_p99_us``). Both are wall-clock: machine-dependent.
@@ -158,7 +159,9 @@ def group_stats(g: Any) -> dict[str, Any]:
               + _col(ok, "attitude_solves").fillna(0).astype(float))
     emerg = (_col(ok, "position_emergency").fillna(0).astype(float)
              + _col(ok, "attitude_emergency").fillna(0).astype(float))
-    slack = _col(ok, "barrier_relaxed_steps").fillna(0).astype(float)
+    slack = _col(ok, "position_barrier_relaxed_steps").fillna(0).astype(float)
+    slack_p = _col(ok, "delta_p_cbf_steps").fillna(0).astype(float)
+    slack_o = _col(ok, "delta_o_cbf_steps").fillna(0).astype(float)
     period = _finite(_col(ok, "control_period_time_p50_us")) / 1000.0
     tick50 = _finite(_col(ok, "step_time_p50_us"))
     tick99 = _finite(_col(ok, "step_time_p99_us"))
@@ -179,6 +182,8 @@ def group_stats(g: Any) -> dict[str, Any]:
         "qp_fail": wilson(int((fails > 0).sum()), n),
         "qp_fail_per_1k": 1000.0 * float(fails.sum()) / total_solves if total_solves else math.nan,
         "slack": wilson(int((slack > 0).sum()), n),
+        "slack_position": wilson(int((slack_p > 0).sum()), n),
+        "slack_attitude": wilson(int((slack_o > 0).sum()), n),
         "emergency": wilson(int((emerg > 0).sum()), n),
         "period_ms_median": _median(period),
         "period_ms_p99": _pctl(period, 99),
@@ -208,7 +213,9 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             "family": fam, "setting": setting,
             "QP failure trials": s["qp_fail"].pct(ci=False),
             "QP failures / 1k solves": _num(s["qp_fail_per_1k"], ".2f"),
-            "barrier slack trials": s["slack"].pct(ci=False),
+            "barrier slack trials: position / attitude": (
+                f"{s['slack_position'].pct(ci=False)} / {s['slack_attitude'].pct(ci=False)}"
+            ),
             "emergency trials": s["emergency"].pct(ci=False),
             "roll-rate RMS rad/s": _num(s["roll_rate_rms"], ".3f"),
             "control step ms p50 / p99": (
@@ -272,8 +279,10 @@ def histogram_figure(df: Any, column: str, xlabel: str, path: Path,
                      marker: float | None = None) -> Path | None:
     """One panel per family; the distribution of ``column`` for each setting."""
     ok = _ok(df)
+    if column not in ok.columns:
+        return None
     fams = [f for f in dict.fromkeys(ok["family"]) if len(_finite(ok[ok["family"] == f][column]))]
-    if column not in ok.columns or not fams:
+    if not fams:
         return None
     fig, axes = _panels(len(fams))
     for ax, fam in zip(axes, fams, strict=True):
@@ -313,7 +322,7 @@ def rate_curve_figure(df: Any, by: str, xlabel: str, path: Path,
     """Success and collision rates (95% Wilson bars) against ``by``, one line for each
     field kind and setting that has at least two values of ``by``."""
     ok = _ok(df)
-    if by not in ok.columns:
+    if by not in ok.columns or "cfg.field_kind" not in ok.columns:
         return None
     ok = ok[ok[by].notna()]
     if kinds is not None:
@@ -413,7 +422,7 @@ def _subset(df: Any, families: Sequence[str] | None = None, settings: Sequence[s
     if settings is not None:
         ok = ok[ok["base_setting"].isin(settings)]
     if kinds is not None:
-        ok = ok[ok["cfg.field_kind"].isin(kinds)]
+        ok = ok[_col(ok, "cfg.field_kind").isin(kinds)]
     return ok
 
 
@@ -607,8 +616,8 @@ def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
 
     figs: list[tuple[str, Path | None]] = []
     ok = _ok(df)
-    if meta.get("kind") == "sweep" and ok["cfg.alpha"].nunique() >= 2 \
-            and ok["cfg.beta"].nunique() >= 2:
+    if meta.get("kind") == "sweep" and _col(ok, "cfg.alpha").nunique() >= 2 \
+            and _col(ok, "cfg.beta").nunique() >= 2:
         for (fam, base), g in df.groupby(["family", "base_setting"], sort=False):
             title = f"{fam}" + (f", {base}" if base and base != "default" else "")
             other = [c for c in df.columns if c.startswith("param.")

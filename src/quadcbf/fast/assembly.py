@@ -63,6 +63,7 @@ from quadcbf.fast.layout import (
     P_P11,
     P_P12,
     P_P22,
+    P_PRIMAL_TOL,
     P_TAN_TILT,
     P_TILT_ALPHA,
     P_TILT_BETA,
@@ -287,7 +288,7 @@ def position_layer(x, ref, k, G, c, keep, P, I, sel, qb, fw, iw, xs, out, a, tim
     while True:
         n, m, V = position_qp(x, ref, k, G, c, keep, P, I, mode, w, h, f, A, lo, up, lb, ub)
         c0 = cycles() if timing else 0
-        status = solve_qp(h, f, A, lo, up, lb, ub, n, m, xs, fw, iw)
+        status = solve_qp(h, f, A, lo, up, lb, ub, n, m, xs, fw, iw, P[P_PRIMAL_TOL])
         if timing:
             spent += cycles() - c0
         if first:
@@ -444,7 +445,7 @@ def attitude_layer(x, u1d, phi_d, k, G, c, keep, P, I, qb, fw, iw, xs, out, u, t
     while True:
         m, V, h_tilt = attitude_qp(x, u1d, phi_d, k, G, c, keep, P, I, h, f, A, lo, up, lb, ub)
         c0 = cycles() if timing else 0
-        status = solve_qp(h, f, A, lo, up, lb, ub, 4, m, xs, fw, iw)
+        status = solve_qp(h, f, A, lo, up, lb, ub, 4, m, xs, fw, iw, P[P_PRIMAL_TOL])
         if timing:
             spent += cycles() - c0
         if first:

@@ -30,6 +30,7 @@ from quadcbf.errors import QuadcbfError
 from quadcbf.fast import clock, layout
 from quadcbf.fast.loop import fly_loop
 from quadcbf.fast.motion import LINE, SETPOINT, pack_motions
+from quadcbf.fast.qp import DAQP_PRIMAL_TOL
 from quadcbf.results.log import OBSTACLE_COLUMNS, SCALAR_COLUMNS, WALL_COLUMNS, RunLog
 from quadcbf.results.metrics import compute_metrics
 from quadcbf.runner import RunResult, geometry_of
@@ -56,6 +57,7 @@ KNOWN_FIELDS: dict[tuple[str, ...], frozenset[str]] = {
     ("controller", "position"): frozenset({
         "clf", "cbf", "clf_slack_weight", "clf_slack", "obstacle_barrier", "wall_barrier",
         "safety_margin", "cbf_slack", "cbf_slack_weight", "max_tilt", "fallback_cbf_weight",
+        "selection", "selection_horizon",
     }),
     ("controller", "position", "clf"): frozenset({"gamma", "q_pos", "q_vel", "r"}),
     ("controller", "position", "cbf"): frozenset({"alpha", "beta"}),
@@ -117,7 +119,9 @@ class Packed:
     dt: float
 
 
-def pack(scenario: Scenario, timing: bool = True) -> Packed:
+def pack(
+    scenario: Scenario, timing: bool = True, primal_tol: float = DAQP_PRIMAL_TOL
+) -> Packed:
     """The parameter arrays of a resolved, supported scenario (see :mod:`.layout`)."""
     if scenario.random_obstacles is not None:
         raise QuadcbfError("fast path: resolve the scenario's random field first (resolve())")
@@ -145,6 +149,13 @@ def pack(scenario: Scenario, timing: bool = True) -> Packed:
     u1_max = 2.0 * f_max
     P[L.P_AZ_MAX] = (u1_max / veh.mass) * math.cos(ps.max_tilt) - veh.gravity
     P[L.P_FALLBACK_W] = ps.fallback_cbf_weight
+    P[L.P_HORIZON] = ps.selection_horizon
+    # the largest |a| the tilt and thrust bounds admit (4 g when thrust is unlimited)
+    if math.isfinite(P[L.P_AZ_MAX]):
+        top = P[L.P_AZ_MAX] + veh.gravity
+        P[L.P_ACCEL_BOUND] = max(math.hypot(P[L.P_TAN_TILT] * top, P[L.P_AZ_MAX]), veh.gravity)
+    else:
+        P[L.P_ACCEL_BOUND] = 4.0 * veh.gravity
     # attitude layer, as AttitudeController.__init__
     clf_o = RiccatiCLF(at.clf)
     P[L.P_A_P11], P[L.P_A_P12], P[L.P_A_P22] = clf_o.p11, clf_o.p12, clf_o.p22
@@ -165,6 +176,7 @@ def pack(scenario: Scenario, timing: bool = True) -> Packed:
     P[L.P_GOAL_Y], P[L.P_GOAL_Z] = scenario.goal
     P[L.P_GOAL_TOL] = scenario.goal_tolerance**2
     P[L.P_GOAL_SPEED] = scenario.goal_speed**2
+    P[L.P_PRIMAL_TOL] = primal_tol
     ref = make_reference(scenario)
     rpar = P[L.P_REF : L.P_REF + L.P_REF_WIDTH]
     rpar[0:2] = ref.goal
@@ -196,6 +208,7 @@ def pack(scenario: Scenario, timing: bool = True) -> Packed:
     I[L.I_N_TICKS] = n_ticks
     I[L.I_STOP_AT_GOAL] = 1 if scenario.stop_at_goal else 0
     I[L.I_TIMING] = 1 if (timing and clock.AVAILABLE) else 0
+    I[L.I_SELECTION] = 1 if ps.selection else 0
     motions = [make_motion(o.resolved_motion()) for o in scenario.obstacles]
     kind, mpar, wp_pts, wp_len, wp_cum = pack_motions(motions)
     radius = np.array([o.radius for o in scenario.obstacles], dtype=float)

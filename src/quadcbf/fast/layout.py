@@ -16,9 +16,10 @@ from __future__ import annotations
     P_Y_MIN, P_Y_MAX, P_Z_MIN, P_Z_MAX,
     P_DT, P_H, P_PERIOD,
     P_GOAL_Y, P_GOAL_Z, P_GOAL_TOL, P_GOAL_SPEED,
+    P_PRIMAL_TOL,  # the QP solver's absolute primal tolerance (DAQP's, to fly its flights)
     # reference (see motion.reference_state)
     P_REF,
-) = range(45)
+) = range(46)
 P_REF_WIDTH = 7
 P_SIZE = P_REF + P_REF_WIDTH
 

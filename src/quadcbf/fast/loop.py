@@ -62,6 +62,7 @@ from quadcbf.fast.layout import (
     OUT_GOAL,
     OUT_NON_FINITE,
     OUT_TIME_LIMIT,
+    P_ACCEL_BOUND,
     P_ARM,
     P_DT,
     P_FMAX,
@@ -138,9 +139,12 @@ def fly_loop(  # type: ignore[no-untyped-def]
     m_max = rows_max + 4
     G = np.zeros((rows_max, 2))
     c = np.zeros(rows_max)
+    hb = np.zeros(rows_max)
+    keep = np.ones(rows_max, dtype=np.bool_)
+    sel = np.array([P[P_ACCEL_BOUND]])  # selection's guess of |a| (reset: the bound)
     qb = (
         np.zeros(4), np.zeros(4), np.zeros((m_max, 4)), np.zeros(m_max), np.zeros(m_max),
-        np.zeros(4), np.zeros(4), np.zeros(2),
+        np.zeros(4), np.zeros(4),
     )
     fw, iw = make_workspace_nb(m_max)
     xs = np.zeros(4)
@@ -175,19 +179,21 @@ def fly_loop(  # type: ignore[no-untyped-def]
         c0 = _cycles() if timing else 0
         st_p = math.nan
         updated = t >= next_update * period - 1e-9
-        k_rows = 0
-        if updated or I[I_ATT_OBSTACLE] != 0:
-            k_rows = barrier_rows(x, obs, orad, P, I, G, c)
+        k_rows = barrier_rows(x, obs, orad, P, I, sel[0], G, c, hb, keep)
         if updated:
             while next_update * period <= t + 1e-9:
                 next_update += 1
             reference_state(t, rkind, rpar, ref)
-            spent = position_layer(t, x, ref, k_rows, G, c, P, I, qb, fw, iw, xs, pos, a, timing)
+            spent = position_layer(
+                x, ref, k_rows, G, c, keep, P, I, sel, qb, fw, iw, xs, pos, a, timing
+            )
             if timing:
                 st_p = float(spent)
         u1d, phi_d = mapping(a, x[4], P, I)
         k_att = k_rows if I[I_ATT_OBSTACLE] != 0 else 0
-        spent = attitude_layer(x, u1d, phi_d, k_att, G, c, P, I, qb, fw, iw, xs, att, u_cmd, timing)
+        spent = attitude_layer(
+            x, u1d, phi_d, k_att, G, c, keep, P, I, qb, fw, iw, xs, att, u_cmd, timing
+        )
         st_o = float(spent) if timing else math.nan
         py = x[0]
         pz = x[2]

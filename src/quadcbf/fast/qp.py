@@ -58,6 +58,8 @@ BIG = 1e30  # |bound| >= BIG is no bound (DAQP's convention)
 EPS_PROX = 1e-6  # ε of the semi-proximal regularisation, relative to max(1, max h)
 MAX_OUTER = 60
 PRIMAL_TOL = 1e-12  # a constraint is added when violated by more than this (relative)
+DAQP_PRIMAL_TOL = 1e-6  # DAQP's default primal_tol: an absolute violation, in row units
+DAQP_EPS_PROX = 1.0  # DAQP's proximal weight with eps_prox = -1
 CHECK_TOL = 1e-9  # feasibility and multiplier-sign tolerance of the polish (relative)
 DEP_TOL = 1e-24  # |d₂|² <= DEP_TOL |d|²: the new normal depends on the active ones
 
@@ -193,7 +195,7 @@ def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def _goldfarb_idnani(  # type: ignore[no-untyped-def]
-    n, m, h, g, f, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw
+    n, m, h, g, f, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, ptol
 ):
     """Dual active-set solve of the strictly convex QP with Hessian ``diag(g)``.
 
@@ -219,10 +221,12 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
         J[i, i] = 1.0 / math.sqrt(g[i])
         x[i] = -f[i] / g[i]
     q = 0
-    # regularised slacks at their lower bounds (multiplier g lb + f >= 0): a dual feasible
-    # start that keeps the iterates at the problem's scale
+    daqp_path = ptol > 0.0
+    # exact mode: regularised slacks at their lower bounds (multiplier g lb + f >= 0), a
+    # dual feasible start that keeps the iterates at the problem's scale; DAQP's path
+    # starts from the unconstrained minimum instead
     for i in range(n):
-        if h[i] == 0.0 and lb[i] > -BIG and x[i] < lb[i]:
+        if not daqp_path and h[i] == 0.0 and lb[i] > -BIG and x[i] < lb[i]:
             mult = g[i] * lb[i] + f[i]
             if mult >= 0.0:
                 _jt_normal(i, 1, n, A, J, d)
@@ -253,11 +257,11 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
                     val += A[j, i] * x[i]
                 lo = lower[j]
                 hi = upper[j]
-            tol = PRIMAL_TOL * cscale[c]
+            tol = max(PRIMAL_TOL * cscale[c], ptol)
             if mark[c] != 1 and lo > -BIG and lo - val > tol:
                 if nrm == 0.0:
                     return INFEASIBLE, q
-                v = (lo - val) / nrm
+                v = lo - val if daqp_path else (lo - val) / nrm
                 if v > best:
                     best = v
                     p = c
@@ -265,7 +269,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             if mark[c] != -1 and hi < BIG and val - hi > tol:
                 if nrm == 0.0:
                     return INFEASIBLE, q
-                v = (val - hi) / nrm
+                v = val - hi if daqp_path else (val - hi) / nrm
                 if v > best:
                     best = v
                     p = c
@@ -344,7 +348,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):  # type: ignore[no-untyped-def]
+def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  # type: ignore[no-untyped-def]
     """Solve the unregularised KKT system on the working set; ``x`` gets the answer if it is
     regular, primal feasible and dual feasible. Returns whether it was accepted."""
     act = iw[0:N_MAX]
@@ -428,7 +432,7 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):  # type:
                 val += A[j, i] * xp[i]
             lo = lower[j]
             hi = upper[j]
-        tol = CHECK_TOL * cscale[c] * (1.0 + xmax)
+        tol = max(CHECK_TOL * cscale[c] * (1.0 + xmax), ptol)
         if lo > -BIG and lo - val > tol:
             return False
         if hi < BIG and val - hi > tol:
@@ -442,7 +446,7 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):  # type:
 
 
 @njit(cache=True)
-def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw):  # type: ignore[no-untyped-def]
+def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
 
     ``A`` may be a larger buffer: only ``A[:m, :n]``, ``lower[:m]``, ``upper[:m]``,
@@ -465,7 +469,7 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw):  # type: ignore[no
             hmax = h[i]
         if math.isnan(lb[i]) or math.isnan(ub[i]):
             return FAILED
-    eps = EPS_PROX * hmax
+    eps = DAQP_EPS_PROX if ptol > 0.0 else EPS_PROX * hmax
     n_prox = 0
     for i in range(n):
         rnorm[i] = 1.0
@@ -504,12 +508,12 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw):  # type: ignore[no
                 g[i] = h[i]
                 fr[i] = f[i]
         status, q = _goldfarb_idnani(
-            n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw
+            n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, ptol
         )
         iw[IW_Q] = q
         if status != OPTIMAL:
             return status
-        if _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw):
+        if _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):
             return OPTIMAL
         if n_prox == 0:
             return OPTIMAL
@@ -527,12 +531,12 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw):  # type: ignore[no
 
 
 @njit(cache=True)
-def solve_batch(h, f, A, lower, upper, lb, ub, n, m, x, status):  # type: ignore[no-untyped-def]
+def solve_batch(h, f, A, lower, upper, lb, ub, n, m, x, status, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve ``K`` padded instances (leading axis) in one compiled loop."""
     fw, iw = make_workspace_nb(A.shape[1])
     for k in range(h.shape[0]):
         status[k] = solve_qp(
-            h[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x[k], fw, iw
+            h[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x[k], fw, iw, ptol
         )
 
 
@@ -546,7 +550,7 @@ def diagonal_of(H: Array) -> Array:
     return h
 
 
-def solve(qp: QP) -> QPResult:
+def solve(qp: QP, primal_tol: float = 0.0) -> QPResult:
     """Solve a :class:`quadcbf.qp.QP` (diagonal ``H``) like ``quadcbf.qp.solve``."""
     n, m = qp.n, qp.m
     if n > N_MAX:
@@ -559,7 +563,7 @@ def solve(qp: QP) -> QPResult:
     code = solve_qp(
         h, np.asarray(qp.f, dtype=float), A, np.asarray(qp.lower, dtype=float),
         np.asarray(qp.upper, dtype=float), np.asarray(qp.lb, dtype=float),
-        np.asarray(qp.ub, dtype=float), n, m, x, fw, iw,
+        np.asarray(qp.ub, dtype=float), n, m, x, fw, iw, primal_tol,
     )
     elapsed = time.perf_counter() - t0
     status = QPStatus(int(code))

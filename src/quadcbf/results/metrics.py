@@ -106,9 +106,8 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
         m[f"{name}_max"] = float(np.max(x)) if n else 0.0
         m[f"{name}_integral"] = float(np.sum(x) * dt)
         m[f"{name}_steps"] = int(np.count_nonzero(x > 1e-9))
-    m["barrier_relaxed_steps"] = int(
-        np.count_nonzero((log["delta_p_cbf"] > 1e-9) | (log["delta_o_cbf"] > 1e-9))
-    )
+    m["position_barrier_relaxed_steps"] = int(np.count_nonzero(log["delta_p_cbf"][upd] > 1e-9))
+    m["attitude_barrier_relaxed_steps"] = int(np.count_nonzero(log["delta_o_cbf"] > 1e-9))
     m["saturated_steps"] = int(np.count_nonzero(log["saturated"]))
     m["roll_rate_rms"] = float(np.sqrt(np.mean(log["omega"] ** 2)))
     m["u2_total_variation"] = float(np.sum(np.abs(np.diff(log["u2"]))))

@@ -24,8 +24,9 @@ MAX_TRIES = 20000
 
 
 def _keepout(scenario: Scenario, field: RandomField) -> list[tuple[np.ndarray, float]]:
-    r = scenario.vehicle.collision_radius
-    margin = r + field.clearance + scenario.controller.position.safety_margin
+    """Discs around the start and goal that no obstacle may enter: the vehicle's radius plus
+    the field's ``clearance`` (no controller setting shapes the field)."""
+    margin = scenario.vehicle.collision_radius + field.clearance
     return [(np.array(scenario.start), margin), (np.array(scenario.goal), margin)]
 
 
@@ -78,7 +79,6 @@ def _dynamic_field(
     scenario: Scenario, field: RandomField, rng: np.random.Generator
 ) -> list[ObstacleSpec]:
     keep = _keepout(scenario, field)
-    times = np.linspace(0.0, scenario.duration, 200)
     out: list[ObstacleSpec] = []
     tries = 0
     while len(out) < field.count:
@@ -111,7 +111,8 @@ def _dynamic_field(
                     phase=(phase, phase),
                 ),
             )
-            path = centre[None, :] + np.outer(np.sin(omega * times + phase), amp * d)
+            # its whole path: one period, whatever the scenario's duration
+            path = centre[None, :] + np.outer(np.sin(np.linspace(0, 2 * math.pi, 200)), amp * d)
         else:
             # a back-and-forth patrol between two random points
             a = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])

@@ -127,9 +127,10 @@ class RandomField(Strict):
 
     ``sparse``: static discs anywhere in the arena; ``dense``: static discs packed in the
     corridor between start and goal; ``dynamic``: moving discs (sinusoidal sweeps and
-    constant-velocity crossings) with speeds in ``speed``. No obstacle is placed within
-    ``clearance`` of the start or the goal (for moving ones, along their whole path over
-    the scenario's duration).
+    back-and-forth patrols) with speeds in ``speed``. No obstacle is placed within
+    ``clearance`` (plus the vehicle's radius) of the start or the goal; a moving one along
+    its whole path. The field depends on the seed, this spec, the arena, the start, the
+    goal and the vehicle's radius only: not on the duration or any controller setting.
     """
 
     kind: Literal["sparse", "dense", "dynamic"]
