@@ -82,7 +82,7 @@ ACCEL_MARGIN = 2.0  # m/s² added to the last answer's |a| by the next selection
 VIOLATION_TOL = 1e-9  # a kept-out row is violated beyond this (relative)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def barrier_rows(x, obs, orad, P, I, guess, G, c, h, keep):  # type: ignore[no-untyped-def]
     """Rows ``G a >= c`` (and ``h``) of the obstacle and wall barriers at state ``x``, and
     ``keep``: the rows constraint selection lets into the QP (all without selection).
@@ -157,7 +157,7 @@ def barrier_rows(x, obs, orad, P, I, guess, G, c, h, keep):  # type: ignore[no-u
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def violated_rows(k, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     """Keep every kept-out row that ``a`` violates; returns how many."""
     added = 0
@@ -168,7 +168,7 @@ def violated_rows(k, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     return added
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_violated_rows(k, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[no-untyped-def]
     """Keep every kept-out row that ``(u1, δ_CBF)`` violates; returns how many."""
     by = -math.sin(phi)
@@ -185,7 +185,7 @@ def attitude_violated_rows(k, G, c, keep, phi, mass, g, u1, slack):  # type: ign
     return added
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def position_qp(x, ref, k, G, c, keep, P, I, slack_mode, w, h, f, A, lo, up, lb, ub):  # type: ignore[no-untyped-def]
     """The position QP of the kept rows (``slack_mode`` 0 hard, 1 shared, 2 separate with
     weight ``w``). Returns ``(n, m, V)``."""
@@ -248,7 +248,7 @@ def position_qp(x, ref, k, G, c, keep, P, I, slack_mode, w, h, f, A, lo, up, lb,
     return n, m, V
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def n_active(n, m, fw, iw):  # type: ignore[no-untyped-def]
     """``len(LayerDiagnostics.active_codes)``: the CLF row, each barrier row, the tilt rows
     (once) and the bound of ``a_z`` (thrust) with a non-zero multiplier at the answer."""
@@ -269,7 +269,7 @@ def n_active(n, m, fw, iw):  # type: ignore[no-untyped-def]
     return count + (1 if tilt else 0) + (1 if thrust else 0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def position_layer(x, ref, k, G, c, keep, P, I, sel, qb, fw, iw, xs, out, a, timing):  # type: ignore[no-untyped-def]
     """``PositionController.solve``: ``a`` (2) and ``out = (status, fallback, clf slack,
     cbf slack, V, n_active)``; ``sel[0]`` is selection's size guess (updated here).
@@ -340,7 +340,7 @@ def position_layer(x, ref, k, G, c, keep, P, I, sel, qb, fw, iw, xs, out, a, tim
     return spent
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mapping(a, phi, P, I):  # type: ignore[no-untyped-def]
     """``virtual_to_physical``: ``(u1d, φ_d)``."""
     fy = a[0]
@@ -353,13 +353,13 @@ def mapping(a, phi, P, I):  # type: ignore[no-untyped-def]
     return u1d, phi_d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_angle(v):  # type: ignore[no-untyped-def]
     """``v`` wrapped to ``(-π, π]``."""
     return math.atan2(math.sin(v), math.cos(v))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_qp(x, u1d, phi_d, k, G, c, keep, P, I, h, f, A, lo, up, lb, ub):  # type: ignore[no-untyped-def]
     """The attitude QP with the kept barrier rows of ``k`` (0: none); ``n = 4``.
     Returns ``(m, V, h_tilt)``."""
@@ -432,7 +432,7 @@ def attitude_qp(x, u1d, phi_d, k, G, c, keep, P, I, h, f, A, lo, up, lb, ub):  #
     return m, V, h_tilt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_layer(x, u1d, phi_d, k, G, c, keep, P, I, qb, fw, iw, xs, out, u, timing):  # type: ignore[no-untyped-def]
     """``AttitudeController.solve``: ``u`` (2) and ``out = (status, fallback, clf slack,
     cbf slack, V, tilt h)``; ``k = 0`` without obstacle barriers. Returns the cycles spent

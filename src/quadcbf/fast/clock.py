@@ -29,7 +29,7 @@ def cycles(typingctx):  # type: ignore[no-untyped-def]
     return sig, codegen
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cycle_count():  # type: ignore[no-untyped-def]
     """The cycle counter, callable from Python."""
     return cycles()

@@ -18,6 +18,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,7 @@ from quadcbf.results.metrics import compute_metrics
 from quadcbf.runner import RunResult, geometry_of
 from quadcbf.scenarios import Scenario, resolve
 from quadcbf.scenarios.build import make_motion, make_reference
+from quadcbf.settings import CLFSettings
 from quadcbf.simulator import Outcome, SimulationResult
 
 Array = NDArray[np.float64]
@@ -102,6 +104,14 @@ def check_supported(scenario: Scenario) -> None:
                 )
 
 
+@lru_cache(maxsize=256)
+def _riccati(settings: CLFSettings) -> tuple[float, float, float, float]:
+    """``(p11, p12, p22, γ)`` of :class:`RiccatiCLF` (the CARE solved once per settings and
+    process: under a process pool, LAPACK's threads make each solve cost ~15 ms)."""
+    clf = RiccatiCLF(settings)
+    return clf.p11, clf.p12, clf.p22, clf.gamma
+
+
 @dataclass
 class Packed:
     """A scenario as the arrays the compiled loop takes."""
@@ -139,8 +149,7 @@ def pack(
     P[L.P_TWO_FMAX] = 2.0 * f_max
     P[L.P_RADIUS] = veh.collision_radius
     # position layer, as PositionController.__init__ computes its constants
-    clf_p = RiccatiCLF(ps.clf)
-    P[L.P_P11], P[L.P_P12], P[L.P_P22], P[L.P_GAMMA] = clf_p.p11, clf_p.p12, clf_p.p22, clf_p.gamma
+    P[L.P_P11], P[L.P_P12], P[L.P_P22], P[L.P_GAMMA] = _riccati(ps.clf)
     P[L.P_CLF_W] = ps.clf_slack_weight
     P[L.P_ALPHA], P[L.P_BETA] = ps.cbf.alpha, ps.cbf.beta
     P[L.P_INFLATION] = veh.collision_radius + ps.safety_margin
@@ -157,9 +166,8 @@ def pack(
     else:
         P[L.P_ACCEL_BOUND] = 4.0 * veh.gravity
     # attitude layer, as AttitudeController.__init__
-    clf_o = RiccatiCLF(at.clf)
-    P[L.P_A_P11], P[L.P_A_P12], P[L.P_A_P22] = clf_o.p11, clf_o.p12, clf_o.p22
-    P[L.P_A_GAMMA], P[L.P_A_R] = clf_o.gamma, at.clf.r
+    P[L.P_A_P11], P[L.P_A_P12], P[L.P_A_P22], P[L.P_A_GAMMA] = _riccati(at.clf)
+    P[L.P_A_R] = at.clf.r
     P[L.P_MOMENT_W], P[L.P_A_CLF_W], P[L.P_A_CBF_W] = (
         at.moment_weight, at.clf_slack_weight, at.cbf_slack_weight,
     )

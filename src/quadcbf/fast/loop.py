@@ -87,7 +87,7 @@ from quadcbf.fast.motion import obstacle_states, reference_state
 from quadcbf.fast.qp import make_workspace_nb
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _derivative(x, u1, u2, m, g, inertia, out):  # type: ignore[no-untyped-def]
     """``PlanarQuadrotor.dynamics``."""
     phi = x[4]
@@ -99,7 +99,7 @@ def _derivative(x, u1, u2, m, g, inertia, out):  # type: ignore[no-untyped-def]
     out[5] = u2 / inertia
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rk4(x, u1, u2, dt, m, g, inertia, k1, k2, k3, k4, xt):  # type: ignore[no-untyped-def]
     """``rk4_step`` in place on ``x``, with the operations of the numpy version."""
     half = 0.5 * dt
@@ -118,7 +118,7 @@ def _rk4(x, u1, u2, dt, m, g, inertia, k1, k2, k3, k4, xt):  # type: ignore[no-u
         x[i] = x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fly_loop(  # type: ignore[no-untyped-def]
     P, I, x0, kind, mpar, wp_pts, wp_len, wp_cum, orad, F, L, obs_y, obs_z, h_obs, h_wall
 ):

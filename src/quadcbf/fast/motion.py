@@ -78,7 +78,7 @@ def pack_motions(
     return kind, mpar, np.ascontiguousarray(wp_pts), wp_len, wp_cum
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped-def]
     speed = p[0]
     total = p[1]
@@ -122,7 +122,7 @@ def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped
     out[j, 5] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
     """``out[j] = (oy, oz, ȯy, ȯz, öy, öz)`` of every obstacle at time ``t``."""
     for j in range(kind.shape[0]):
@@ -154,7 +154,7 @@ def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore
             _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reference_state(t, rkind, rpar, out):  # type: ignore[no-untyped-def]
     """``out = (p_ref, v_ref, a_ref)`` (6 numbers) of the set-point or straight line.
 

@@ -11,29 +11,44 @@ DAQP.
 
 Method
 ------
-1. **Semi-proximal outer iterations** (as DAQP does for a semidefinite diagonal ``H``): each
-   zero diagonal entry gets ``ε = EPS_PROX · max(1, max h)`` and its linear cost is shifted
-   by ``-ε x̄_i`` around the previous iterate ``x̄`` (initially 0). Each inner problem is
-   strictly convex and the fixed point ``x = x̄`` is the solution of the original problem.
+1. **Semi-proximal outer iterations** (what DAQP does for a semidefinite diagonal ``H``):
+   each zero diagonal entry gets a weight ``ε`` and its linear cost is shifted by
+   ``-ε x̄_i`` around the previous iterate ``x̄`` (initially 0). Each inner problem is
+   strictly convex, and the fixed point ``x = x̄`` solves the original problem.
 2. **Inner solver**: the dual active-set method of Goldfarb and Idnani (1983) for a
    strictly convex QP, with the factorisation ``J = L⁻ᵀQ``, ``Qᵀ L⁻¹ N_A = [R; 0]`` of the
    active normals ``N_A`` kept up to date by Givens rotations (``G = LLᵀ``, here
-   ``L = diag(√g)``). It starts from the face where every regularised coordinate sits at
-   its lower bound (dual feasible since their costs are positive), adds the most violated
-   constraint (scaled by its row norm) and drops the active one whose multiplier reaches
-   zero. Infeasibility is proved when a violated constraint is linearly dependent on the
-   active ones with no multiplier to reduce (the dual is unbounded).
+   ``L = diag(√g)``). It adds the most violated constraint, measured in the metric of the
+   Hessian (violation ``/ |N L⁻ᵀ|``, DAQP's normalised slack), and drops the active one
+   whose multiplier reaches zero first. Infeasibility is proved when a violated
+   constraint depends linearly on the active ones and no multiplier can be reduced (the
+   dual is unbounded).
 3. **Exact polish**: the working set ``W`` of the inner solution identifies the answer. The
    KKT system of the *unregularised* problem on ``W``,
    ``diag(h) x + f = N_Wᵀλ``, ``N_W x = b_W``, is solved by Gaussian elimination with
    partial pivoting. If it is regular, ``λ >= 0`` and ``x`` satisfies every constraint (to
-   ``1e-9`` of the constraint's scale), ``x`` is the exact optimum (KKT conditions of a
-   convex QP) and is returned. Otherwise the outer iteration continues from the inner
-   solution; it also stops when ``‖x - x̄‖∞`` stagnates below ``1e-13`` of the scale.
+   ``1e-9`` of the constraint's scale, or the primal tolerance), ``x`` is the optimum (the
+   KKT conditions of a convex QP hold) and is returned. Otherwise the outer iteration
+   continues from the inner solution; it also stops when ``‖x - x̄‖∞`` stagnates below
+   ``1e-13`` of the scale.
 
-So the answer is the solution of a linear system of at most 8 unknowns on the optimal active
-set: it agrees with DAQP's to rounding (see ``tests/test_fast_qp.py``: 1e-8 relative on
-100 000+ instances).
+The answer is thus the solution of a linear system of at most 8 unknowns on the optimal
+active set. Two ways to find that set (argument ``ptol`` of :func:`solve_qp`):
+
+- **exact** (``ptol = 0``): ``ε = 1e-6 · max(1, max h)``, the inner solve starts from the
+  face where every slack sits at its lower bound (dual feasible since their costs are
+  positive), and a constraint is added when violated by more than ``1e-12`` of its scale.
+- **DAQP-compatible** (``ptol = DAQP_PRIMAL_TOL``, what the flights use): DAQP's choices,
+  read from its source (v0.11, with the ``eps_prox = -1`` the default path passes):
+  ``ε = 1``, the inner solve starts from the unconstrained minimum of the regularised
+  problem, and a constraint is added only when violated by more than ``1e-6`` in its own
+  units (DAQP's ``primal_tol``). DAQP leaves a row violated by less than that alone, so an
+  exact solver would fly slightly different flights (µm after a few seconds); with the
+  same rule the fast path's flights agree with the default path's to ~1e-11 m.
+
+Either way the result agrees with DAQP's (``tests/test_fast_qp.py``: 1e-8 relative on
+100 000+ instances, the exceptions being instances where DAQP's own proximal iterations
+stop early, on which a tightly converged DAQP agrees with this solver).
 
 Status codes are those of :class:`quadcbf.qp.QPStatus`: ``0`` optimal, ``1`` infeasible,
 ``2`` failed (iteration limit, singular or non-finite data).
@@ -55,7 +70,7 @@ Array = NDArray[np.float64]
 
 N_MAX = 4
 BIG = 1e30  # |bound| >= BIG is no bound (DAQP's convention)
-EPS_PROX = 1e-6  # ε of the semi-proximal regularisation, relative to max(1, max h)
+EPS_PROX = 1e-6  # exact mode: ε of the semi-proximal weight, relative to max(1, max h)
 MAX_OUTER = 60
 PRIMAL_TOL = 1e-12  # a constraint is added when violated by more than this (relative)
 DAQP_PRIMAL_TOL = 1e-6  # DAQP's default primal_tol: an absolute violation, in row units
@@ -94,7 +109,7 @@ def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
     return fw, iw
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def make_workspace_nb(m_max):  # type: ignore[no-untyped-def]
     """:func:`make_workspace` inside compiled code."""
     fw = np.zeros(_FW_FIXED + 2 * (m_max + N_MAX))
@@ -102,7 +117,7 @@ def make_workspace_nb(m_max):  # type: ignore[no-untyped-def]
     return fw, iw
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     """``b`` of the one-sided constraint ``Nᵀx >= b`` (side ``s`` = +1 lower, -1 upper)."""
     if c < n:
@@ -110,7 +125,7 @@ def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     return lower[c - n] if s > 0 else -upper[c - n]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
     """``Nᵀx`` of constraint ``c`` with side ``s``."""
     if c < n:
@@ -122,7 +137,7 @@ def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
     return s * acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
     """``d = Jᵀ N`` for the normal ``N`` of constraint ``c`` with side ``s``."""
     if c < n:
@@ -137,7 +152,7 @@ def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
         d[k] = s * acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _add_active(n, q, J, R, d):  # type: ignore[no-untyped-def]
     """Rotate ``d[q:]`` onto ``d[q]`` (columns of ``J`` follow) and append column ``q`` of
     ``R``. Returns ``False`` if the new normal depends on the active ones."""
@@ -161,7 +176,7 @@ def _add_active(n, q, J, R, d):  # type: ignore[no-untyped-def]
     return d[q] != 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
     """Remove active constraint number ``k`` of ``q`` and restore ``R`` to triangular."""
     for j in range(k, q - 1):
@@ -193,7 +208,7 @@ def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
     return q - 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     n, m, h, g, f, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, ptol
 ):
@@ -221,12 +236,11 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
         J[i, i] = 1.0 / math.sqrt(g[i])
         x[i] = -f[i] / g[i]
     q = 0
-    daqp_path = ptol > 0.0
     # exact mode: regularised slacks at their lower bounds (multiplier g lb + f >= 0), a
-    # dual feasible start that keeps the iterates at the problem's scale; DAQP's path
-    # starts from the unconstrained minimum instead
+    # dual feasible start that keeps the iterates at the problem's scale; the
+    # DAQP-compatible mode starts from the unconstrained minimum, as DAQP does
     for i in range(n):
-        if not daqp_path and h[i] == 0.0 and lb[i] > -BIG and x[i] < lb[i]:
+        if ptol == 0.0 and h[i] == 0.0 and lb[i] > -BIG and x[i] < lb[i]:
             mult = g[i] * lb[i] + f[i]
             if mult >= 0.0:
                 _jt_normal(i, 1, n, A, J, d)
@@ -261,7 +275,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             if mark[c] != 1 and lo > -BIG and lo - val > tol:
                 if nrm == 0.0:
                     return INFEASIBLE, q
-                v = lo - val if daqp_path else (lo - val) / nrm
+                v = (lo - val) / nrm
                 if v > best:
                     best = v
                     p = c
@@ -269,7 +283,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             if mark[c] != -1 and hi < BIG and val - hi > tol:
                 if nrm == 0.0:
                     return INFEASIBLE, q
-                v = val - hi if daqp_path else (val - hi) / nrm
+                v = (val - hi) / nrm
                 if v > best:
                     best = v
                     p = c
@@ -347,7 +361,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             u[q] = up
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  # type: ignore[no-untyped-def]
     """Solve the unregularised KKT system on the working set; ``x`` gets the answer if it is
     regular, primal feasible and dual feasible. Returns whether it was accepted."""
@@ -445,7 +459,7 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  #
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
 
@@ -472,23 +486,30 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
     eps = DAQP_EPS_PROX if ptol > 0.0 else EPS_PROX * hmax
     n_prox = 0
     for i in range(n):
-        rnorm[i] = 1.0
+        if h[i] == 0.0:
+            g[i] = eps
+            n_prox += 1
+        else:
+            g[i] = h[i]
+        # the most violated constraint is measured in the metric of the (regularised)
+        # Hessian, violation / |N diag(g)^-1/2|, as in DAQP's normalised LDP
+        rnorm[i] = 1.0 / math.sqrt(g[i])
         b = 0.0
         if abs(lb[i]) < BIG:
             b = abs(lb[i])
         if abs(ub[i]) < BIG and abs(ub[i]) > b:
             b = abs(ub[i])
         cscale[i] = 1.0 + b
-        if h[i] == 0.0:
-            n_prox += 1
     for j in range(m):
         acc = 0.0
+        acc_g = 0.0
         for i in range(n):
             a = A[j, i]
             if not math.isfinite(a):
                 return FAILED
             acc += a * a
-        rnorm[n + j] = math.sqrt(acc)
+            acc_g += a * a / g[i]
+        rnorm[n + j] = math.sqrt(acc_g)
         if math.isnan(lower[j]) or math.isnan(upper[j]):
             return FAILED
         b = 0.0
@@ -496,17 +517,12 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
             b = abs(lower[j])
         if abs(upper[j]) < BIG and abs(upper[j]) > b:
             b = abs(upper[j])
-        cscale[n + j] = 1.0 + b + rnorm[n + j]
+        cscale[n + j] = 1.0 + b + math.sqrt(acc)
     for i in range(n):
         xb[i] = 0.0
     for _outer in range(MAX_OUTER):
         for i in range(n):
-            if h[i] == 0.0:
-                g[i] = eps
-                fr[i] = f[i] - eps * xb[i]
-            else:
-                g[i] = h[i]
-                fr[i] = f[i]
+            fr[i] = f[i] - eps * xb[i] if h[i] == 0.0 else f[i]
         status, q = _goldfarb_idnani(
             n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, ptol
         )
@@ -530,7 +546,7 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
     return FAILED
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_batch(h, f, A, lower, upper, lb, ub, n, m, x, status, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve ``K`` padded instances (leading axis) in one compiled loop."""
     fw, iw = make_workspace_nb(A.shape[1])

@@ -1,0 +1,279 @@
+"""The fast path's QP solver against DAQP (the default path's solver, the oracle) on more
+than 100 000 random instances: QPs built by the real builders
+(``PositionController.build_qp``, ``AttitudeController.build_qp``) over random states and
+obstacle snapshots with every slack setting, plus synthetic random QPs with semidefinite
+diagonal Hessians. The instances are drawn in bulk, solved in one compiled loop and
+compared in bulk."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import daqp
+import numpy as np
+import pytest
+
+from quadcbf.controllers import AttitudeController, PositionController, SetPoint, StraightLine
+from quadcbf.controllers.mapping import virtual_to_physical
+from quadcbf.errors import QuadcbfError
+from quadcbf.fast import qp as fqp
+from quadcbf.qp import QP, QPStatus, solve
+from quadcbf.settings import AttitudeSettings, PositionSettings, VehicleParams
+from quadcbf.world import Arena, ObstacleSnapshot
+
+N_BUILDER = 100_000
+N_SYNTHETIC = 30_000
+M_MAX = 64
+TOL = 1e-8  # agreement, relative to 1 + max |x|
+MAX_OBSTACLES = 30
+
+
+def builder_instances(rng: np.random.Generator, count: int) -> list[QP]:
+    """QPs of both layers, built by the controllers themselves, at random states."""
+    arena = Arena()
+    vehicles = [
+        VehicleParams(),
+        VehicleParams(thrust_to_weight=None),
+        VehicleParams(thrust_to_weight=1.3),
+    ]
+    refs = [
+        SetPoint(np.array([9.0, 9.0])),
+        StraightLine(np.array([1.0, 1.0]), np.array([9.0, 9.0]), 1.0),
+    ]
+    positions = [
+        PositionController(
+            PositionSettings(clf_slack=clf, cbf_slack=cbf, obstacle_barrier=ob), veh, ref, arena
+        )
+        for clf, cbf, ob, veh, ref in itertools.product(
+            ("linear", "quadratic"), ("none", "separate", "shared"),
+            ("time_varying", "time_invariant"), vehicles, refs,
+        )
+    ]
+    attitudes = [
+        AttitudeController(AttitudeSettings(obstacle_barrier=o, tilt_barrier=t), veh)
+        for o, t, veh in itertools.product((True, False), (True, False), vehicles)
+    ]
+    # everything random is drawn at once
+    n_obs = rng.integers(0, MAX_OBSTACLES + 1, count)
+    states = np.column_stack([
+        rng.uniform(-0.3, 10.3, count), rng.normal(0.0, 2.0, count),
+        rng.uniform(-0.3, 10.3, count), rng.normal(0.0, 2.0, count),
+        rng.uniform(-0.9, 0.9, count), rng.normal(0.0, 4.0, count),
+    ])
+    times = rng.uniform(0.0, 15.0, count)
+    o_pos = rng.uniform(-1.0, 11.0, (count, MAX_OBSTACLES, 2))
+    o_vel = rng.normal(0.0, 1.0, (count, MAX_OBSTACLES, 2))
+    o_acc = rng.normal(0.0, 1.0, (count, MAX_OBSTACLES, 2))
+    o_rad = rng.uniform(0.2, 1.0, (count, MAX_OBSTACLES))
+    which = rng.integers(0, 10**6, count)
+    accel = rng.normal(0.0, 4.0, (count, 2))
+    position_layer = rng.uniform(size=count) < 0.5
+    relaxed = rng.uniform(size=count) < 0.1  # the fallback QP (a separate slack of 1e6)
+    qps = []
+    for k in range(count):
+        j = n_obs[k]
+        snap = ObstacleSnapshot(o_pos[k, :j], o_vel[k, :j], o_acc[k, :j], o_rad[k, :j])
+        x = states[k]
+        p, v = np.array([x[0], x[2]]), np.array([x[1], x[3]])
+        if position_layer[k]:
+            pc = positions[which[k] % len(positions)]
+            s = pc.settings
+            weight = s.cbf_slack_weight if s.cbf_slack == "separate" else None
+            if relaxed[k]:
+                weight = s.fallback_cbf_weight
+            qp, _ = pc.build_qp(float(times[k]), x, pc.barriers(p, v, snap), weight)
+        else:
+            ac = attitudes[which[k] % len(attitudes)]
+            u1d, phi_d = virtual_to_physical(accel[k], float(x[4]), 0.3, 9.81)
+            qp, _ = ac.build_qp(x, u1d, phi_d, positions[0].barriers(p, v, snap))
+        qps.append(qp)
+    return qps
+
+
+def synthetic_instances(rng: np.random.Generator, count: int) -> list[QP]:
+    """Random QPs of 3-4 variables with 0-2 linearly priced slacks (``h = 0``, ``lb = 0``,
+    ``f > 0``, relaxing the rows they appear in), one- and two-sided rows, a few equality
+    rows and crossed bounds, and bounded variables."""
+    n = rng.integers(3, 5, count)
+    n_slack = rng.integers(0, 3, count)
+    m = rng.integers(1, 40, count)
+    h = np.exp(rng.uniform(np.log(0.05), np.log(50.0), (count, 4)))
+    f = rng.normal(0.0, 5.0, (count, 4))
+    A = rng.normal(0.0, 1.0, (count, 40, 4))
+    centre = rng.normal(-2.0, 3.0, (count, 40))
+    width = rng.exponential(2.0, (count, 40))
+    # row kinds: 0 lower, 1 upper, 2 both, 3 equality, 4 crossed
+    kind = rng.choice(5, size=(count, 40), p=[0.45, 0.3, 0.23, 0.018, 0.002])
+    slack_in_row = rng.uniform(size=(count, 40, 4)) < 0.4
+    lbv = rng.uniform(-5.0, 0.0, (count, 4))
+    ubv = rng.uniform(0.0, 5.0, (count, 4))
+    bounded = rng.uniform(size=(count, 4)) < 0.4
+    qps = []
+    for k in range(count):
+        nk, mk, sk = int(n[k]), int(m[k]), int(n_slack[k])
+        hk, fk = h[k, :nk].copy(), f[k, :nk].copy()
+        lb = np.where(bounded[k, :nk], lbv[k, :nk], -math.inf)
+        ub = np.where(bounded[k, :nk], ubv[k, :nk], math.inf)
+        Ak = A[k, :mk, :nk].copy()
+        c, w, kd = centre[k, :mk], width[k, :mk], kind[k, :mk]
+        sign = np.where(kd == 1, -1.0, 1.0)  # a slack relaxes the row it is in
+        for i in range(nk - sk, nk):
+            hk[i] = 0.0
+            fk[i] = abs(fk[i]) + 0.1
+            lb[i], ub[i] = 0.0, math.inf
+            Ak[:, i] = np.where(slack_in_row[k, :mk, i], sign * np.abs(Ak[:, i]), 0.0)
+        lower = np.where(np.isin(kd, (0, 2, 3)), c - w * (kd == 2), -math.inf)
+        upper = np.where(np.isin(kd, (1, 2, 3)), c + w * (kd == 2), math.inf)
+        lower = np.where(kd == 4, c + w + 0.1, lower)
+        upper = np.where(kd == 4, c, upper)
+        qps.append(QP(np.diag(hk), fk, Ak, lower, upper, lb, ub))
+    return qps
+
+
+def pack(qps: list[QP]) -> tuple[np.ndarray, ...]:
+    """Padded arrays of a list of QPs (diagonal Hessians)."""
+    K = len(qps)
+    h, f = np.zeros((K, 4)), np.zeros((K, 4))
+    A = np.zeros((K, M_MAX, 4))
+    lower, upper = np.zeros((K, M_MAX)), np.zeros((K, M_MAX))
+    lb, ub = np.zeros((K, 4)), np.zeros((K, 4))
+    n, m = np.zeros(K, dtype=np.int64), np.zeros(K, dtype=np.int64)
+    for k, qp in enumerate(qps):
+        nk, mk = qp.n, qp.m
+        assert mk <= M_MAX
+        n[k], m[k] = nk, mk
+        h[k, :nk] = np.diag(qp.H)
+        f[k, :nk] = qp.f
+        A[k, :mk, :nk] = qp.A
+        lower[k, :mk], upper[k, :mk] = qp.lower, qp.upper
+        lb[k, :nk], ub[k, :nk] = qp.lb, qp.ub
+    return h, f, A, lower, upper, lb, ub, n, m
+
+
+def daqp_tight(qp: QP) -> tuple[np.ndarray, int]:
+    """DAQP with its proximal iterations converged tightly (``eta_prox = 1e-12``)."""
+    up = np.concatenate([np.minimum(qp.ub, 1e30), np.minimum(qp.upper, 1e30)])
+    lo = np.concatenate([np.maximum(qp.lb, -1e30), np.maximum(qp.lower, -1e30)])
+    x, _f, flag, _info = daqp.solve(
+        np.ascontiguousarray(qp.H), np.ascontiguousarray(qp.f), np.ascontiguousarray(qp.A),
+        up, lo, np.zeros(up.shape[0], dtype=np.int32), eps_prox=-1, eta_prox=1e-12,
+    )
+    return np.asarray(x), int(flag)
+
+
+@pytest.fixture(scope="module")
+def instances() -> dict[str, object]:
+    rng = np.random.default_rng(20240611)
+    qps = builder_instances(rng, N_BUILDER) + synthetic_instances(rng, N_SYNTHETIC)
+    ref = [solve(qp, "daqp") for qp in qps]
+    status = np.array([int(r.status) for r in ref])
+    x_ref = np.zeros((len(qps), 4))
+    for k, r in enumerate(ref):
+        if r.status == QPStatus.OPTIMAL:
+            x_ref[k, : qps[k].n] = r.x
+    return {"qps": qps, "arrays": pack(qps), "status": status, "x": x_ref}
+
+
+def scale_of(qp: QP, x: np.ndarray) -> float:
+    """``1 + |finite bounds| + |A| |x|``: the size of the rows' values at ``x``."""
+    bounds = np.concatenate([qp.lower, qp.upper, qp.lb, qp.ub])
+    bounds = bounds[np.isfinite(bounds)]
+    b = float(np.max(np.abs(bounds))) if bounds.size else 0.0
+    a = float(np.max(np.abs(qp.A))) if qp.A.size else 0.0
+    return 1.0 + b + a * float(np.max(np.abs(x)))
+
+
+@pytest.mark.parametrize("ptol", [fqp.DAQP_PRIMAL_TOL, 0.0], ids=["daqp-compatible", "exact"])
+def test_solver_agrees_with_daqp_on_130k_instances(
+    instances: dict[str, object], ptol: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    qps = instances["qps"]
+    arrays = instances["arrays"]
+    status_ref = instances["status"]
+    x_ref = instances["x"]
+    assert isinstance(qps, list) and isinstance(arrays, tuple)
+    assert isinstance(status_ref, np.ndarray) and isinstance(x_ref, np.ndarray)
+    K = len(qps)
+    assert K >= 100_000
+    x = np.zeros((K, 4))
+    status = np.zeros(K, dtype=np.int64)
+    fqp.solve_batch(*arrays, x, status, ptol)
+    # every status as DAQP's, with a real share of infeasible instances among them
+    assert np.array_equal(status, status_ref)
+    n_infeasible = int(np.sum(status_ref == QPStatus.INFEASIBLE))
+    assert n_infeasible > 1000
+    assert not np.any(status == QPStatus.FAILED)
+    ok = status_ref == QPStatus.OPTIMAL
+    err = np.max(np.abs(x - x_ref), axis=1) / (1.0 + np.max(np.abs(x_ref), axis=1))
+    off = np.flatnonzero(ok & (err > TOL))
+    # the few that differ are instances where DAQP's proximal iterations stopped early
+    # (a large slack, which they approach slowly): tightly converged DAQP agrees with us
+    assert off.size <= 2e-4 * K, off.size
+    worst_tight = 0.0
+    for k in off:
+        xt, flag = daqp_tight(qps[k])
+        assert flag in (1, 2)
+        n = qps[k].n
+        e = float(np.max(np.abs(x[k, :n] - xt)) / (1.0 + np.max(np.abs(xt))))
+        worst_tight = max(worst_tight, e)
+        # and ours is no worse than DAQP's answer
+        assert qps[k].objective(x[k, :n]) <= qps[k].objective(x_ref[k, :n]) + 1e-9 * (
+            1 + abs(qps[k].objective(x_ref[k, :n]))
+        )
+    assert worst_tight <= TOL
+    # our answers are feasible (to the mode's primal tolerance)
+    for k in np.flatnonzero(ok)[:: max(1, int(ok.sum()) // 5000)]:
+        qp, xk = qps[k], x[k, : qps[k].n]
+        assert qp.violation(xk) <= max(ptol, 1e-9 * scale_of(qp, xk))
+    with capsys.disabled():
+        print(
+            f"\n[fast QP, {'exact' if ptol == 0 else 'DAQP-compatible'}] {K} instances "
+            f"({n_infeasible} infeasible): same status on all; "
+            f"max |x - x_daqp| / (1 + |x_daqp|) = {err[ok & (err <= TOL)].max():.1e} on "
+            f"{int(ok.sum()) - off.size}, {off.size} where DAQP stopped early "
+            f"(vs converged DAQP: {worst_tight:.1e})"
+        )
+
+
+def test_python_wrapper_matches_batch_and_reports_statuses() -> None:
+    H = np.diag([2.0, 2.0, 0.0])
+    f = np.array([0.0, 0.0, 10.0])
+    A = np.array([[1.0, 2.0, -1.0], [1.0, 1.0, 0.0]])
+    qp = QP(H, f, A, np.array([-np.inf, 1.0]), np.array([-3.0, np.inf]),
+            np.array([-np.inf, -9.81, 0.0]), np.array([np.inf, 20.0, np.inf]))
+    res = fqp.solve(qp)
+    assert res.status == QPStatus.OPTIMAL
+    np.testing.assert_allclose(res.x, solve(qp, "daqp").x, atol=1e-12)
+    # crossed bounds and an empty intersection of two rows are infeasible
+    crossed = QP(np.eye(3), np.zeros(3), A, np.array([1.0, 1.0]), np.array([0.0, 2.0]),
+                 np.full(3, -np.inf), np.full(3, np.inf))
+    assert fqp.solve(crossed).status == QPStatus.INFEASIBLE
+    clash = QP(np.eye(3), np.zeros(3), np.array([[1.0, 0, 0], [-1.0, 0, 0]]),
+               np.array([1.0, 0.0]), np.array([np.inf, np.inf]),
+               np.full(3, -np.inf), np.full(3, np.inf))
+    assert fqp.solve(clash).status == QPStatus.INFEASIBLE
+    # non-finite data is a failed solve, a dense Hessian is refused
+    bad = QP(np.eye(3), np.array([np.nan, 0, 0]), A, np.array([-1.0, -1.0]),
+             np.array([1.0, 1.0]), np.full(3, -np.inf), np.full(3, np.inf))
+    assert fqp.solve(bad).status == QPStatus.FAILED
+    dense = QP(np.ones((3, 3)) + np.eye(3), np.zeros(3), A, np.array([-1.0, -1.0]),
+               np.array([1.0, 1.0]), np.full(3, -np.inf), np.full(3, np.inf))
+    with pytest.raises(QuadcbfError, match="diagonal"):
+        fqp.solve(dense)
+
+
+def test_daqp_compatible_mode_leaves_tiny_violations_as_daqp_does() -> None:
+    """DAQP does not add a row violated by less than its primal tolerance (1e-6): near the
+    goal it returns a = 0 although the CLF row is short by 5e-7. The DAQP-compatible mode
+    does the same; the exact mode solves the QP exactly."""
+    L = np.array([-2.5141461e-02, -2.2381166e-05])
+    qp = QP(np.diag([2.0, 2.0, 0.0]), np.array([0.0, 0.0, 10.0]),
+            np.array([[L[0], L[1], -1.0]]), np.array([-np.inf]), np.array([-5.452e-7]),
+            np.array([-np.inf, -9.81, 0.0]), np.array([np.inf, 20.0, np.inf]))
+    x_daqp = solve(qp, "daqp").x
+    np.testing.assert_array_equal(x_daqp, np.zeros(3))
+    np.testing.assert_allclose(fqp.solve(qp, fqp.DAQP_PRIMAL_TOL).x, x_daqp, atol=1e-15)
+    exact = fqp.solve(qp, 0.0).x
+    # exact: the CLF row holds with equality, a = c L / |L|²
+    np.testing.assert_allclose(exact[:2], -5.452e-7 * L / (L @ L), rtol=1e-9)
