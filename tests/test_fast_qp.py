@@ -101,8 +101,8 @@ def synthetic_instances(rng: np.random.Generator, count: int) -> list[QP]:
     h = np.exp(rng.uniform(np.log(0.05), np.log(50.0), (count, 4)))
     f = rng.normal(0.0, 5.0, (count, 4))
     A = rng.normal(0.0, 1.0, (count, 40, 4))
-    centre = rng.normal(-2.0, 3.0, (count, 40))
-    width = rng.exponential(2.0, (count, 40))
+    centre = rng.normal(0.0, 2.0, (count, 40))
+    width = 1.0 + rng.exponential(2.0, (count, 40))
     # row kinds: 0 lower, 1 upper, 2 both, 3 equality, 4 crossed
     kind = rng.choice(5, size=(count, 40), p=[0.45, 0.3, 0.23, 0.018, 0.002])
     slack_in_row = rng.uniform(size=(count, 40, 4)) < 0.4
@@ -123,10 +123,10 @@ def synthetic_instances(rng: np.random.Generator, count: int) -> list[QP]:
             fk[i] = abs(fk[i]) + 0.1
             lb[i], ub[i] = 0.0, math.inf
             Ak[:, i] = np.where(slack_in_row[k, :mk, i], sign * np.abs(Ak[:, i]), 0.0)
-        lower = np.where(np.isin(kd, (0, 2, 3)), c - w * (kd == 2), -math.inf)
-        upper = np.where(np.isin(kd, (1, 2, 3)), c + w * (kd == 2), math.inf)
-        lower = np.where(kd == 4, c + w + 0.1, lower)
-        upper = np.where(kd == 4, c, upper)
+        # one-sided rows mostly hold near the origin, two-sided ones bracket it
+        lo, hi = 0.3 * c - w, 0.3 * c + w
+        lower = np.select([kd == 0, kd == 2, kd == 3, kd == 4], [lo, lo, c, c + 0.1], -math.inf)
+        upper = np.select([kd == 1, kd == 2, kd == 3, kd == 4], [hi, hi, c, c], math.inf)
         qps.append(QP(np.diag(hk), fk, Ak, lower, upper, lb, ub))
     return qps
 
@@ -151,6 +151,39 @@ def pack(qps: list[QP]) -> tuple[np.ndarray, ...]:
     return h, f, A, lower, upper, lb, ub, n, m
 
 
+DAQP_OVERDETERMINED = -6  # DAQP's exit flag for an overdetermined initial working set
+
+
+def infeasible_by_lp(qp: QP) -> bool:
+    """Whether HiGHS (``scipy.optimize.linprog``) proves the constraints of ``qp``
+    inconsistent."""
+    from scipy.optimize import linprog
+
+    A_ub, b_ub, A_eq, b_eq = [], [], [], []
+    for i in range(qp.m):
+        lo, hi = qp.lower[i], qp.upper[i]
+        if lo == hi:
+            A_eq.append(qp.A[i])
+            b_eq.append(lo)
+            continue
+        if np.isfinite(hi):
+            A_ub.append(qp.A[i])
+            b_ub.append(hi)
+        if np.isfinite(lo):
+            A_ub.append(-qp.A[i])
+            b_ub.append(-lo)
+    bounds = [
+        (a if np.isfinite(a) else None, b if np.isfinite(b) else None)
+        for a, b in zip(qp.lb, qp.ub, strict=True)
+    ]
+    res = linprog(
+        np.zeros(qp.n), A_ub=np.array(A_ub) if A_ub else None, b_ub=b_ub or None,
+        A_eq=np.array(A_eq) if A_eq else None, b_eq=b_eq or None, bounds=bounds,
+        method="highs",
+    )
+    return bool(res.status == 2)
+
+
 def daqp_tight(qp: QP) -> tuple[np.ndarray, int]:
     """DAQP with its proximal iterations converged tightly (``eta_prox = 1e-12``)."""
     up = np.concatenate([np.minimum(qp.ub, 1e30), np.minimum(qp.upper, 1e30)])
@@ -168,11 +201,12 @@ def instances() -> dict[str, object]:
     qps = builder_instances(rng, N_BUILDER) + synthetic_instances(rng, N_SYNTHETIC)
     ref = [solve(qp, "daqp") for qp in qps]
     status = np.array([int(r.status) for r in ref])
+    codes = np.array([int(r.code) for r in ref])
     x_ref = np.zeros((len(qps), 4))
     for k, r in enumerate(ref):
         if r.status == QPStatus.OPTIMAL:
             x_ref[k, : qps[k].n] = r.x
-    return {"qps": qps, "arrays": pack(qps), "status": status, "x": x_ref}
+    return {"qps": qps, "arrays": pack(qps), "status": status, "codes": codes, "x": x_ref}
 
 
 def scale_of(qp: QP, x: np.ndarray) -> float:
@@ -199,9 +233,18 @@ def test_solver_agrees_with_daqp_on_130k_instances(
     x = np.zeros((K, 4))
     status = np.zeros(K, dtype=np.int64)
     fqp.solve_batch(*arrays, x, status, ptol)
-    # every status as DAQP's, with a real share of infeasible instances among them
-    assert np.array_equal(status, status_ref)
-    n_infeasible = int(np.sum(status_ref == QPStatus.INFEASIBLE))
+    # every status as DAQP's, with a real share of infeasible instances among them; but
+    # DAQP gives up (FAILED, "overdetermined initial working set") on some synthetic
+    # instances with more equality rows than free directions, which we call infeasible:
+    # an LP solver (HiGHS) certifies that they are
+    codes = instances["codes"]
+    assert isinstance(codes, np.ndarray)
+    gave_up = codes == DAQP_OVERDETERMINED
+    assert np.array_equal(status[~gave_up], status_ref[~gave_up])
+    assert np.all(status[gave_up] == QPStatus.INFEASIBLE)
+    for k in np.flatnonzero(gave_up):
+        assert infeasible_by_lp(qps[k]), k
+    n_infeasible = int(np.sum(status == QPStatus.INFEASIBLE))
     assert n_infeasible > 1000
     assert not np.any(status == QPStatus.FAILED)
     ok = status_ref == QPStatus.OPTIMAL
@@ -229,7 +272,8 @@ def test_solver_agrees_with_daqp_on_130k_instances(
     with capsys.disabled():
         print(
             f"\n[fast QP, {'exact' if ptol == 0 else 'DAQP-compatible'}] {K} instances "
-            f"({n_infeasible} infeasible): same status on all; "
+            f"({n_infeasible} infeasible, {int(gave_up.sum())} of them where DAQP gave up): "
+            "same status on all others; "
             f"max |x - x_daqp| / (1 + |x_daqp|) = {err[ok & (err <= TOL)].max():.1e} on "
             f"{int(ok.sum()) - off.size}, {off.size} where DAQP stopped early "
             f"(vs converged DAQP: {worst_tight:.1e})"

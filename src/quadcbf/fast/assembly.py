@@ -215,7 +215,11 @@ def position_qp(x, ref, k, G, c, keep, P, I, slack_mode, w, h, f, A, lo, up, lb,
     for i in range(2, 4):
         lb[i] = 0.0
         ub[i] = INF
-    V = p11 * (ey * ey + ez * ez) + 2.0 * p12 * (ey * edy + ez * edz) + p22 * (edy * edy + edz * edz)
+    V = (
+        p11 * (ey * ey + ez * ez)
+        + 2.0 * p12 * (ey * edy + ez * edz)
+        + p22 * (edy * edy + edz * edz)
+    )
     Ly = 2.0 * (p12 * ey + p22 * edy)
     Lz = 2.0 * (p12 * ez + p22 * edz)
     cV = -gamma * V - 2.0 * (edy * (p11 * ey + p12 * edy) + edz * (p11 * ez + p12 * edz))

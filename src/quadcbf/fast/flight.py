@@ -104,6 +104,17 @@ def check_supported(scenario: Scenario) -> None:
                 )
 
 
+def _code(where: str, value: str, codes: dict[str, int]) -> int:
+    """The kind code of a setting's value; a value the fast path does not know (one added
+    to the schema later) is refused."""
+    if value not in codes:
+        raise QuadcbfError(
+            f"{where}: the fast path does not implement '{value}' (it knows "
+            f"{', '.join(codes)}); use the default path"
+        )
+    return codes[value]
+
+
 @lru_cache(maxsize=256)
 def _riccati(settings: CLFSettings) -> tuple[float, float, float, float]:
     """``(p11, p12, p22, γ)`` of :class:`RiccatiCLF` (the CARE solved once per settings and
@@ -197,20 +208,26 @@ def pack(
         ref_kind = SETPOINT
     else:  # pragma: no cover - make_reference knows only these two
         raise QuadcbfError(f"reference: the fast path does not support {type(ref).__name__}")
-    n_ticks = int(round(scenario.duration * rates.attitude))
+    n_ticks = round(scenario.duration * rates.attitude)
     I = np.zeros(L.I_SIZE, dtype=np.int64)
-    I[L.I_CLF_QUADRATIC] = 1 if ps.clf_slack == "quadratic" else 0
-    I[L.I_CBF_SLACK] = {"none": L.CBF_NONE, "shared": L.CBF_SHARED, "separate": L.CBF_SEPARATE}[
-        ps.cbf_slack
-    ]
-    I[L.I_OBSTACLE_BARRIER] = {
-        "time_varying": L.OBS_TIME_VARYING, "time_invariant": L.OBS_TIME_INVARIANT,
-        "none": L.OBS_NONE,
-    }[ps.obstacle_barrier]
+    I[L.I_CLF_QUADRATIC] = _code(
+        "controller.position.clf_slack", ps.clf_slack, {"linear": 0, "quadratic": 1}
+    )
+    I[L.I_CBF_SLACK] = _code(
+        "controller.position.cbf_slack", ps.cbf_slack,
+        {"none": L.CBF_NONE, "shared": L.CBF_SHARED, "separate": L.CBF_SEPARATE},
+    )
+    I[L.I_OBSTACLE_BARRIER] = _code(
+        "controller.position.obstacle_barrier", ps.obstacle_barrier,
+        {"time_varying": L.OBS_TIME_VARYING, "time_invariant": L.OBS_TIME_INVARIANT,
+         "none": L.OBS_NONE},
+    )
     I[L.I_WALL_BARRIER] = 1 if ps.wall_barrier else 0
     I[L.I_ATT_OBSTACLE] = 1 if at.obstacle_barrier else 0
     I[L.I_ATT_TILT] = 1 if at.tilt_barrier else 0
-    I[L.I_MAPPING] = 1 if ctl.thrust_mapping == "norm" else 0
+    I[L.I_MAPPING] = _code(
+        "controller.thrust_mapping", ctl.thrust_mapping, {"projection": 0, "norm": 1}
+    )
     I[L.I_REF_KIND] = ref_kind
     I[L.I_SUBSTEPS] = rates.plant_substeps
     I[L.I_N_TICKS] = n_ticks
@@ -289,7 +306,7 @@ def fly_fast(scenario: Scenario, timing: bool = True) -> SimulationResult:
     """Fly ``scenario`` (its random field expanded with its seed) on the fast path.
 
     The same flight as ``build(resolve(scenario)).simulator.run(start_state)``: positions
-    agree to ~1e-9 m (the QP answers differ by rounding); see ``docs/fast-path.md``.
+    agree to ~1e-11 m (the QP answers differ by rounding); see ``docs/fast-path.md``.
     """
     resolved = resolve(scenario)
     return fly_packed(pack(resolved, timing))
@@ -311,7 +328,7 @@ def run_fast(
     if progress is not None:
         progress(sim.t_end)
     metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
-    metrics["collided_with"] = sim.collided_with
+    metrics["collided_with"] = sim.collided_with or None
     return RunResult(resolved, sim, metrics)
 
 

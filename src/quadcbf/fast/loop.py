@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-from quadcbf.fast.clock import cycles as _cycles
 from quadcbf.fast.assembly import attitude_layer, barrier_rows, mapping, position_layer
+from quadcbf.fast.clock import cycles as _cycles
 from quadcbf.fast.layout import (
     F_A_Y,
     F_A_Z,

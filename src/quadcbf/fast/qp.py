@@ -460,6 +460,21 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  #
 
 
 @njit(cache=True, error_model="numpy")
+def _metric(n, m, h, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
+    """The regularised Hessian ``g`` and every constraint's norm in its metric,
+    ``|N diag(g)^-1/2|``, by which the most violated constraint is chosen (DAQP's
+    normalised slack)."""
+    for i in range(n):
+        g[i] = eps if h[i] == 0.0 else h[i]
+        rnorm[i] = 1.0 / math.sqrt(g[i])
+    for j in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += A[j, i] * A[j, i] / g[i]
+        rnorm[n + j] = math.sqrt(acc)
+
+
+@njit(cache=True, error_model="numpy")
 def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
 
@@ -483,17 +498,10 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
             hmax = h[i]
         if math.isnan(lb[i]) or math.isnan(ub[i]):
             return FAILED
-    eps = DAQP_EPS_PROX if ptol > 0.0 else EPS_PROX * hmax
     n_prox = 0
     for i in range(n):
         if h[i] == 0.0:
-            g[i] = eps
             n_prox += 1
-        else:
-            g[i] = h[i]
-        # the most violated constraint is measured in the metric of the (regularised)
-        # Hessian, violation / |N diag(g)^-1/2|, as in DAQP's normalised LDP
-        rnorm[i] = 1.0 / math.sqrt(g[i])
         b = 0.0
         if abs(lb[i]) < BIG:
             b = abs(lb[i])
@@ -502,14 +510,11 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
         cscale[i] = 1.0 + b
     for j in range(m):
         acc = 0.0
-        acc_g = 0.0
         for i in range(n):
             a = A[j, i]
             if not math.isfinite(a):
                 return FAILED
             acc += a * a
-            acc_g += a * a / g[i]
-        rnorm[n + j] = math.sqrt(acc_g)
         if math.isnan(lower[j]) or math.isnan(upper[j]):
             return FAILED
         b = 0.0
@@ -518,21 +523,30 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
         if abs(upper[j]) < BIG and abs(upper[j]) > b:
             b = abs(upper[j])
         cscale[n + j] = 1.0 + b + math.sqrt(acc)
+    mode_tol = ptol
+    eps = DAQP_EPS_PROX if mode_tol > 0.0 else EPS_PROX * hmax
+    _metric(n, m, h, A, eps, g, rnorm)
     for i in range(n):
         xb[i] = 0.0
     for _outer in range(MAX_OUTER):
         for i in range(n):
             fr[i] = f[i] - eps * xb[i] if h[i] == 0.0 else f[i]
         status, q = _goldfarb_idnani(
-            n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, ptol
+            n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, mode_tol
         )
         iw[IW_Q] = q
         if status != OPTIMAL:
             return status
-        if _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):
+        if _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, mode_tol):
             return OPTIMAL
         if n_prox == 0:
             return OPTIMAL
+        if mode_tol > 0.0:
+            # DAQP's path did not identify the answer (DAQP would go on with slow
+            # proximal steps): finish in the exact mode, from this point
+            mode_tol = 0.0
+            eps = EPS_PROX * hmax
+            _metric(n, m, h, A, eps, g, rnorm)
         diff = 0.0
         scale = 1.0
         for i in range(n):
