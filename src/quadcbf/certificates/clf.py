@@ -18,6 +18,7 @@ The CLF condition ``V̇ + γV <= δ`` is linear in ``w``: ``Lᵀw <= c + δ`` wi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,20 +38,29 @@ class CLFConstraint:
     V: float
 
 
+@lru_cache(maxsize=64)
+def care_double_integrator(q_pos: float, q_vel: float, r: float) -> tuple[float, float, float]:
+    """``(p₁₁, p₁₂, p₂₂)`` of the CARE solution of one double-integrator axis (cached: the
+    same settings give the same matrix, and scipy's solve costs milliseconds when BLAS
+    threads compete in a process pool)."""
+    A2 = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B2 = np.array([[0.0], [1.0]])
+    P = solve_continuous_are(A2, B2, np.diag([q_pos, q_vel]), np.array([[r]]))
+    return float(P[0, 0]), float(P[0, 1]), float(P[1, 1])
+
+
 class RiccatiCLF:
     """``V = ηᵀ(P₂ ⊗ I)η`` with ``P₂`` from the CARE of a double integrator."""
 
     def __init__(self, settings: CLFSettings) -> None:
         self.settings = settings
         self.gamma = settings.gamma
-        A2 = np.array([[0.0, 1.0], [0.0, 0.0]])
         B2 = np.array([[0.0], [1.0]])
         Q = np.diag([settings.q_pos, settings.q_vel])
-        R = np.array([[settings.r]])
-        self.P2: Array = solve_continuous_are(A2, B2, Q, R)
-        self.p11 = float(self.P2[0, 0])
-        self.p12 = float(self.P2[0, 1])
-        self.p22 = float(self.P2[1, 1])
+        self.p11, self.p12, self.p22 = care_double_integrator(
+            settings.q_pos, settings.q_vel, settings.r
+        )
+        self.P2: Array = np.array([[self.p11, self.p12], [self.p12, self.p22]])
         # Rate that the LQR law u = -R⁻¹BᵀPη itself achieves: V̇ <= -γ* V.
         K = (B2.T @ self.P2) / settings.r
         M = Q + self.P2 @ B2 @ K
