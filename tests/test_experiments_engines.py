@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pytest
 
 from quadcbf.experiments.campaign import run_plan
 from quadcbf.experiments.executors import SerialExecutor
