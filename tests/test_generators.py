@@ -49,15 +49,29 @@ def test_start_and_goal_are_never_inside_an_obstacle(kind: str) -> None:
 
 
 @pytest.mark.parametrize("kind", ["sparse", "dense", "dynamic"])
-def test_obstacles_stay_inside_the_arena(kind: str) -> None:
+def test_obstacles_stay_inside_the_arena_or_cross_it(kind: str) -> None:
+    from quadcbf.scenarios.schema import ConstantVelocityMotion
+
+    crossings = 0
     for seed in range(10):
         sc = resolve(field(kind, 10, seed))
         obstacles = make_obstacles(sc)
-        for t in np.linspace(0.0, 60.0, 121):
+        crossing = np.array(
+            [isinstance(o.motion, ConstantVelocityMotion) for o in sc.obstacles], dtype=bool
+        )
+        crossings += int(crossing.sum())
+        inside_once = np.zeros(len(sc.obstacles), dtype=bool)
+        for t in np.linspace(0.0, 60.0, 241):
             snap = obstacles.at(float(t))
             lo = snap.position - snap.radius[:, None]
             hi = snap.position + snap.radius[:, None]
-            assert lo.min() >= -1e-9 and hi.max() <= 10.0 + 1e-9
+            inside = (lo.min(axis=1) >= -1e-9) & (hi.max(axis=1) <= 10.0 + 1e-9)
+            # sweeps and static discs never leave; a crossing passes through
+            assert np.all(inside[~crossing]), (kind, seed, t)
+            inside_once |= inside
+        assert inside_once.all(), (kind, seed)
+    if kind == "dynamic":
+        assert crossings > 0
 
 
 def test_static_fields_keep_their_spacing() -> None:

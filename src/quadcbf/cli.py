@@ -224,6 +224,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("quadcbf: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `quadcbf scenarios | head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

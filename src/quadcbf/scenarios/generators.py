@@ -16,11 +16,12 @@ from quadcbf.scenarios.schema import (
     ObstacleSpec,
     RandomField,
     Scenario,
+    ConstantVelocityMotion,
     SinusoidMotion,
-    WaypointsMotion,
 )
 
 MAX_TRIES = 20000
+CROSS_LEAD = 15.0  # s: how long before reaching its arena point a crossing obstacle starts
 
 
 def _keepout(scenario: Scenario, field: RandomField) -> list[tuple[np.ndarray, float]]:
@@ -114,22 +115,29 @@ def _dynamic_field(
             # its whole path: one period, whatever the scenario's duration
             path = centre[None, :] + np.outer(np.sin(np.linspace(0, 2 * math.pi, 200)), amp * d)
         else:
-            # a back-and-forth patrol between two random points
-            a = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
-            b = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
-            if np.linalg.norm(b - a) < 1.0:
-                continue
+            # a crossing: constant velocity along a random line through the arena, first
+            # seen up to CROSS_LEAD seconds before it reaches a random point of the arena
+            heading = rng.uniform(0, 2 * math.pi)
+            d = np.array([math.cos(heading), math.sin(heading)])
+            through = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+            lead = rng.uniform(0.0, CROSS_LEAD)
+            p0 = through - d * speed * lead
             spec = ObstacleSpec(
                 radius=radius,
-                motion=WaypointsMotion(
-                    kind="waypoints",
-                    points=[(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))],
-                    speed=speed,
-                    loop=True,
+                motion=ConstantVelocityMotion(
+                    kind="constant_velocity",
+                    position=(float(p0[0]), float(p0[1])),
+                    velocity=(float(speed * d[0]), float(speed * d[1])),
                 ),
             )
-            seg = np.linspace(0.0, 1.0, 100)[:, None]
-            path = a[None, :] + seg * (b - a)[None, :]
+            # the line's closest approach to the start and the goal is what matters
+            for p, m in keep:
+                off = p - through
+                if abs(off[0] * d[1] - off[1] * d[0]) < radius + m:
+                    break
+            else:
+                out.append(spec)
+            continue
         if not (
             np.all(path[:, 0] >= y0)
             and np.all(path[:, 0] <= y1)

@@ -80,8 +80,9 @@ class Waypoints:
     """Piecewise-linear motion through ``points`` at constant ``speed``.
 
     With ``loop`` it returns to the first point and repeats; otherwise it stops at the
-    last one. ``ö`` is zero within a segment (the corners are instantaneous turns, which
-    the controller sees as a jump of ``ȯ``).
+    last one. ``ö`` is zero within a segment: the corners are instantaneous turns, a jump of
+    ``ȯ`` that no barrier can anticipate (``ḣ`` jumps, and the high-order CBF's guarantee
+    holds only from a state inside its set). For smooth patrols use :class:`Sinusoid`.
     """
 
     def __init__(self, points: Vector, speed: float, loop: bool = True) -> None:
