@@ -13,10 +13,10 @@ import numpy as np
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.scenarios.schema import (
+    ConstantVelocityMotion,
     ObstacleSpec,
     RandomField,
     Scenario,
-    ConstantVelocityMotion,
     SinusoidMotion,
 )
 
