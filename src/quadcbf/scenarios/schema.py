@@ -129,10 +129,10 @@ class RandomField(Strict):
     corridor between start and goal; ``dynamic``: moving discs with peak speeds in
     ``speed``, half sinusoidal sweeps (smooth back-and-forth patrols inside the arena), half
     constant-velocity crossings along random lines through the arena (they may start and
-    end outside it). No obstacle is placed within
-    ``clearance`` (plus the vehicle's radius) of the start or the goal; a moving one along
-    its whole path (a crossing: its whole line). The field depends on the seed, this spec, the arena, the start, the
-    goal and the vehicle's radius only: not on the duration or any controller setting.
+    end outside it). No obstacle is placed within ``clearance`` (plus the vehicle's radius)
+    of the start or the goal; a moving one along its whole path (a crossing: its whole
+    line). The field depends on the seed, this spec, the arena, the start, the goal and the
+    vehicle's radius only: not on the duration or any controller setting.
     """
 
     kind: Literal["sparse", "dense", "dynamic"]
