@@ -28,7 +28,7 @@ families:
     set:
       start: [1.0, 5.0]
       goal: [9.0, 5.0]
-      random_obstacles: {kind: dynamic, count: 8, radius: [0.3, 0.5], speed: [0.5, 1.0]}
+      random_obstacles: {kind: dynamic, count: 12, radius: [0.3, 0.5], speed: [0.8, 1.4]}
 settings:
   - name: tuned
   - name: ti

@@ -24,7 +24,7 @@ import numpy as np
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.spec import CampaignSpec, SweepSpec, float_like
-from quadcbf.scenarios.loader import read_source, validate
+from quadcbf.scenarios.loader import read_source, set_dotted, validate
 from quadcbf.scenarios.schema import Scenario
 
 
@@ -36,34 +36,6 @@ def canonical_json(data: Any) -> str:
 def trial_identity(scenario: dict[str, Any]) -> str:
     """SHA-256 (hex) of the canonical JSON of a validated scenario dump (seed included)."""
     return hashlib.sha256(canonical_json(scenario).encode()).hexdigest()
-
-
-def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
-    """Set ``a.b.c = value`` in a nested dict (list elements by index, ``obstacles.0.radius``);
-    missing sections are created."""
-    parts = key.split(".")
-    node: Any = data
-    for i, part in enumerate(parts[:-1]):
-        where = ".".join(parts[: i + 1])
-        if isinstance(node, list):
-            try:
-                node = node[int(part)]
-            except (ValueError, IndexError) as exc:
-                raise QuadcbfError(f"{where}: no such list element") from exc
-            continue
-        if part not in node or node[part] is None:
-            node[part] = {}
-        node = node[part]
-        if not isinstance(node, dict | list):
-            raise QuadcbfError(f"{where}: is not a section, cannot set {key}")
-    last = parts[-1]
-    if isinstance(node, list):
-        try:
-            node[int(last)] = copy.deepcopy(value)
-        except (ValueError, IndexError) as exc:
-            raise QuadcbfError(f"{key}: no such list element") from exc
-    else:
-        node[last] = copy.deepcopy(value)
 
 
 @dataclass(frozen=True)
@@ -98,8 +70,12 @@ class SkippedPoint:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form (for the results metadata)."""
-        return {"point": self.point, "label": self.label, "params": self.params,
-                "message": self.message}
+        return {
+            "point": self.point,
+            "label": self.label,
+            "params": self.params,
+            "message": self.message,
+        }
 
 
 @dataclass
@@ -231,8 +207,11 @@ def plan(spec: CampaignSpec, folder: Path | None = None) -> Plan:
         try:
             for fam, setting in cells:
                 if is_sweep:
-                    name = label if setting.name == "default" and len(spec.settings) == 1 \
+                    name = (
+                        label
+                        if setting.name == "default" and len(spec.settings) == 1
                         else f"{setting.name} {label}"
+                    )
                 else:
                     name = setting.name
                 layers = [spec.set, fam.set, setting.set, point, spec.set_last]
@@ -256,12 +235,21 @@ def plan(spec: CampaignSpec, folder: Path | None = None) -> Plan:
                             "(identical configuration and seed): make the settings differ"
                         )
                     seen[tid] = cell
-                    point_trials.append(Trial(
-                        trial_id=tid, campaign=spec.name, family=fam.name, setting=name,
-                        index=i, seed=seed, scenario=dump, overrides=merged,
-                        point=p_index if is_sweep else None, params=dict(point),
-                        base_setting=setting.name,
-                    ))
+                    point_trials.append(
+                        Trial(
+                            trial_id=tid,
+                            campaign=spec.name,
+                            family=fam.name,
+                            setting=name,
+                            index=i,
+                            seed=seed,
+                            scenario=dump,
+                            overrides=merged,
+                            point=p_index if is_sweep else None,
+                            params=dict(point),
+                            base_setting=setting.name,
+                        )
+                    )
         except _PointError as exc:
             for t in point_trials:
                 seen.pop(t.trial_id, None)
@@ -288,10 +276,14 @@ def config_columns(scenario: Scenario) -> dict[str, Any]:
     pos = scenario.controller.position
     fld = scenario.random_obstacles
     n_fixed = len(scenario.obstacles)
-    n_moving_fixed = sum(1 for o in scenario.obstacles if o.motion is not None
-                         and o.motion.kind != "static")
-    kind = fld.kind if fld is not None else ("dynamic" if n_moving_fixed else
-                                             ("static" if n_fixed else "empty"))
+    n_moving_fixed = sum(
+        1 for o in scenario.obstacles if o.motion is not None and o.motion.kind != "static"
+    )
+    kind = (
+        fld.kind
+        if fld is not None
+        else ("dynamic" if n_moving_fixed else ("static" if n_fixed else "empty"))
+    )
     goal_distance = math.dist(scenario.start, scenario.goal)
     return {
         "cfg.field_kind": kind,

@@ -38,7 +38,7 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.scenarios.loader import format_validation_error
+from quadcbf.scenarios.loader import format_validation_error, parse_yaml_mapping, read_yaml_file
 from quadcbf.settings import FiniteFloat, Strict
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+=,-]*$"
@@ -202,31 +202,18 @@ def _builtin_text(name: str) -> str:
 def read_spec_source(source: str) -> tuple[dict[str, Any], Path | None]:
     """The raw mapping of a built-in spec name or a YAML file, and the file's folder
     (relative scenario paths in a spec file are read from there)."""
-    folder: Path | None = None
+    what = "settings (name, trials, families, ...)"
     if source in builtin_specs() and not Path(source).is_file():
-        text = _builtin_text(source)
+        data = parse_yaml_mapping(_builtin_text(source), source, "spec", what)
+        folder = None
     else:
-        path = Path(source)
-        if not path.exists():
+        if not Path(source).exists():
             raise QuadcbfError(
                 f"spec: '{source}' is neither a file nor a built-in spec "
                 f"(built-ins: {', '.join(builtin_specs())})"
             )
-        if path.is_dir():
-            raise QuadcbfError(f"spec: '{source}' is a folder, not a spec file")
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise QuadcbfError(f"spec: cannot read '{source}': {exc.strerror}") from exc
-        folder = path.resolve().parent
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise QuadcbfError(f"spec: '{source}' is not valid YAML{where}") from exc
-    if not isinstance(data, dict):
-        raise QuadcbfError(f"spec: '{source}' must hold a mapping (name, trials, families, ...)")
+        data = read_yaml_file(source, "spec", what)
+        folder = Path(source).resolve().parent
     return data, folder
 
 

@@ -3,6 +3,7 @@ error messages that name the field."""
 
 from __future__ import annotations
 
+import copy
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -52,29 +53,32 @@ def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
     return f"{where}: {msg}" if where else msg
 
 
-def _set_path(data: dict[str, Any], dotted: str, value: Any) -> None:
-    keys = dotted.split(".")
+def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set ``a.b.c = value`` in a nested dict (list elements by index,
+    ``obstacles.0.radius``); missing sections are created, ``value`` is copied."""
+    parts = key.split(".")
     node: Any = data
-    for i, key in enumerate(keys[:-1]):
+    for i, part in enumerate(parts[:-1]):
+        where = ".".join(parts[: i + 1])
         if isinstance(node, list):
             try:
-                node = node[int(key)]
+                node = node[int(part)]
             except (ValueError, IndexError) as exc:
-                raise QuadcbfError(f"{'.'.join(keys[: i + 1])}: no such list element") from exc
+                raise QuadcbfError(f"{where}: no such list element") from exc
             continue
-        if key not in node or node[key] is None:
-            node[key] = {}
-        node = node[key]
+        if part not in node or node[part] is None:
+            node[part] = {}
+        node = node[part]
         if not isinstance(node, dict | list):
-            raise QuadcbfError(f"{'.'.join(keys[: i + 1])}: is not a section, cannot set {dotted}")
-    last = keys[-1]
+            raise QuadcbfError(f"{where}: is not a section, cannot set {key}")
+    last = parts[-1]
     if isinstance(node, list):
         try:
-            node[int(last)] = value
+            node[int(last)] = copy.deepcopy(value)
         except (ValueError, IndexError) as exc:
-            raise QuadcbfError(f"{dotted}: no such list element") from exc
+            raise QuadcbfError(f"{key}: no such list element") from exc
     else:
-        node[last] = value
+        node[last] = copy.deepcopy(value)
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
@@ -90,40 +94,49 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
             value = yaml.safe_load(raw)
         except yaml.YAMLError as exc:
             raise QuadcbfError(f"--set {key}: value is not valid YAML") from exc
-        _set_path(data, key, value)
+        set_dotted(data, key, value)
     return data
 
 
-def read_source(source: str | Path) -> dict[str, Any]:
-    """The raw dict of a built-in name or a YAML file."""
-    text: str
-    src = str(source)
-    if src in builtin_names():
-        text = builtin_text(src)
-    else:
-        path = Path(src)
-        if not path.exists():
-            raise QuadcbfError(
-                f"scenario: '{src}' is neither a file nor a built-in scenario "
-                f"(built-ins: {', '.join(builtin_names())})"
-            )
-        if path.is_dir():
-            raise QuadcbfError(f"scenario: '{src}' is a folder, not a scenario file")
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise QuadcbfError(f"scenario: cannot read '{src}': {exc.strerror}") from exc
+def read_yaml_file(src: str, label: str, what: str) -> dict[str, Any]:
+    """The mapping in the YAML file ``src``; one-line errors start with ``label:`` and say
+    ``what`` the mapping should hold."""
+    path = Path(src)
+    if path.is_dir():
+        raise QuadcbfError(f"{label}: '{src}' is a folder, not a {label} file")
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise QuadcbfError(f"{label}: cannot read '{src}': {exc.strerror}") from exc
+    return parse_yaml_mapping(text, src, label, what)
+
+
+def parse_yaml_mapping(text: str, src: str, label: str, what: str) -> dict[str, Any]:
+    """``text`` parsed as YAML, which must be a mapping (empty text: an empty one)."""
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise QuadcbfError(f"scenario: '{src}' is not valid YAML{where}") from exc
+        raise QuadcbfError(f"{label}: '{src}' is not valid YAML{where}") from exc
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise QuadcbfError(f"scenario: '{src}' must hold a mapping of settings")
+        raise QuadcbfError(f"{label}: '{src}' must hold a mapping of {what}")
     return data
+
+
+def read_source(source: str | Path) -> dict[str, Any]:
+    """The raw dict of a built-in name or a YAML file."""
+    src = str(source)
+    if src in builtin_names():
+        return parse_yaml_mapping(builtin_text(src), src, "scenario", "settings")
+    if not Path(src).exists():
+        raise QuadcbfError(
+            f"scenario: '{src}' is neither a file nor a built-in scenario "
+            f"(built-ins: {', '.join(builtin_names())})"
+        )
+    return read_yaml_file(src, "scenario", "settings")
 
 
 def validate(data: dict[str, Any]) -> Scenario:
