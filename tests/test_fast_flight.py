@@ -105,7 +105,9 @@ SETTINGS = [
     ["controller.attitude.tilt_barrier=false"],
     ["rates.plant_substeps=3", "rates.position=50", "rates.attitude=500"],
     ["stop_at_goal=false"],
-    ["controller.position.cbf={alpha: 40, beta: 13}", "controller.position.max_tilt=0.2"],
+    # aggressive gains, tight tilt: 50 relaxed position QPs on this flight (at 0.2 rad the
+    # QPs sit on the feasibility edge and rounding flips their status: see the docs)
+    ["controller.position.cbf={alpha: 40, beta: 13}", "controller.position.max_tilt=0.3"],
     ["reference={kind: line, speed: 2.0}"],
 ]
 
