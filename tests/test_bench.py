@@ -81,3 +81,11 @@ def test_bench_command_prints_tables_and_writes_json(
 def test_bench_bad_arguments_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     assert main(argv) == 2
     assert capsys.readouterr().err.startswith("quadcbf: error:")
+
+
+def test_bench_profile_names_every_piece(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "--profile"]) == 0
+    out = capsys.readouterr().out
+    for piece in ("full step", "barrier rows", "position layer", "attitude layer", "DAQP",
+                  "fast path"):
+        assert piece in out

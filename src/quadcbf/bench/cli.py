@@ -52,6 +52,12 @@ def format_throughput(rows: list[dict[str, Any]]) -> str:
 def cmd_bench(args: argparse.Namespace) -> int:
     from quadcbf.bench.suite import BenchResult, latency, machine_info, throughput
 
+    if args.profile:
+        from quadcbf.bench.profile import format_profile, profile
+
+        print("Where a default-path step goes (15 moving obstacles, medians):")
+        print(format_profile(profile()))
+        return 0
     counts = _counts(args.counts) if args.counts else None
     if args.quick:
         counts = counts or (1, 15, 100)
@@ -98,4 +104,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--engine", choices=["default", "fast", "both"], default="default")
     p.add_argument("--quick", action="store_true", help="counts 1, 15, 100 only")
     p.add_argument("--json", help="also write the results as JSON here")
+    p.add_argument(
+        "--profile", action="store_true", help="only time the pieces of one default-path step"
+    )
     p.set_defaults(func=cmd_bench)
