@@ -119,11 +119,14 @@ def test_trajectory_figure_draws_obstacles_and_the_logged_path(log: RunLog, scen
     final = [c for c in circles if str(c.get_gid()).startswith("obstacle-final")]
     assert len(final) == 1  # only obstacle 1 moves
     assert len(circles) == 2 * scene.n_obstacles + 1
-    # discs at the t = 0 centres with the obstacle radius, rings with the safety radius
+    # discs with the obstacle radius, rings with the safety radius: static obstacles where
+    # they are, moving ones where they came closest to the vehicle
     for j in range(scene.n_obstacles):
         disc = next(c for c in circles if c.get_gid() == f"obstacle-{j}")
         ring = next(c for c in circles if c.get_gid() == f"safety-{j}")
-        expected = (log["obs_y"][0, j], log["obs_z"][0, j])
+        k = int(np.argmin(np.hypot(log["y"] - log["obs_y"][:, j], log["z"] - log["obs_z"][:, j])))
+        k = 0 if np.ptp(log["obs_y"][:, j]) == 0 and np.ptp(log["obs_z"][:, j]) == 0 else k
+        expected = (log["obs_y"][k, j], log["obs_z"][k, j])
         np.testing.assert_allclose(disc.center, expected)
         np.testing.assert_allclose(ring.center, expected)
         assert disc.radius == pytest.approx(RADII[j])

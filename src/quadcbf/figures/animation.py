@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import textwrap
+
 import math
 from pathlib import Path
 
@@ -119,7 +121,7 @@ def animate(
     ax.set_ylabel("z [m]")
     ax.grid(True, alpha=0.25)
     if scene.title:
-        ax.set_title(scene.title)
+        ax.set_title("\n".join(textwrap.wrap(scene.title, 60)) or scene.title, fontsize=9)
     # Lay the figure out once: the frames only move artists inside the axes, and a layout
     # engine would redo the layout (an extra draw) for every frame.
     engine = fig.get_layout_engine()

@@ -11,6 +11,8 @@ so panels can be composed into other layouts (:func:`paper_figure` is built that
 
 from __future__ import annotations
 
+import textwrap
+
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -282,6 +284,11 @@ def draw_markers(ax: Axes, scene: Scene) -> None:
     )
 
 
+def _wrap(text: str, width: int = 60) -> str:
+    """``text`` broken into lines of at most ``width`` characters."""
+    return "\n".join(textwrap.wrap(text, width)) or text
+
+
 def _set_limits(ax: Axes, scene: Scene, y: Array, z: Array) -> None:
     ys = [float(np.nanmin(y)), float(np.nanmax(y)), scene.start[0], scene.goal[0]]
     zs = [float(np.nanmin(z)), float(np.nanmax(z)), scene.start[1], scene.goal[1]]
@@ -299,8 +306,10 @@ def draw_trajectory(
 ) -> LineCollection | Line2D:
     """The flight in the plane (paper: *Trajectory*), into ``ax``.
 
-    Draws the arena, each obstacle at ``t = 0`` (filled disc, safety radius dashed), moving
-    obstacles' paths (dotted) and final positions (faint disc, gid ``obstacle-final-j``),
+    Draws the arena, each static obstacle (filled disc, safety radius dashed), each moving
+    obstacle the same way where it came closest to the vehicle (with the vehicle's position
+    then marked on its path, gid ``closest-j``), moving obstacles' paths (dotted) and final
+    positions (faint disc, gid ``obstacle-final-j``),
     the reference path (dashed black), start and goal, and the vehicle path (gid
     ``vehicle-path``): a line collection coloured by time, or a plain line. Returns the
     vehicle-path artist (a colorbar can be attached to the collection).
@@ -309,8 +318,25 @@ def draw_trajectory(
     y, z, t = log["y"], log["z"], log["t"]
     oy, oz, moving = obstacle_tracks(log)
     draw_arena(ax, scene)
-    start_centres = [_first_finite(oy[:, j], oz[:, j]) for j in range(scene.n_obstacles)]
-    draw_obstacles_at(ax, scene, start_centres)
+    # static obstacles where they are; moving ones where they came closest to the vehicle
+    centres = [_first_finite(oy[:, j], oz[:, j]) for j in range(scene.n_obstacles)]
+    for j in np.flatnonzero(moving):
+        gap = np.hypot(y - oy[:, j], z - oz[:, j])
+        if np.any(np.isfinite(gap)):
+            k = int(np.nanargmin(gap))
+            centres[j] = (float(oy[k, j]), float(oz[k, j]))
+            ax.plot(
+                [y[k]],
+                [z[k]],
+                marker="o",
+                markersize=5,
+                color=obstacle_color(int(j)),
+                markeredgecolor="black",
+                linestyle="none",
+                zorder=6,
+                gid=f"closest-{j}",
+            )
+    draw_obstacles_at(ax, scene, centres)
     for j in np.flatnonzero(moving):
         color = obstacle_color(int(j))
         ax.plot(
@@ -394,7 +420,8 @@ def _trajectory_legend(
     if scene.reference_path is not None:
         handles.append(Line2D([], [], color="black", linestyle="--", label="reference path"))
     if scene.n_obstacles:
-        handles.append(Patch(facecolor="0.6", edgecolor="0.4", label="obstacle (t = 0)"))
+        label = "obstacle (moving: at closest approach)" if np.any(moving) else "obstacle"
+        handles.append(Patch(facecolor="0.6", edgecolor="0.4", label=label))
         handles.append(Line2D([], [], color="0.3", linestyle="--", label="safety radius"))
     if np.any(moving):
         handles.append(Line2D([], [], color="0.3", linestyle=":", label="obstacle path"))
@@ -420,7 +447,7 @@ def trajectory_figure(log: RunLog, scene: Scene, *, color_by_time: bool = True) 
     if isinstance(artist, LineCollection):
         fig.colorbar(artist, ax=ax, label="time [s]", shrink=0.8, pad=0.02)
     if scene.title:
-        ax.set_title(scene.title)
+        ax.set_title(_wrap(scene.title))
     return fig
 
 
@@ -458,7 +485,7 @@ def states_figure(log: RunLog, scene: Scene) -> Figure:
     ax_v.legend(fontsize=8, ncol=2, loc="best")
     _finish_time_axis(ax_v, t)
     if scene.title:
-        fig.suptitle(scene.title)
+        fig.suptitle(_wrap(scene.title, 110))
     return fig
 
 
@@ -503,7 +530,7 @@ def controls_figure(log: RunLog, scene: Scene) -> Figure:
     for ax in axes[:2]:
         ax.set_xlabel("")
     if scene.title:
-        fig.suptitle(scene.title)
+        fig.suptitle(_wrap(scene.title, 110))
     return fig
 
 
@@ -607,7 +634,7 @@ def certificates_figure(log: RunLog, scene: Scene) -> Figure:
     axes = fig.subplots(4, 1, sharex=True, height_ratios=[2, 2, 3, 2])
     draw_certificates((axes[0], axes[1], axes[2], axes[3]), log, scene)
     if scene.title:
-        fig.suptitle(scene.title)
+        fig.suptitle(_wrap(scene.title, 110))
     return fig
 
 
@@ -634,7 +661,7 @@ def paper_figure(log: RunLog, scene: Scene, *, color_by_time: bool = False) -> F
     for ax in (ax_phi, ax_u1):
         ax.tick_params(labelbottom=False)
     if scene.title:
-        fig.suptitle(scene.title, fontsize=14)
+        fig.suptitle(_wrap(scene.title, 140), fontsize=14)
     return fig
 
 
