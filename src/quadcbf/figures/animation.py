@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import textwrap
-
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np

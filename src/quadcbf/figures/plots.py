@@ -12,7 +12,6 @@ so panels can be composed into other layouts (:func:`paper_figure` is built that
 from __future__ import annotations
 
 import textwrap
-
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
