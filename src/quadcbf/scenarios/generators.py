@@ -8,6 +8,7 @@ for a moving obstacle at any sampled instant of the flight.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -22,6 +23,24 @@ from quadcbf.scenarios.schema import (
 
 MAX_TRIES = 20000
 CROSS_LEAD = 15.0  # s: how long before reaching its arena point a crossing obstacle starts
+
+
+def _place(field: RandomField, draw: Callable[[], ObstacleSpec | None]) -> list[ObstacleSpec]:
+    """Call ``draw`` (one rejection-sampling attempt: an obstacle or ``None``) until the
+    field has ``field.count`` obstacles, or fail after ``MAX_TRIES`` attempts."""
+    out: list[ObstacleSpec] = []
+    for _ in range(MAX_TRIES):
+        if len(out) >= field.count:
+            return out
+        spec = draw()
+        if spec is not None:
+            out.append(spec)
+    if len(out) >= field.count:
+        return out
+    raise QuadcbfError(
+        f"random_obstacles.count: could not place {field.count} {field.kind} obstacles "
+        f"(placed {len(out)}); lower the count, the radius or the clearance"
+    )
 
 
 def _keepout(scenario: Scenario, field: RandomField) -> list[tuple[np.ndarray, float]]:
@@ -46,54 +65,41 @@ def _static_field(
     unit = axis / length if length > 0 else np.array([1.0, 0.0])
     normal = np.array([-unit[1], unit[0]])
     placed: list[tuple[np.ndarray, float]] = []
-    out: list[ObstacleSpec] = []
-    tries = 0
-    while len(out) < field.count:
-        tries += 1
-        if tries > MAX_TRIES:
-            raise QuadcbfError(
-                f"random_obstacles.count: could not place {field.count} {field.kind} obstacles "
-                f"(placed {len(out)}); lower the count or the radius"
-            )
+
+    def draw() -> ObstacleSpec | None:
         radius = float(rng.uniform(*field.radius))
         y0, y1, z0, z1 = _arena_box(scenario, radius)
         if y1 <= y0 or z1 <= z0:
-            continue
+            return None
         if field.kind == "dense":
             s = rng.uniform(0.15, 0.85) * length
             w = rng.uniform(-0.5, 0.5) * field.corridor_width
             c = start + s * unit + w * normal
             if not (y0 <= c[0] <= y1 and z0 <= c[1] <= z1):
-                continue
+                return None
         else:
             c = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
         if any(np.linalg.norm(c - p) < radius + m for p, m in keep):
-            continue
+            return None
         if any(np.linalg.norm(c - q) < radius + rq + field.spacing for q, rq in placed):
-            continue
+            return None
         placed.append((c, radius))
-        out.append(ObstacleSpec(radius=radius, position=(float(c[0]), float(c[1]))))
-    return out
+        return ObstacleSpec(radius=radius, position=(float(c[0]), float(c[1])))
+
+    return _place(field, draw)
 
 
 def _dynamic_field(
     scenario: Scenario, field: RandomField, rng: np.random.Generator
 ) -> list[ObstacleSpec]:
     keep = _keepout(scenario, field)
-    out: list[ObstacleSpec] = []
-    tries = 0
-    while len(out) < field.count:
-        tries += 1
-        if tries > MAX_TRIES:
-            raise QuadcbfError(
-                f"random_obstacles.count: could not place {field.count} dynamic obstacles "
-                f"(placed {len(out)}); lower the count, radius or clearance"
-            )
+
+    def draw() -> ObstacleSpec | None:
         radius = float(rng.uniform(*field.radius))
         speed = float(rng.uniform(*field.speed))
         y0, y1, z0, z1 = _arena_box(scenario, radius)
         if y1 <= y0 or z1 <= z0:
-            continue
+            return None
         if rng.uniform() < 0.5:
             # a sinusoidal sweep along a random direction, peak speed = speed
             heading = rng.uniform(0, math.pi)
@@ -134,21 +140,20 @@ def _dynamic_field(
             for p, m in keep:
                 off = p - through
                 if abs(off[0] * d[1] - off[1] * d[0]) < radius + m:
-                    break
-            else:
-                out.append(spec)
-            continue
+                    return None
+            return spec
         if not (
             np.all(path[:, 0] >= y0)
             and np.all(path[:, 0] <= y1)
             and np.all(path[:, 1] >= z0)
             and np.all(path[:, 1] <= z1)
         ):
-            continue
+            return None
         if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
-            continue
-        out.append(spec)
-    return out
+            return None
+        return spec
+
+    return _place(field, draw)
 
 
 def generate(scenario: Scenario) -> list[ObstacleSpec]:
