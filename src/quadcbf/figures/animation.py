@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,8 @@ from quadcbf.figures.plots import (
     draw_markers,
     draw_obstacles_at,
     obstacle_tracks,
+    set_plane_limits,
+    wrap_title,
 )
 from quadcbf.results.log import RunLog
 
@@ -107,20 +108,12 @@ def animate(
         zorder=9,
     )
 
-    ys = [float(np.nanmin(y)), float(np.nanmax(y)), scene.start[0], scene.goal[0]]
-    zs = [float(np.nanmin(z)), float(np.nanmax(z)), scene.start[1], scene.goal[1]]
-    if scene.arena is not None:
-        ys += [scene.arena[0], scene.arena[1]]
-        zs += [scene.arena[2], scene.arena[3]]
-    pad = 0.03 * max(max(ys) - min(ys), max(zs) - min(zs), 1.0)
-    ax.set_xlim(min(ys) - pad, max(ys) + pad)
-    ax.set_ylim(min(zs) - pad, max(zs) + pad)
-    ax.set_aspect("equal", adjustable="box")
+    set_plane_limits(ax, scene, y, z)
     ax.set_xlabel("y [m]")
     ax.set_ylabel("z [m]")
     ax.grid(True, alpha=0.25)
     if scene.title:
-        ax.set_title("\n".join(textwrap.wrap(scene.title, 60)) or scene.title, fontsize=9)
+        ax.set_title(wrap_title(scene.title), fontsize=9)
     # Lay the figure out once: the frames only move artists inside the axes, and a layout
     # engine would redo the layout (an extra draw) for every frame.
     engine = fig.get_layout_engine()

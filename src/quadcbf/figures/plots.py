@@ -283,12 +283,13 @@ def draw_markers(ax: Axes, scene: Scene) -> None:
     )
 
 
-def _wrap(text: str, width: int = 60) -> str:
+def wrap_title(text: str, width: int = 60) -> str:
     """``text`` broken into lines of at most ``width`` characters."""
     return "\n".join(textwrap.wrap(text, width)) or text
 
 
-def _set_limits(ax: Axes, scene: Scene, y: Array, z: Array) -> None:
+def set_plane_limits(ax: Axes, scene: Scene, y: Array, z: Array) -> None:
+    """Equal-aspect limits around the arena, the start, the goal and the path."""
     ys = [float(np.nanmin(y)), float(np.nanmax(y)), scene.start[0], scene.goal[0]]
     zs = [float(np.nanmin(z)), float(np.nanmax(z)), scene.start[1], scene.goal[1]]
     if scene.arena is not None:
@@ -380,7 +381,7 @@ def draw_trajectory(
         artist = lc
     else:
         (artist,) = ax.plot(y, z, color=VEHICLE_COLOR, linewidth=2.0, zorder=5, gid="vehicle-path")
-    _set_limits(ax, scene, y, z)
+    set_plane_limits(ax, scene, y, z)
     ax.set_xlabel("y [m]")
     ax.set_ylabel("z [m]")
     ax.set_title("Trajectory")
@@ -446,7 +447,7 @@ def trajectory_figure(log: RunLog, scene: Scene, *, color_by_time: bool = True) 
     if isinstance(artist, LineCollection):
         fig.colorbar(artist, ax=ax, label="time [s]", shrink=0.8, pad=0.02)
     if scene.title:
-        ax.set_title(_wrap(scene.title))
+        ax.set_title(wrap_title(scene.title))
     return fig
 
 
@@ -484,7 +485,7 @@ def states_figure(log: RunLog, scene: Scene) -> Figure:
     ax_v.legend(fontsize=8, ncol=2, loc="best")
     _finish_time_axis(ax_v, t)
     if scene.title:
-        fig.suptitle(_wrap(scene.title, 110))
+        fig.suptitle(wrap_title(scene.title, 110))
     return fig
 
 
@@ -529,7 +530,7 @@ def controls_figure(log: RunLog, scene: Scene) -> Figure:
     for ax in axes[:2]:
         ax.set_xlabel("")
     if scene.title:
-        fig.suptitle(_wrap(scene.title, 110))
+        fig.suptitle(wrap_title(scene.title, 110))
     return fig
 
 
@@ -633,7 +634,7 @@ def certificates_figure(log: RunLog, scene: Scene) -> Figure:
     axes = fig.subplots(4, 1, sharex=True, height_ratios=[2, 2, 3, 2])
     draw_certificates((axes[0], axes[1], axes[2], axes[3]), log, scene)
     if scene.title:
-        fig.suptitle(_wrap(scene.title, 110))
+        fig.suptitle(wrap_title(scene.title, 110))
     return fig
 
 
@@ -660,7 +661,7 @@ def paper_figure(log: RunLog, scene: Scene, *, color_by_time: bool = False) -> F
     for ax in (ax_phi, ax_u1):
         ax.tick_params(labelbottom=False)
     if scene.title:
-        fig.suptitle(_wrap(scene.title, 140), fontsize=14)
+        fig.suptitle(wrap_title(scene.title, 140), fontsize=14)
     return fig
 
 
