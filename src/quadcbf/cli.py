@@ -91,7 +91,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise QuadcbfError(f"out: '{out}' already holds files (choose another folder or --force)")
     update, close = _progress(scenario.duration, scenario.name)
     try:
-        result = run(scenario, progress=update)
+        result = run(scenario, progress=update, engine=args.engine)
     finally:
         close()
     result.write(out, force=args.force)
@@ -132,8 +132,9 @@ def _scene(data: dict[str, Any]) -> Any:
         arena=(a.y_min, a.y_max, a.z_min, a.z_max),
         start=scenario.start,
         goal=scenario.goal,
-        obstacle_radii=tuple(o.radius for o in scenario.obstacles),
-        safety_radii=tuple(o.radius + r_v + margin for o in scenario.obstacles),
+        obstacle_radii=tuple(o.bounding_radius for o in scenario.obstacles),
+        safety_radii=tuple(o.bounding_radius + r_v + margin for o in scenario.obstacles),
+        obstacle_shapes=tuple(o.geometry() for o in scenario.obstacles),
         vehicle_radius=r_v,
         reference_path=path,
         title=f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name,
@@ -172,6 +173,8 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadcbf`` command."""
+    from quadcbf.engine import add_engine_argument
+
     parser = argparse.ArgumentParser(
         prog="quadcbf", description="Hierarchical CLF-CBF-QP control of a planar quadrotor."
     )
@@ -189,6 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="run folder to write (default: runs/NAME)")
     p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
     p.add_argument("--plot", action="store_true", help="also write the figures")
+    add_engine_argument(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from quadcbf.engine import run_flight
 from quadcbf.results.log import RunLog
 from quadcbf.results.metrics import Geometry, compute_metrics
 from quadcbf.results.run_dir import run_record, write_run
@@ -27,6 +28,11 @@ class RunResult:
     metrics: dict[str, Any]
 
     @property
+    def engine(self) -> str:
+        """The engine that flew it (``python`` or ``compiled``)."""
+        return self.simulation.engine
+
+    @property
     def log(self) -> RunLog:
         """The step log."""
         return self.simulation.log
@@ -40,6 +46,7 @@ class RunResult:
             {
                 "collided_with": self.simulation.collided_with or None,
                 "scenario": self.scenario.name,
+                "engine": self.engine,
             },
         )
         return write_run(
@@ -53,18 +60,24 @@ def geometry_of(scenario: Scenario) -> Geometry:
     return Geometry(
         start=scenario.start,
         goal=scenario.goal,
-        obstacle_radii=tuple(o.radius for o in scenario.obstacles),
+        obstacle_radii=tuple(o.bounding_radius for o in scenario.obstacles),
+        obstacle_shapes=tuple(o.geometry() for o in scenario.obstacles),
         vehicle_radius=scenario.vehicle.collision_radius,
         arena=(a.y_min, a.y_max, a.z_min, a.z_max),
         goal_tolerance=scenario.goal_tolerance,
     )
 
 
-def run(scenario: Scenario, progress: Callable[[float], None] | None = None) -> RunResult:
-    """Fly ``scenario`` (its random field expanded with its seed) and measure the flight."""
+def run(
+    scenario: Scenario,
+    progress: Callable[[float], None] | None = None,
+    engine: str = "auto",
+) -> RunResult:
+    """Fly ``scenario`` (its random field expanded with its seed) on ``engine`` (``auto``,
+    ``python`` or ``compiled``: :mod:`quadcbf.engine`) and measure the flight."""
     resolved = resolve(scenario)
     setup = build(resolved)
-    sim = setup.simulator.run(resolved.start_state(), progress=progress)
+    sim = run_flight(setup.simulator, resolved.start_state(), engine, progress)
     metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
     metrics["collided_with"] = sim.collided_with or None
     return RunResult(resolved, sim, metrics)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -173,21 +173,13 @@ class Rates(Strict):
 
 
 class ControllerSettings(Strict):
-    """Settings of the hierarchical controller: both layers, the mapping and the QP backend."""
+    """Settings of the hierarchical controller: both layers, the mapping and the QP backend.
+
+    ``solver`` names a backend of :mod:`quadcbf.qp` (``goldfarb-idnani``, the compiled exact
+    solver, by default; ``daqp``, ``quadprog``, ``qpsolvers:NAME``); it is checked when the
+    controller is built, since which solvers exist depends on the machine, not the data."""
 
     position: PositionSettings = PositionSettings()
     attitude: AttitudeSettings = AttitudeSettings()
     thrust_mapping: Literal["projection", "norm"] = "projection"
-    solver: str = "daqp"
-
-    @field_validator("solver")
-    @classmethod
-    def _known_solver(cls, name: str) -> str:
-        from quadcbf.errors import QuadcbfError
-        from quadcbf.qp.backends import get_backend
-
-        try:
-            get_backend(name)
-        except QuadcbfError as exc:
-            raise ValueError(str(exc).removeprefix("solver: ")) from None
-        return name
+    solver: str = "goldfarb-idnani"

@@ -1,12 +1,15 @@
-"""The simulator: the only place where time advances.
+"""The simulator: the only place where time advances (the ``python`` engine).
 
 At each attitude-loop tick ``t_k = k / f_att`` it samples the true obstacles, asks the
 controller for ``u`` (the controller runs its position layer at its own rate), applies the
 rotor limits, logs the row, checks the stop conditions on the true geometry, and integrates
-the plant over the tick with ``plant_substeps`` RK4 steps, ``u`` held constant.
+the plant over the tick with ``plant_substeps`` RK4 steps, ``u`` held constant. Every one
+of these is a kernel of :mod:`quadcbf.kernels` (the compiled engine,
+:func:`quadcbf.kernels.flight.fly`, runs the same sequence in one compiled loop); this loop
+takes any controller with ``reset``/``step``, any motion model and any reference.
 
 Stop conditions, in order: a non-finite state, a collision (the vehicle's disc of radius
-``r_v`` overlaps an obstacle, ``|p - o| < r_o + r_v``, or leaves the arena), the goal reached
+``r_v`` overlaps an obstacle's true shape, or leaves the arena), the goal reached
 (``|p - goal| <= tolerance`` and ``|v| <= speed tolerance``, if ``stop_at_goal``), the time
 limit.
 """
@@ -22,7 +25,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.controllers.hierarchical import Command
-from quadcbf.model.integrators import rk4_step
+from quadcbf.kernels.barriers import collision
+from quadcbf.kernels.flight import finite_state, goal_reached, record
+from quadcbf.kernels.layout import Hit, Memory
+from quadcbf.kernels.layout import Outcome as OutcomeCode
+from quadcbf.kernels.plant import integrate, saturate
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.results.log import RunLog
 from quadcbf.settings import Rates
@@ -31,14 +38,30 @@ from quadcbf.world.obstacles import ObstacleField, ObstacleSnapshot
 
 Array = NDArray[np.float64]
 
+WALL_NAMES = ("wall_left", "wall_right", "ground", "ceiling")
+
 
 class Outcome(StrEnum):
-    """Why a simulation stopped."""
+    """Why a simulation stopped (the names of :class:`quadcbf.kernels.layout.Outcome`)."""
 
     GOAL_REACHED = "goal_reached"
     COLLISION = "collision"
     TIME_LIMIT = "time_limit"
     NON_FINITE = "non_finite"
+
+    @classmethod
+    def of(cls, code: int) -> Outcome:
+        """The outcome of a kernel's outcome code."""
+        return cls[OutcomeCode(code).name]
+
+
+def hit_name(kind: int, index: int) -> str:
+    """``obstacle[j]``, a side of the arena, or ``""`` for no collision."""
+    if kind == Hit.OBSTACLE:
+        return f"obstacle[{index}]"
+    if kind == Hit.WALL:
+        return WALL_NAMES[index]
+    return ""
 
 
 class Controller(Protocol):
@@ -61,14 +84,16 @@ class GoalTest:
     tolerance: float = 0.05
     speed: float = 0.1
 
+    @property
+    def packed(self) -> Array:
+        """``(y, z, tolerance², speed²)``, as the kernels take it."""
+        return np.array(
+            [self.position[0], self.position[1], self.tolerance**2, self.speed**2], dtype=float
+        )
+
     def reached(self, state: Array) -> bool:
         """Whether ``state`` is inside the goal region."""
-        dy = state[0] - self.position[0]
-        dz = state[2] - self.position[1]
-        return bool(
-            dy * dy + dz * dz <= self.tolerance**2
-            and state[1] ** 2 + state[3] ** 2 <= self.speed**2
-        )
+        return bool(goal_reached(np.asarray(state, dtype=float), self.packed))
 
 
 @dataclass
@@ -79,6 +104,7 @@ class SimulationResult:
     outcome: Outcome
     t_end: float
     collided_with: str = ""
+    engine: str = "python"
 
 
 class Simulator:
@@ -105,18 +131,6 @@ class Simulator:
         self.stop_at_goal = stop_at_goal
         self.radius = plant.params.collision_radius
 
-    def _collision(self, state: Array, snap: ObstacleSnapshot) -> str:
-        p = np.array([state[0], state[2]])
-        if snap.count:
-            d = np.linalg.norm(snap.position - p[None, :], axis=1) - snap.radius - self.radius
-            j = int(np.argmin(d))
-            if d[j] < 0.0:
-                return f"obstacle[{j}]"
-        walls = self.arena.wall_distances(p) - self.radius
-        if np.any(walls < 0.0):
-            return ("wall_left", "wall_right", "ground", "ceiling")[int(np.argmin(walls))]
-        return ""
-
     def run(self, x0: Array, progress: Callable[[float], None] | None = None) -> SimulationResult:
         """Fly from ``x0`` until a stop condition holds; returns the log and the outcome.
 
@@ -124,14 +138,17 @@ class Simulator:
         """
         dt = 1.0 / self.rates.attitude
         sub = self.rates.plant_substeps
-        h = dt / sub
+        step = dt / sub
         n_ticks = round(self.duration * self.rates.attitude)
-        log = RunLog(n_ticks + 1, len(self.obstacles))
-        cols = log.columns
+        n_obstacles = len(self.obstacles)
+        log = RunLog.recorder(n_ticks + 1, n_obstacles)
+        plant = self.plant.packed
+        arena = np.array([self.arena.y_min, self.arena.y_max, self.arena.z_min, self.arena.z_max])
+        goal = self.goal.packed
         self.controller.reset()
-        x = np.asarray(x0, dtype=float).copy()
-        outcome = Outcome.TIME_LIMIT
-        hit = ""
+        x = np.array(x0, dtype=float)
+        outcome = OutcomeCode.TIME_LIMIT
+        hit, hit_index = Hit.NONE, -1
         k = 0
         every = max(n_ticks // 100, 1)
         while True:
@@ -139,60 +156,29 @@ class Simulator:
                 progress(k * dt)
             t = k * dt
             snap = self.obstacles.at(t)
-            if not np.all(np.isfinite(x)):
-                outcome = Outcome.NON_FINITE
+            if not finite_state(x):
+                outcome = OutcomeCode.NON_FINITE
                 break
             cmd = self.controller.step(t, x, snap)
-            u, saturated = self.plant.saturate(cmd.u)
-            self._record(cols, k, t, x, u, cmd, saturated, snap)
+            u1, u2, saturated = saturate(cmd.memory[Memory.U1], cmd.memory[Memory.U2], plant)
+            record(
+                k, t, x, u1, u2, saturated, cmd.memory, cmd.step_time, log.matrix, snap.table,
+                cmd.values, *log.per_obstacle,
+            )
             log.length = k + 1
-            hit = self._collision(x, snap)
-            if hit:
-                outcome = Outcome.COLLISION
+            hit, hit_index = collision(x, snap.table, self.radius, arena)
+            if hit != Hit.NONE:
+                outcome = OutcomeCode.COLLISION
                 break
-            if self.stop_at_goal and self.goal.reached(x):
-                outcome = Outcome.GOAL_REACHED
+            if self.stop_at_goal and goal_reached(x, goal):
+                outcome = OutcomeCode.GOAL_REACHED
                 break
             if k >= n_ticks:
                 break
-            for _ in range(sub):
-                x = rk4_step(self.plant.dynamics, x, u, h)
+            integrate(x, u1, u2, step, sub, plant)
             k += 1
-        return SimulationResult(log=log, outcome=outcome, t_end=k * dt, collided_with=hit)
+        return SimulationResult(
+            log=log.finish(), outcome=Outcome.of(int(outcome)), t_end=k * dt,
+            collided_with=hit_name(int(hit), int(hit_index)),
+        )
 
-    @staticmethod
-    def _record(
-        cols: dict[str, NDArray[np.generic]],
-        k: int,
-        t: float,
-        x: Array,
-        u: Array,
-        cmd: Command,
-        saturated: bool,
-        snap: ObstacleSnapshot,
-    ) -> None:
-        pd, ad = cmd.position, cmd.attitude
-        cols["t"][k] = t
-        cols["y"][k], cols["vy"][k], cols["z"][k] = x[0], x[1], x[2]
-        cols["vz"][k], cols["phi"][k], cols["omega"][k] = x[3], x[4], x[5]
-        cols["u1"][k], cols["u2"][k] = u[0], u[1]
-        cols["u1_cmd"][k], cols["u2_cmd"][k] = cmd.u[0], cmd.u[1]
-        cols["saturated"][k] = saturated
-        cols["u1d"][k], cols["phi_d"][k] = cmd.u1d, cmd.phi_d
-        cols["a_y"][k], cols["a_z"][k] = cmd.a[0], cmd.a[1]
-        cols["V_p"][k], cols["V_o"][k] = pd.V, ad.V
-        cols["delta_p_clf"][k], cols["delta_p_cbf"][k] = pd.clf_slack, pd.cbf_slack
-        cols["delta_o_clf"][k], cols["delta_o_cbf"][k] = ad.clf_slack, ad.cbf_slack
-        cols["status_p"][k], cols["status_o"][k] = int(pd.status), int(ad.status)
-        cols["fallback_p"][k], cols["fallback_o"][k] = int(pd.fallback), int(ad.fallback)
-        cols["position_updated"][k] = cmd.position_updated
-        cols["n_active_p"][k] = len(pd.active_codes)
-        cols["solve_time_p"][k] = pd.solve_time if cmd.position_updated else np.nan
-        cols["solve_time_o"][k] = ad.solve_time
-        cols["step_time"][k] = cmd.step_time
-        cols["h_tilt"][k] = ad.tilt_h
-        if snap.count:
-            cols["obs_y"][k] = snap.position[:, 0]
-            cols["obs_z"][k] = snap.position[:, 1]
-            cols["h_obstacle"][k] = cmd.h_obstacle
-        cols["h_wall"][k] = cmd.h_wall

@@ -1,21 +1,7 @@
-"""Certificates: control Lyapunov and barrier functions with the linear constraints they
-impose on a QP's decision variables."""
+"""Certificates: the Riccati construction behind both layers' control Lyapunov functions
+(the CLF and CBF rows themselves are kernels: :mod:`quadcbf.kernels.position`,
+:mod:`quadcbf.kernels.attitude`, :mod:`quadcbf.kernels.barriers`)."""
 
-from quadcbf.certificates.cbf import (
-    BarrierRows,
-    obstacle_barriers,
-    stack_barriers,
-    tilt_barrier,
-    wall_barriers,
-)
-from quadcbf.certificates.clf import CLFConstraint, RiccatiCLF
+from quadcbf.certificates.riccati import care_double_integrator
 
-__all__ = [
-    "BarrierRows",
-    "CLFConstraint",
-    "RiccatiCLF",
-    "obstacle_barriers",
-    "stack_barriers",
-    "tilt_barrier",
-    "wall_barriers",
-]
+__all__ = ["care_double_integrator"]

@@ -1,45 +1,27 @@
-"""What each control layer reports about its step."""
+"""What each control layer reports about its step, read from the controller's memory
+(:class:`~quadcbf.kernels.layout.Memory`) and the row-layout descriptor."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcbf.kernels.layout import Fallback, Memory, RowKind
 from quadcbf.qp import QPStatus
 
 Array = NDArray[np.float64]
 
-
-class Fallback(IntEnum):
-    """How a layer produced its command.
-
-    ``NONE``: the configured QP was solved. ``RELAXED``: it was infeasible or failed, and the
-    same QP with every barrier row softened by a slack of weight ``fallback_cbf_weight`` was
-    solved instead (the barrier slack is logged). ``EMERGENCY``: that failed too and the layer
-    returned its documented safe command (position: brake, ``a = -k v`` within the tilt
-    limits; attitude: a roll PD law at ``u1d``, saturated to the rotor limits).
-    """
-
-    NONE = 0
-    RELAXED = 1
-    EMERGENCY = 2
+__all__ = ["Fallback", "LayerDiagnostics", "position_diagnostics", "attitude_diagnostics"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class LayerDiagnostics:
-    """One layer's step: QP status of the first solve, fallback taken, slacks, the rows that
-    were active at the answer, the Lyapunov value and the solve time (s).
-
-    ``active`` names the active constraints (``clf``, ``obstacle[j]``, ``wall[i]``, ``tilt``,
-    ``thrust``), decoded on demand from the solve's multipliers into ``active_codes``
-    (``CLF``, ``TILT``, ``THRUST`` or a barrier row number: obstacles first, then the four
-    walls); ``rows_in_qp`` and
-    ``rows_total`` count the barrier rows that constraint selection let into the QP and the
-    rows there were.
-    """
+    """One layer's step: QP status of the first solve, fallback taken, slacks, the Lyapunov
+    value, the solve time (s), the constraints active at the answer (position layer:
+    ``clf``, ``obstacle[j]``, ``wall[i]``, ``tilt``, ``thrust``), how many barrier rows
+    constraint selection let into the QP of how many there were, and the re-solves."""
 
     status: QPStatus = QPStatus.OPTIMAL
     fallback: Fallback = Fallback.NONE
@@ -47,65 +29,62 @@ class LayerDiagnostics:
     cbf_slack: float = 0.0
     V: float = 0.0
     solve_time: float = 0.0
-    n_obstacles: int = 0
-    x: Array | None = None
-    duals: Array | None = None
-    row_map: NDArray[np.int64] | None = None
     tilt_h: float = float("nan")
     rows_in_qp: int = 0
     rows_total: int = 0
     resolves: int = 0
+    active: tuple[str, ...] = ()
 
     @property
-    def active_codes(self) -> tuple[int, ...]:
-        """Codes of the active constraints, from the multipliers of the solve (position
-        layer only; empty where the layer fell back to its emergency command)."""
-        if self._codes is None:
-            self._codes = _decode(self.x, self.duals, self.row_map)
-        return self._codes
-
-    _codes: tuple[int, ...] | None = None
-
-    @property
-    def active(self) -> tuple[str, ...]:
-        """Names of the constraints active at the layer's answer."""
-        names = []
-        for code in self.active_codes:
-            if code == CLF:
-                names.append("clf")
-            elif code == TILT:
-                names.append("tilt")
-            elif code == THRUST:
-                names.append("thrust")
-            elif code < self.n_obstacles:
-                names.append(f"obstacle[{code}]")
-            else:
-                names.append(f"wall[{code - self.n_obstacles}]")
-        return tuple(names)
+    def active_codes(self) -> tuple[str, ...]:
+        """The active constraints (an alias of :attr:`active`)."""
+        return self.active
 
 
-CLF, TILT, THRUST = -1, -2, -3
-
-
-def _decode(
-    x: Array | None, duals: Array | None, row_map: NDArray[np.int64] | None
-) -> tuple[int, ...]:
-    """Position-layer QP rows are ``[CLF, barrier rows (row_map), tilt+, tilt-]`` after
-    the ``n`` simple bounds; an active row has a non-zero multiplier."""
-    if x is None or duals is None or row_map is None:
-        return ()
-    n = x.shape[0]
-    rows = duals[n:]
-    m = rows.shape[0]
-    codes: list[int] = []
-    for i in np.flatnonzero(rows):
-        if i == 0:
-            codes.append(CLF)
-        elif i >= m - 2:
-            if TILT not in codes:
-                codes.append(TILT)
+def active_names(kinds: NDArray[np.int64], indices: NDArray[np.int64]) -> tuple[str, ...]:
+    """Names of the active constraints recorded by the position layer."""
+    names = []
+    for kind, index in zip(kinds.tolist(), indices.tolist(), strict=True):
+        if kind == RowKind.CLF:
+            names.append("clf")
+        elif kind == RowKind.TILT:
+            names.append("tilt")
+        elif kind == RowKind.THRUST:
+            names.append("thrust")
+        elif kind == RowKind.OBSTACLE:
+            names.append(f"obstacle[{index}]")
         else:
-            codes.append(int(row_map[i - 1]))
-    if duals[1] != 0.0:
-        codes.append(THRUST)
-    return tuple(codes)
+            names.append(f"wall[{index}]")
+    return tuple(names)
+
+
+def position_diagnostics(memory: Array, active: tuple[str, ...]) -> LayerDiagnostics:
+    """The position layer's diagnostics (held between its updates)."""
+    return LayerDiagnostics(
+        status=QPStatus(int(memory[Memory.POS_STATUS])),
+        fallback=Fallback(int(memory[Memory.POS_FALLBACK])),
+        clf_slack=float(memory[Memory.POS_CLF_SLACK]),
+        cbf_slack=float(memory[Memory.POS_CBF_SLACK]),
+        V=float(memory[Memory.POS_V]),
+        solve_time=float(memory[Memory.POS_SOLVE_TIME]),
+        rows_in_qp=int(memory[Memory.POS_ROWS_IN_QP]),
+        rows_total=int(memory[Memory.ROW_COUNT]),
+        resolves=int(memory[Memory.POS_RESOLVES]),
+        active=active,
+    )
+
+
+def attitude_diagnostics(memory: Array) -> LayerDiagnostics:
+    """The attitude layer's diagnostics of this step."""
+    return LayerDiagnostics(
+        status=QPStatus(int(memory[Memory.ATT_STATUS])),
+        fallback=Fallback(int(memory[Memory.ATT_FALLBACK])),
+        clf_slack=float(memory[Memory.ATT_CLF_SLACK]),
+        cbf_slack=float(memory[Memory.ATT_CBF_SLACK]),
+        V=float(memory[Memory.ATT_V]),
+        solve_time=float(memory[Memory.ATT_SOLVE_TIME]),
+        tilt_h=float(memory[Memory.ATT_TILT_H]),
+        rows_in_qp=int(memory[Memory.ATT_ROWS_IN_QP]),
+        rows_total=int(memory[Memory.ROW_COUNT]),
+        resolves=int(memory[Memory.ATT_RESOLVES]),
+    )

@@ -1,51 +1,135 @@
 """The hierarchical controller of paper Fig. 3: position QP → mapping → attitude QP.
 
-``step(t, state, obstacles)`` is called at the attitude rate. The position layer runs when
-its period has come (zero-order hold of ``(u1d, φ_d)`` in between); the attitude layer runs
-every call. It needs no simulator: any plant that supplies the state and the obstacles can
-call it.
+``step(t, state, obstacles)`` is called at the attitude rate; it runs one compiled control
+step (:func:`quadcbf.kernels.step.control_step`) on the controller's arrays. The position
+layer runs when its period has come (zero-order hold of the virtual acceleration in
+between); the attitude layer runs every call. It needs no simulator: any plant that supplies
+the state and the obstacles can call it. With a QP backend other than the compiled solver,
+the same kernels run and the backend solves each QP from Python.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.controllers.attitude import AttitudeController
-from quadcbf.controllers.diagnostics import LayerDiagnostics
-from quadcbf.controllers.mapping import virtual_to_physical
-from quadcbf.controllers.position import PositionController
-from quadcbf.controllers.reference import Reference
-from quadcbf.controllers.workspace import BarrierBuffers
+from quadcbf.controllers.diagnostics import (
+    LayerDiagnostics,
+    active_names,
+    attitude_diagnostics,
+    position_diagnostics,
+)
+from quadcbf.controllers.params import ArenaBox, controller_params
+from quadcbf.controllers.reference import BuiltinReference, Reference
+from quadcbf.errors import QuadcbfError
+from quadcbf.kernels import step as kernel
+from quadcbf.kernels.cache import ensure_fresh
+from quadcbf.kernels.layout import (
+    MEMORY_SIZE,
+    STATE_SIZE,
+    Memory,
+    Param,
+    Phase,
+    StepError,
+)
+from quadcbf.kernels.regions import scratch_sizes, views
+from quadcbf.qp import COMPILED, buffer_solver
 from quadcbf.settings import ControllerSettings, Rates, VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]
 
+_REFUSALS = {
+    StepError.STATE_NOT_FINITE: "state: must be 6 finite numbers [y, vy, z, vz, phi, omega]",
+    StepError.OBSTACLES_NOT_FINITE: "obstacles: every position, velocity, acceleration and "
+    "size must be finite",
+    StepError.TIME_NOT_FINITE: "t: must be finite",
+    StepError.TIME_BACKWARDS: "t: time went backwards (call reset() to start a new flight)",
+}
 
-@dataclass
+
 class Command:
-    """One control step's output: the input ``u = (u1, u2)`` and what produced it."""
+    """One control step's output: the input ``u = (u1, u2)`` and what produced it.
 
-    u: Array
-    u1d: float
-    phi_d: float
-    a: Array
-    position_updated: bool
-    position: LayerDiagnostics
-    attitude: LayerDiagnostics
-    step_time: float
-    h_obstacle: Array
-    h_wall: Array
+    The fields are read from a copy of the controller's memory after the step
+    (:class:`~quadcbf.kernels.layout.Memory`), decoded only when asked for.
+    """
+
+    __slots__ = ("_active", "_n_obstacles", "memory", "step_time", "values")
+
+    def __init__(
+        self,
+        memory: Array,
+        values: Array,
+        n_obstacles: int,
+        active: tuple[str, ...],
+        step_time: float,
+    ) -> None:
+        self.memory = memory
+        self.values = values
+        self._n_obstacles = n_obstacles
+        self._active = active
+        self.step_time = step_time
+
+    @property
+    def u(self) -> Array:
+        """``(u1 [N], u2 [N·m])``, before rotor saturation."""
+        return self.memory[Memory.U1 : Memory.U2 + 1].copy()
+
+    @property
+    def u1d(self) -> float:
+        """Desired thrust of the mapping (N)."""
+        return float(self.memory[Memory.U1D])
+
+    @property
+    def phi_d(self) -> float:
+        """Desired roll of the mapping (rad)."""
+        return float(self.memory[Memory.PHI_D])
+
+    @property
+    def a(self) -> Array:
+        """The held virtual acceleration ``(a_y, a_z)``."""
+        return self.memory[Memory.ACCEL_Y : Memory.ACCEL_Z + 1].copy()
+
+    @property
+    def position_updated(self) -> bool:
+        """Whether the position layer ran at this step."""
+        return bool(self.memory[Memory.POSITION_UPDATED])
+
+    @property
+    def position(self) -> LayerDiagnostics:
+        """The position layer's diagnostics (of its last update)."""
+        return position_diagnostics(self.memory, self._active)
+
+    @property
+    def attitude(self) -> LayerDiagnostics:
+        """The attitude layer's diagnostics of this step."""
+        return attitude_diagnostics(self.memory)
+
+    @property
+    def h_obstacle(self) -> Array:
+        """``h`` of every obstacle at this step's state."""
+        return self.values[: self._n_obstacles].copy()
+
+    @property
+    def h_wall(self) -> Array:
+        """``h`` of the four arena sides (left, right, ground, ceiling)."""
+        return self.values[self._n_obstacles : self._n_obstacles + 4].copy()
 
 
 class HierarchicalController:
     """CLF-CBF-QP at the position level, virtual-to-physical mapping, CLF-CBF-QP at the
-    attitude level (DESIGN §1), with the position layer at ``rates.position`` Hz."""
+    attitude level, with the position layer at ``rates.position`` Hz.
+
+    ``reference``: a :class:`~quadcbf.controllers.reference.SetPoint` or
+    :class:`~quadcbf.controllers.reference.StraightLine` (evaluated in the kernels) or any
+    object with ``state(t)``; ``arena``: the walls, ground and ceiling as barriers (``None``:
+    none). The QP backend is ``settings.solver`` (checked here: an unknown or uninstalled
+    one raises :class:`~quadcbf.errors.QuadcbfError`).
+    """
 
     def __init__(
         self,
@@ -54,68 +138,124 @@ class HierarchicalController:
         reference: Reference,
         arena: Arena | None = None,
         rates: Rates | None = None,
+        timing: bool = True,
     ) -> None:
+        ensure_fresh()
         self.settings = settings
         self.vehicle = vehicle
+        self.reference = reference
+        self.arena = arena
         self.rates = rates if rates is not None else Rates()
-        self.position = PositionController(
-            settings.position, vehicle, reference, arena, settings.solver
+        self.compiled = settings.solver == COMPILED
+        self._solve = None if self.compiled else buffer_solver(settings.solver)
+        box = None if arena is None else ArenaBox(arena.y_min, arena.y_max, arena.z_min, arena.z_max)
+        law = reference.law if isinstance(reference, BuiltinReference) else None
+        self._external_reference = law is None
+        self.params, self.flags = controller_params(
+            settings, vehicle, box, self.rates, law, self.compiled, timing
         )
-        self.attitude = AttitudeController(settings.attitude, vehicle, settings.solver)
+        self.memory = np.zeros(MEMORY_SIZE)
+        self._allocate(16)
         self.reset()
 
+    def _allocate(self, capacity: int) -> None:
+        floats, ints = scratch_sizes(capacity)
+        self.scratch_f = np.zeros(floats)
+        self.scratch_i = np.zeros(ints, dtype=np.int64)
+        self.scratch_i[0] = capacity
+        self._views = views(self.scratch_f, self.scratch_i)
+        self.capacity = capacity
+
+    def ensure_capacity(self, n_obstacles: int) -> None:
+        """Make room in the scratch buffers for ``n_obstacles`` obstacles."""
+        if n_obstacles + 4 > self.capacity:
+            self._allocate(max(n_obstacles + 4, 2 * self.capacity))
+
     def reset(self) -> None:
-        """Forget the held position command; the next step runs the position layer."""
-        self._next_update = 0
-        self._period = 1.0 / self.rates.position
-        self._a = np.zeros(2)
-        self._u1d = self.vehicle.mass * self.vehicle.gravity
-        self._phi_d = 0.0
-        self._pos_diag = LayerDiagnostics()
-        self.position.reset()
+        """Start a new flight: forget the held command; the next step runs the position
+        layer, and time may start again from any value."""
+        self.memory[:] = 0.0
+        self.memory[Memory.LAST_TIME] = -np.inf
+        self.memory[Memory.ACCEL_GUESS] = self.params[Param.ACCEL_BOUND]
+        self.memory[Memory.U1D] = self.vehicle.mass * self.vehicle.gravity
+        self._active: tuple[str, ...] = ()
 
     def step(self, t: float, state: Array, obstacles: ObstacleSnapshot) -> Command:
-        """Compute ``u = (u1, u2)`` at time ``t`` for ``state = [y, ẏ, z, ż, φ, φ̇]``."""
-        start = time.perf_counter()
+        """Compute ``u = (u1, u2)`` at time ``t`` for ``state = [y, ẏ, z, ż, φ, φ̇]``.
+
+        Refused with :class:`~quadcbf.errors.QuadcbfError`: a state that is not 6 finite
+        numbers, non-finite obstacles, a non-finite time or one before the last step's.
+        """
+        started = time.perf_counter()
         if not (isinstance(state, np.ndarray) and state.dtype == np.float64):
             state = np.asarray(state, dtype=float)
-        pos = self.position
-        rows = pos.fill_rows(state, obstacles)
-        updated = t >= self._next_update * self._period - 1e-9
-        if updated:
-            while self._next_update * self._period <= t + 1e-9:
-                self._next_update += 1
-            self._a, self._pos_diag = pos.solve(t, state, obstacles, rows)
-        # The mapping runs every attitude step so that the projection uses the current roll.
-        u1d, phi_d = virtual_to_physical(
-            self._a,
-            float(state[4]),
-            self.vehicle.mass,
-            self.vehicle.gravity,
-            self.settings.thrust_mapping,
-        )
-        self._u1d, self._phi_d = u1d, phi_d
-        u, att_diag = self.attitude.solve(state, u1d, phi_d, rows)
-        h_obstacle, h_wall = self._barrier_values(state, obstacles, rows)
-        return Command(
-            u=u,
-            u1d=u1d,
-            phi_d=phi_d,
-            a=self._a.copy(),
-            position_updated=updated,
-            position=self._pos_diag,
-            attitude=att_diag,
-            step_time=time.perf_counter() - start,
-            h_obstacle=h_obstacle,
-            h_wall=h_wall,
-        )
+        if state.shape != (STATE_SIZE,):
+            raise QuadcbfError(f"state: expected shape ({STATE_SIZE},), got {state.shape}")
+        table = obstacles.table
+        n = table.shape[0]
+        self.ensure_capacity(n)
+        if self._external_reference:
+            self._write_reference(float(t))
+        if self.compiled:
+            error = kernel.control_step(
+                float(t), state, table, self.params, self.flags, self.memory, self.scratch_f,
+                self.scratch_i,
+            )
+        else:
+            error = self._drive(float(t), state, table)
+        if error:
+            raise QuadcbfError(_REFUSALS[StepError(error)])
+        memory = self.memory.copy()
+        if memory[Memory.POSITION_UPDATED]:
+            count = int(memory[Memory.POS_N_ACTIVE])
+            self._active = active_names(self._views[18][:count], self._views[19][:count])
+        values = self._views[3][: n + 4].copy()
+        return Command(memory, values, n, self._active, time.perf_counter() - started)
 
-    def _barrier_values(
-        self, state: Array, obstacles: ObstacleSnapshot, rows: BarrierBuffers
-    ) -> tuple[Array, Array]:
-        """``h`` of every obstacle and wall, from the rows when they hold them."""
-        s = self.settings.position
-        n = obstacles.count
-        if s.obstacle_barrier != "none" and s.wall_barrier and self.position.arena is not None:
-            return rows.h[:n].copy(), rows.h[n : n + 4].copy()
-        return self.position.barrier_values(np.array([state[0], state[2]]), obstacles)
+    def _write_reference(self, t: float) -> None:
+        p, v, a = self.reference.state(t)
+        self.memory[Memory.REF_PY : Memory.REF_PZ + 1] = p
+        self.memory[Memory.REF_VY : Memory.REF_VZ + 1] = v
+        self.memory[Memory.REF_AY : Memory.REF_AZ + 1] = a
+
+    def _drive(self, t: float, state: Array, table: Array) -> int:
+        """The control step's state machine with a Python QP backend."""
+        (_G, _c, _h, _v, hess, cost, A, lower, upper, lb, ub, qp_x, duals, _sf, _keep,
+         _rk, _ri, _ak, _ai, _si) = self._views
+        assert self._solve is not None
+        args = (state, table, self.params, self.flags, self.memory, self.scratch_f, self.scratch_i)
+        phase = kernel.begin(t, *args)
+        while phase != Phase.DONE:
+            n = int(self.memory[Memory.QP_N])
+            m = int(self.memory[Memory.QP_M])
+            started = time.perf_counter()
+            x, status, multipliers = self._solve(hess, cost, A, lower, upper, lb, ub, n, m)
+            spent = time.perf_counter() - started
+            slot = Memory.POS_SOLVE_TIME if phase == Phase.POSITION_QP else Memory.ATT_SOLVE_TIME
+            self.memory[slot] += spent
+            qp_x[:n] = x
+            if multipliers is None:
+                duals[: n + m] = tight_rows(A, lower, upper, lb, ub, x, n, m)
+            else:
+                duals[: n + m] = multipliers
+            phase = kernel.advance(int(status), t, *args)
+        return int(self.memory[Memory.ERROR])
+
+
+def tight_rows(
+    A: Array, lower: Array, upper: Array, lb: Array, ub: Array, x: Array,
+    n: int, m: int, tol: float = 1e-6,
+) -> Array:
+    """Stand-in multipliers (1 where a bound or row holds with equality, relative ``tol``)
+    for backends that return none."""
+    marks = np.zeros(n + m)
+    if not np.all(np.isfinite(x)):
+        return marks
+    values = np.concatenate([x[:n], A[:m, :n] @ x[:n]])
+    lo = np.concatenate([lb[:n], lower[:m]])
+    hi = np.concatenate([ub[:n], upper[:m]])
+    with np.errstate(invalid="ignore"):
+        at_lo = np.abs(values - lo) <= tol * (1.0 + np.abs(lo))
+        at_hi = np.abs(values - hi) <= tol * (1.0 + np.abs(hi))
+    marks[at_lo | at_hi] = 1.0
+    return marks

@@ -13,6 +13,8 @@ import dataclasses
 import sys
 from collections import Counter
 from pathlib import Path
+
+from quadcbf.engine import add_engine_argument
 from typing import Any
 
 from quadcbf.errors import QuadcbfError
@@ -104,10 +106,9 @@ def _run(args: argparse.Namespace, kind: str) -> int:
         return 0
     if args.engine != "auto":
         plan.trials[:] = [dataclasses.replace(t, engine=args.engine) for t in plan.trials]
-    if args.engine != "default":
-        from quadcbf.fast import warm_up
+    from quadcbf.engine import warm_up
 
-        warm_up()  # compile or load the kernels once here, before the workers start
+    warm_up()  # compile or load the kernels once here, before the workers start
     executor = _executor(args)
     print(f"{kind} {spec.name}: {len(plan.trials)} trials on {executor.describe()} "
           f"({args.engine} engine) -> {out}", file=sys.stderr)
@@ -179,9 +180,7 @@ def _run_options(p: argparse.ArgumentParser, kind: str) -> None:
                    help="run on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786)")
     p.add_argument("--scheduler-timeout", type=float, default=20.0, metavar="S",
                    help="seconds to wait for the scheduler and a first worker (default 20)")
-    p.add_argument("--engine", choices=["auto", "default", "fast"], default="auto",
-                   help="auto (default): the compiled fast path where it supports the "
-                   "scenario, else the default path; both fly the same flights")
+    add_engine_argument(p)
     p.add_argument("--retry-errors", action="store_true",
                    help="also rerun the trials recorded as errors")
     p.add_argument("--dry-run", action="store_true",

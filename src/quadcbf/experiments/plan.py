@@ -53,9 +53,8 @@ class Trial:
     point: int | None = None
     params: dict[str, Any] = field(default_factory=dict)
     base_setting: str = ""
-    #: how to fly it (``auto``: the compiled fast path where it supports the scenario, else
-    #: the default path; ``default``; ``fast``): not part of the trial's identity, since
-    #: both fly the same flight (positions within 1e-6 m, tested)
+    #: how to fly it (``auto``, ``python`` or ``compiled``: :mod:`quadcbf.engine`): not part
+    #: of the trial's identity, since both engines fly the same flight, bit for bit (tested)
     engine: str = "auto"
 
 

@@ -90,26 +90,6 @@ def base_row(trial: Trial) -> dict[str, Any]:
     return row
 
 
-ENGINES = ("auto", "default", "fast")
-
-
-def _use_fast(engine: str, scenario: Any) -> bool:
-    """Whether to fly with the compiled fast path: ``fast`` insists (and raises if the
-    scenario has a setting it does not implement), ``auto`` uses it where it can."""
-    if engine == "default":
-        return False
-    from quadcbf.errors import QuadcbfError
-    from quadcbf.fast import check_supported
-
-    try:
-        check_supported(scenario)
-    except QuadcbfError:
-        if engine == "fast":
-            raise
-        return False
-    return True
-
-
 def run_trial(trial: Trial) -> dict[str, Any]:
     """Fly one trial and return its row (an error row if anything in it raises)."""
     from quadcbf.runner import run
@@ -121,14 +101,8 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     try:
         scenario = validate(trial.scenario)
         row.update(config_columns(scenario))
-        fast = _use_fast(trial.engine, scenario)
-        row["engine"] = "fast" if fast else "default"
-        if fast:
-            from quadcbf.fast import run_fast
-
-            result = run_fast(scenario)
-        else:
-            result = run(scenario)
+        result = run(scenario, engine=trial.engine)
+        row["engine"] = result.engine
         obstacles = [o.model_dump(mode="json") for o in result.scenario.obstacles]
         row["field_id"] = field_identity(obstacles)
         row["cfg.n_obstacles"] = len(obstacles)

@@ -1,6 +1,6 @@
-"""Physics of the planar quadrotor: dynamics, rotor limits, integration."""
+"""The plant: the planar quadrotor and its state layout (a module boundary: nothing outside
+:mod:`quadcbf.model` and :mod:`quadcbf.kernels` indexes the state by number)."""
 
-from quadcbf.model.integrators import rk4_step
-from quadcbf.model.plant import PlanarQuadrotor
+from quadcbf.model.plant import PlanarQuadrotor, State
 
-__all__ = ["PlanarQuadrotor", "rk4_step"]
+__all__ = ["PlanarQuadrotor", "State"]

@@ -1,18 +1,33 @@
-"""The planar quadrotor of paper §II-A with two rotors and their force limits."""
+"""The planar quadrotor of paper §II-A with two rotors and their force limits.
+
+The maths is that of :mod:`quadcbf.kernels.plant` (which both engines run); this class
+holds the plant's parameters and offers the kernels to Python callers with checked inputs.
+State indices are :class:`~quadcbf.kernels.layout.State` (``x = [y, ẏ, z, ż, φ, φ̇]``).
+"""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcbf.controllers.params import plant_params
+from quadcbf.errors import QuadcbfError
+from quadcbf.kernels import plant as kernels
+from quadcbf.kernels.layout import STATE_SIZE, State
 from quadcbf.settings import VehicleParams
 
 Vector = NDArray[np.float64]
 
-# State layout x = [y, ẏ, z, ż, φ, φ̇].
-Y, VY, Z, VZ, PHI, OMEGA = range(6)
+__all__ = ["PlanarQuadrotor", "State"]
+
+
+def _vector(name: str, value: Vector, size: int) -> Vector:
+    v = np.asarray(value, dtype=float)
+    if v.shape != (size,):
+        raise QuadcbfError(f"{name}: expected shape ({size},), got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise QuadcbfError(f"{name}: must be finite")
+    return v
 
 
 class PlanarQuadrotor:
@@ -24,48 +39,45 @@ class PlanarQuadrotor:
 
     def __init__(self, params: VehicleParams | None = None) -> None:
         self.params = params if params is not None else VehicleParams()
-        p = self.params
-        self.m = p.mass
-        self.Ixx = p.inertia
-        self.l = p.arm_length
-        self.g = p.gravity
-        self.f_max = p.max_rotor_force
+        self.packed = plant_params(self.params)
 
     @property
     def hover_thrust(self) -> float:
         """``u1 = m g``, the thrust that holds a level hover."""
-        return self.m * self.g
+        return self.params.mass * self.params.gravity
 
     def dynamics(self, x: Vector, u: Vector) -> Vector:
         """``ẋ = f(x, u)`` for the state ``[y, ẏ, z, ż, φ, φ̇]``."""
-        u1, u2 = float(u[0]), float(u[1])
-        phi = x[PHI]
-        return np.array(
-            [
-                x[VY],
-                -(u1 / self.m) * math.sin(phi),
-                x[VZ],
-                -self.g + (u1 / self.m) * math.cos(phi),
-                x[OMEGA],
-                u2 / self.Ixx,
-            ]
-        )
+        x = _vector("state", x, STATE_SIZE)
+        u = _vector("u", u, 2)
+        out = np.empty(STATE_SIZE)
+        kernels.derivative(x, float(u[0]), float(u[1]), self.packed, out)
+        return out
+
+    def step(self, x: Vector, u: Vector, dt: float, substeps: int = 1) -> Vector:
+        """The state after ``dt`` s with ``u`` held, by ``substeps`` RK4 steps."""
+        if not (np.isfinite(dt) and dt > 0):
+            raise QuadcbfError(f"dt: must be finite and positive, got {dt}")
+        if substeps < 1:
+            raise QuadcbfError(f"substeps: must be at least 1, got {substeps}")
+        out = _vector("state", x, STATE_SIZE).copy()
+        u = _vector("u", u, 2)
+        kernels.integrate(out, float(u[0]), float(u[1]), dt / substeps, int(substeps), self.packed)
+        return out
 
     def rotor_forces(self, u: Vector) -> Vector:
         """``(F_l, F_r) = ((u1 - u2/l)/2, (u1 + u2/l)/2)``."""
-        d = float(u[1]) / self.l
-        return np.array([0.5 * (u[0] - d), 0.5 * (u[0] + d)])
+        u = _vector("u", u, 2)
+        return np.array(kernels.rotor_forces(float(u[0]), float(u[1]), self.packed))
 
     def inputs_from_rotor_forces(self, forces: Vector) -> Vector:
         """``(u1, u2) = (F_l + F_r, l (F_r - F_l))``."""
-        return np.array([forces[0] + forces[1], self.l * (forces[1] - forces[0])])
+        f = _vector("forces", forces, 2)
+        return np.array([f[0] + f[1], self.params.arm_length * (f[1] - f[0])])
 
     def saturate(self, u: Vector) -> tuple[Vector, bool]:
         """Clip each rotor force to ``[0, F_max]``; returns the applied input and whether it
         was clipped (an actuator saturation, which the simulator counts)."""
-        forces = self.rotor_forces(u)
-        clipped = np.clip(forces, 0.0, self.f_max)
-        excess = float(np.max(np.abs(clipped - forces)))
-        if excess <= 1e-9 * self.m * self.g:
-            return np.asarray(u, dtype=float), False
-        return self.inputs_from_rotor_forces(clipped), True
+        u = _vector("u", u, 2)
+        u1, u2, clipped = kernels.saturate(float(u[0]), float(u[1]), self.packed)
+        return np.array([u1, u2]), bool(clipped)

@@ -4,11 +4,23 @@ Every QP of the package has the form
 
     minimise ½ xᵀHx + fᵀx   subject to   lb <= x <= ub,   lower <= A x <= upper,
 
-and is solved by a backend chosen by name: ``daqp`` (default, native API), ``quadprog``
-(native API) or ``qpsolvers:NAME`` for any solver that qpsolvers knows.
+and is solved by a backend chosen by name: ``goldfarb-idnani`` (the default: the compiled
+exact dual active-set solver of :mod:`quadcbf.qp.compiled`, which the control step calls
+from compiled code), ``daqp`` and ``quadprog`` (native APIs), or ``qpsolvers:NAME`` for any
+solver that qpsolvers knows.
 """
 
-from quadcbf.qp.backends import available_backends, solve
+from quadcbf.qp.backends import available_backends, buffer_solver, get_backend, solve
+from quadcbf.qp.compiled import NAME as COMPILED
 from quadcbf.qp.problem import QP, QPResult, QPStatus
 
-__all__ = ["QP", "QPResult", "QPStatus", "available_backends", "solve"]
+__all__ = [
+    "COMPILED",
+    "QP",
+    "QPResult",
+    "QPStatus",
+    "available_backends",
+    "buffer_solver",
+    "get_backend",
+    "solve",
+]

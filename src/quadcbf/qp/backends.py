@@ -1,4 +1,12 @@
-"""QP backends: DAQP and quadprog through their native APIs, others through qpsolvers."""
+"""QP backends: the compiled exact solver, DAQP and quadprog through their native APIs, and
+any solver that qpsolvers knows.
+
+Each backend solves a :class:`QP` (:func:`solve`) and, for the controllers, the QP held in a
+controller's buffers (:func:`buffer_solver`: a diagonal Hessian ``hess[:n]``, ``cost[:n]``,
+``A[:m, :n]``, ``lower[:m] <= A x <= upper[:m]``, ``lb[:n] <= x <= ub[:n]``), returning the
+answer, the status and the multipliers of ``[bounds; rows]`` (``None`` when the backend
+gives none).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from quadcbf.errors import QuadcbfError
+from quadcbf.qp import compiled
 from quadcbf.qp.problem import QP, QPResult, QPStatus
 
 Backend = Callable[[QP], QPResult]
@@ -20,22 +29,9 @@ except ImportError:  # pragma: no cover - daqp is a dependency
     _daqp_solve = None
 
 
-def solve_daqp_buffers(
-    H: np.ndarray,
-    f: np.ndarray,
-    A: np.ndarray,
-    bu: np.ndarray,
-    bl: np.ndarray,
-    sense: np.ndarray,
-) -> tuple[np.ndarray, QPStatus, np.ndarray]:
-    """DAQP on ready-made buffers (``bl <= [x; Ax] <= bu``, ±1e30 for no bound): the hot
-    path of the controllers, with no copies. Same settings as the ``daqp`` backend.
-    Returns ``x``, the status and the multipliers of ``[bounds; rows]`` (non-zero where
-    the constraint is active)."""
-    x, _fval, flag, info = _daqp_solve(H, f, A, bu, bl, sense, eps_prox=-1)
-    if flag in (1, 2):
-        return x, QPStatus.OPTIMAL, info["lam"]
-    return x, QPStatus.INFEASIBLE if flag == -1 else QPStatus.FAILED, info["lam"]
+def _exact(qp: QP) -> QPResult:
+    """The compiled exact dual active-set solver (:mod:`quadcbf.qp.compiled`)."""
+    return compiled.solve(qp)
 
 
 def _daqp(qp: QP) -> QPResult:
@@ -153,11 +149,12 @@ def _qpsolvers(name: str) -> Backend:
     return run
 
 
-_NATIVE: dict[str, Backend] = {"daqp": _daqp, "quadprog": _quadprog}
+_NATIVE: dict[str, Backend] = {compiled.NAME: _exact, "daqp": _daqp, "quadprog": _quadprog}
 
 
 def get_backend(name: str) -> Backend:
-    """The backend called ``name``: ``daqp``, ``quadprog`` or ``qpsolvers:SOLVER``."""
+    """The backend called ``name``: ``goldfarb-idnani``, ``daqp``, ``quadprog`` or
+    ``qpsolvers:SOLVER``; raises :class:`QuadcbfError` naming the field ``solver``."""
     if name in _NATIVE:
         return _NATIVE[name]
     if name.startswith("qpsolvers:"):
@@ -200,3 +197,41 @@ def solve(qp: QP, backend: str = "daqp") -> QPResult:
             np.full(qp.n, np.nan), QPStatus.INFEASIBLE, np.nan, 0.0, backend, -1, "crossed bounds"
         )
     return run(qp)
+
+
+BufferSolve = Callable[..., tuple[np.ndarray, QPStatus, "np.ndarray | None"]]
+
+
+def buffer_solver(name: str) -> BufferSolve:
+    """``solve(hess, cost, A, lower, upper, lb, ub, n, m) -> (x, status, multipliers)`` for
+    the QP in a controller's buffers (module docstring), with backend ``name``."""
+    get_backend(name)
+    if name == "daqp":
+        return _daqp_buffers
+
+    def solve_held(
+        hess: np.ndarray, cost: np.ndarray, A: np.ndarray, lower: np.ndarray,
+        upper: np.ndarray, lb: np.ndarray, ub: np.ndarray, n: int, m: int,
+    ) -> tuple[np.ndarray, QPStatus, np.ndarray | None]:
+        qp = QP(np.diag(hess[:n]), cost[:n].copy(), A[:m, :n].copy(), lower[:m].copy(),
+                upper[:m].copy(), lb[:n].copy(), ub[:n].copy())
+        result = solve(qp, name)
+        return result.x, result.status, None
+
+    return solve_held
+
+
+def _daqp_buffers(
+    hess: np.ndarray, cost: np.ndarray, A: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+    lb: np.ndarray, ub: np.ndarray, n: int, m: int,
+) -> tuple[np.ndarray, QPStatus, np.ndarray | None]:
+    """DAQP on a controller's buffers (the ``daqp`` backend's settings), with multipliers."""
+    H = np.diag(hess[:n])
+    upper_all = np.minimum(np.concatenate([ub[:n], upper[:m]]), _INF)
+    lower_all = np.maximum(np.concatenate([lb[:n], lower[:m]]), -_INF)
+    sense = np.zeros(n + m, dtype=np.int32)
+    rows = np.ascontiguousarray(A[:m, :n])
+    x, _fval, flag, info = _daqp_solve(H, cost[:n].copy(), rows, upper_all, lower_all, sense, eps_prox=-1)
+    if flag in (1, 2):
+        return x, QPStatus.OPTIMAL, info["lam"]
+    return x, QPStatus.INFEASIBLE if flag == -1 else QPStatus.FAILED, info["lam"]

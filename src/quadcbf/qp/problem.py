@@ -3,20 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcbf.kernels.layout import QPStatus
+
 Array = NDArray[np.float64]
 
-
-class QPStatus(IntEnum):
-    """Outcome of a solve, the same for every backend."""
-
-    OPTIMAL = 0
-    INFEASIBLE = 1
-    FAILED = 2  # iteration limit, numerical trouble, a backend error
+__all__ = ["QP", "QPResult", "QPStatus"]
 
 
 @dataclass

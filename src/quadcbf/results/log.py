@@ -13,48 +13,62 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-# name -> (per-row width: 0 scalar, "obstacles", "walls"; dtype)
-SCALAR_COLUMNS: dict[str, Any] = {
-    "t": np.float64,
-    "y": np.float64,
-    "vy": np.float64,
-    "z": np.float64,
-    "vz": np.float64,
-    "phi": np.float64,
-    "omega": np.float64,
-    "u1": np.float64,  # applied (after rotor saturation)
-    "u2": np.float64,
-    "u1_cmd": np.float64,  # what the controller asked for
-    "u2_cmd": np.float64,
+from quadcbf.kernels.layout import LOG_WIDTH, LogColumn
+
+#: The scalar columns and their dtypes, in the order of
+#: :class:`quadcbf.kernels.layout.LogColumn` (the one declaration of the log row).
+_INTEGER_COLUMNS: dict[str, Any] = {
     "saturated": np.bool_,
-    "u1d": np.float64,
-    "phi_d": np.float64,
-    "a_y": np.float64,
-    "a_z": np.float64,
-    "V_p": np.float64,
-    "V_o": np.float64,
-    "delta_p_clf": np.float64,
-    "delta_p_cbf": np.float64,
-    "delta_o_clf": np.float64,
-    "delta_o_cbf": np.float64,
     "status_p": np.int8,
     "status_o": np.int8,
     "fallback_p": np.int8,
     "fallback_o": np.int8,
     "position_updated": np.bool_,
     "n_active_p": np.int16,
-    "solve_time_p": np.float64,
-    "solve_time_o": np.float64,
-    "step_time": np.float64,
-    "h_tilt": np.float64,
+}
+SCALAR_COLUMNS: dict[str, Any] = {
+    column.name: _INTEGER_COLUMNS.get(column.name, np.float64) for column in LogColumn
 }
 OBSTACLE_COLUMNS = ("h_obstacle", "obs_y", "obs_z")
 WALL_COLUMNS = ("h_wall",)
 TIMING_COLUMNS = ("solve_time_p", "solve_time_o", "step_time")
 
 
+class Recorder:
+    """The arrays a flight fills row by row (:func:`quadcbf.kernels.flight.record`): the
+    scalar columns as one float matrix, and the per-obstacle and per-wall columns."""
+
+    def __init__(self, capacity: int, n_obstacles: int) -> None:
+        self.matrix = np.full((capacity, LOG_WIDTH), np.nan)
+        self.obs_y = np.full((capacity, n_obstacles), np.nan)
+        self.obs_z = np.full((capacity, n_obstacles), np.nan)
+        self.h_obstacle = np.full((capacity, n_obstacles), np.nan)
+        self.h_wall = np.full((capacity, 4), np.nan)
+        self.n_obstacles = n_obstacles
+        self.length = 0
+
+    @property
+    def per_obstacle(self) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any]]:
+        """``(obs_y, obs_z, h_obstacle, h_wall)``, in the order the kernel takes them."""
+        return self.obs_y, self.obs_z, self.h_obstacle, self.h_wall
+
+    def finish(self) -> RunLog:
+        """The rows written, as a :class:`RunLog` with each column in its dtype."""
+        rows = self.length
+        log = RunLog(0, self.n_obstacles)
+        for column in LogColumn:
+            values = self.matrix[:rows, int(column)]
+            log.columns[column.name] = values.astype(SCALAR_COLUMNS[column.name])
+        log.columns["obs_y"] = self.obs_y[:rows].copy()
+        log.columns["obs_z"] = self.obs_z[:rows].copy()
+        log.columns["h_obstacle"] = self.h_obstacle[:rows].copy()
+        log.columns["h_wall"] = self.h_wall[:rows].copy()
+        log.length = rows
+        return log
+
+
 class RunLog:
-    """Preallocated columns that the simulator fills row by row."""
+    """The columns of a flight (``capacity`` rows preallocated)."""
 
     def __init__(self, capacity: int, n_obstacles: int) -> None:
         self.n_obstacles = n_obstacles
@@ -66,6 +80,11 @@ class RunLog:
         for name in WALL_COLUMNS:
             self.columns[name] = np.full((capacity, 4), np.nan)
         self.length = 0
+
+    @staticmethod
+    def recorder(capacity: int, n_obstacles: int) -> Recorder:
+        """The arrays a flight of at most ``capacity`` rows fills (see :class:`Recorder`)."""
+        return Recorder(capacity, n_obstacles)
 
     def __getitem__(self, name: str) -> NDArray[Any]:
         return self.columns[name][: self.length]

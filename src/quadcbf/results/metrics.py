@@ -2,8 +2,9 @@
 
 Clearance is measured on the logged true obstacle centres (``obs_y``, ``obs_z``, written by
 the simulator from the world's motion models), never on the controller's barrier values:
-``clearance_j(t) = |p(t) - o_j(t)| - r_j - r_v``, the gap between the vehicle's disc and
-obstacle ``j``; negative is a collision.
+``clearance_j(t)`` is the gap between the vehicle's disc and obstacle ``j``'s true shape
+(``|p - o_j| - r_j - r_v`` for a disc; the exact distance to the ellipse minus ``r_v`` for an
+ellipse); negative is a collision.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.results.log import RunLog
+from quadcbf.world.geometry import gaps
+from quadcbf.world.obstacles import Disc, Ellipse
 
 
 @dataclass(frozen=True)
@@ -27,6 +30,12 @@ class Geometry:
     vehicle_radius: float
     arena: tuple[float, float, float, float]  # y_min, y_max, z_min, z_max
     goal_tolerance: float
+    obstacle_shapes: tuple[Disc | Ellipse, ...] = ()  # default: discs of obstacle_radii
+
+    @property
+    def shapes(self) -> tuple[Disc | Ellipse, ...]:
+        """Each obstacle's true shape."""
+        return self.obstacle_shapes or tuple(Disc(r) for r in self.obstacle_radii)
 
 
 def _percentiles(x: NDArray[np.float64]) -> dict[str, float]:
@@ -42,14 +51,12 @@ def _percentiles(x: NDArray[np.float64]) -> dict[str, float]:
 
 
 def clearances(log: RunLog, geometry: Geometry) -> NDArray[np.float64]:
-    """``T × N`` gaps between the vehicle's disc and each obstacle (true geometry)."""
-    y, z = log["y"], log["z"]
+    """``T × N`` gaps between the vehicle's disc and each obstacle's true shape."""
     if not geometry.obstacle_radii:
         return np.zeros((len(log), 0))
-    dy = y[:, None] - log["obs_y"]
-    dz = z[:, None] - log["obs_z"]
-    radii = np.asarray(geometry.obstacle_radii)[None, :]
-    return np.asarray(np.hypot(dy, dz) - radii - geometry.vehicle_radius)
+    return gaps(
+        geometry.shapes, log["obs_y"], log["obs_z"], log["y"], log["z"], geometry.vehicle_radius
+    )
 
 
 def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, Any]:

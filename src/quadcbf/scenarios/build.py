@@ -1,5 +1,6 @@
-"""From a validated scenario to the objects that fly it: world, reference, plant,
-controller and simulator."""
+"""Flight construction: from a validated scenario to the objects that fly it (world,
+reference, plant, controller and simulator). The schema is :mod:`.schema`; which engine
+flies the result is :mod:`quadcbf.engine`'s choice."""
 
 from __future__ import annotations
 
@@ -21,16 +22,16 @@ from quadcbf.simulator import GoalTest, Simulator
 from quadcbf.world import (
     Arena,
     ConstantVelocity,
-    Motion,
     Obstacle,
     ObstacleField,
     Sinusoid,
     Static,
     Waypoints,
 )
+from quadcbf.world.motion import BuiltinMotion
 
 
-def make_motion(spec: MotionSpec) -> Motion:
+def make_motion(spec: MotionSpec) -> BuiltinMotion:
     """The motion model a motion spec describes."""
     if isinstance(spec, StaticMotion):
         return Static(np.array(spec.position))
@@ -55,7 +56,7 @@ def make_arena(scenario: Scenario) -> Arena:
 def make_obstacles(scenario: Scenario) -> ObstacleField:
     """The obstacles of a resolved scenario (see :func:`generators.resolve`)."""
     return ObstacleField(
-        [Obstacle(o.radius, make_motion(o.resolved_motion()), o.name) for o in scenario.obstacles]
+        [Obstacle(o.geometry(), make_motion(o.resolved_motion()), o.name) for o in scenario.obstacles]
     )
 
 

@@ -14,6 +14,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from quadcbf.world.geometry import shape_gap
+from quadcbf.world.obstacles import Disc, Ellipse
 from quadcbf.settings import (
     ControllerSettings,
     FiniteFloat,
@@ -86,10 +88,32 @@ MotionSpec = Annotated[
 ]
 
 
-class ObstacleSpec(Strict):
-    """A circular obstacle: ``position`` for a static one, or a ``motion``."""
+class DiscShape(Strict):
+    """A disc of ``radius`` (m); the same as the obstacle's own ``radius`` key."""
 
+    kind: Literal["disc"] = "disc"
     radius: PositiveFloat
+
+
+class EllipseShape(Strict):
+    """An ellipse of semi-axes ``semi_axes = [a, b]`` (m) along its own axes, turned by
+    ``angle`` (rad, counter-clockwise from the ``y`` axis). It translates with the
+    obstacle's motion; its angle is fixed."""
+
+    kind: Literal["ellipse"]
+    semi_axes: tuple[PositiveFloat, PositiveFloat]
+    angle: FiniteFloat = 0.0
+
+
+ShapeSpec = Annotated[DiscShape | EllipseShape, Field(discriminator="kind")]
+
+
+class ObstacleSpec(Strict):
+    """An obstacle: a disc of ``radius`` or a ``shape``; ``position`` for a static one, or a
+    ``motion``."""
+
+    radius: PositiveFloat | None = None
+    shape: ShapeSpec | None = None
     position: Vec2 | None = None
     motion: MotionSpec | None = None
     name: str = ""
@@ -98,7 +122,23 @@ class ObstacleSpec(Strict):
     def _one_of(self) -> ObstacleSpec:
         if (self.position is None) == (self.motion is None):
             raise ValueError("give exactly one of 'position' (static) or 'motion'")
+        if (self.radius is None) == (self.shape is None):
+            raise ValueError("give exactly one of 'radius' (a disc) or 'shape'")
         return self
+
+    def geometry(self) -> Disc | Ellipse:
+        """The obstacle's shape."""
+        if isinstance(self.shape, EllipseShape):
+            return Ellipse((self.shape.semi_axes[0], self.shape.semi_axes[1]), self.shape.angle)
+        if isinstance(self.shape, DiscShape):
+            return Disc(self.shape.radius)
+        assert self.radius is not None
+        return Disc(self.radius)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius of the smallest disc around the centre that holds the shape (m)."""
+        return self.geometry().bound
 
     def resolved_motion(self) -> MotionSpec:
         """The motion, with a bare ``position`` read as a static one."""
@@ -195,11 +235,11 @@ class Scenario(Strict):
                 )
             for i, ob in enumerate(self.obstacles):
                 oy, oz = ob.initial_position()
-                gap = math.hypot(y - oy, z - oz) - ob.radius - r
+                gap = shape_gap(ob.geometry(), (oy, oz), (y, z)) - r
                 if gap < 0:
                     raise ValueError(
                         f"{label}: ({y:g}, {z:g}) is inside obstacle {i} "
-                        f"(centre ({oy:g}, {oz:g}), radius {ob.radius:g} m)"
+                        f"(centre ({oy:g}, {oz:g}), size {ob.bounding_radius:g} m)"
                     )
         return self
 

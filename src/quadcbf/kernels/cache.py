@@ -22,17 +22,40 @@ STAMP = "quadcbf-fast-sources.sha256"
 
 def _digest(folder: Path) -> str:
     h = hashlib.sha256()
-    for path in sorted(folder.glob("*.py")):
+    for path in [*sorted(folder.glob("*.py")), folder.parent / "qp" / "compiled.py"]:
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()
 
 
+_checked = False
+
+
+def ensure_fresh() -> None:
+    """Check the cache once per process (module docstring)."""
+    global _checked
+    if _checked:
+        return
+    _checked = True
+    import importlib
+
+    from quadcbf.qp import compiled
+
+    folder = Path(__file__).parent
+    modules = [importlib.import_module(f"quadcbf.kernels.{p.stem}") for p in folder.glob("*.py")]
+    refresh(
+        getattr(mod, name)
+        for mod in [*modules, compiled]
+        for name in dir(mod)
+        if hasattr(getattr(mod, name), "_cache")
+    )
+
+
 def refresh(dispatchers: Iterable[Any]) -> None:
-    """Delete stale cache entries of this package's modules (see the module docstring)."""
+    """Delete stale cache entries of the kernels' modules (see the module docstring)."""
     folder = Path(__file__).parent
     digest = _digest(folder)
-    modules = {p.stem for p in folder.glob("*.py")}
+    modules = {p.stem for p in folder.glob("*.py")} | {"compiled"}
     paths: set[Path] = set()
     for d in dispatchers:
         cache = getattr(d, "_cache", None)

@@ -39,14 +39,16 @@ active set. Two ways to find that set (argument ``ptol`` of :func:`solve_qp`):
   face where every slack sits at its lower bound (dual feasible since their costs are
   positive), and a constraint is added when violated by more than ``1e-12`` of its scale.
 - **DAQP-compatible** (``ptol = DAQP_PRIMAL_TOL``, what the flights use): DAQP's choices,
-  read from its source (v0.11, with the ``eps_prox = -1`` the default path passes):
+  read from its source (v0.11, with ``eps_prox = -1`` as the ``daqp`` backend calls it):
   ``ε = 1``, the inner solve starts from the unconstrained minimum of the regularised
   problem, and a constraint is added only when violated by more than ``1e-6`` in its own
   units (DAQP's ``primal_tol``). DAQP leaves a row violated by less than that alone, so an
   exact solver would fly slightly different flights (µm after a few seconds); with the
-  same rule the fast path's flights agree with the default path's to ~1e-11 m.
+  same rule its flights agree with the ``daqp`` backend's to ~1e-11 m.
 
-Either way the result agrees with DAQP's (``tests/test_fast_qp.py``: 1e-8 relative on
+Registered in :mod:`quadcbf.qp` as the backend ``goldfarb-idnani`` (exact mode); the control
+step calls it in its DAQP-compatible mode. Either way the result agrees with DAQP's
+(``tests/test_compiled_qp.py``: 1e-8 relative on
 100 000+ instances, the exceptions being instances where DAQP's own proximal iterations
 stop early, on which a tightly converged DAQP agrees with this solver).
 
@@ -68,6 +70,8 @@ from quadcbf.qp.problem import QP, QPResult, QPStatus
 
 Array = NDArray[np.float64]
 
+#: The backend name of this solver in :mod:`quadcbf.qp`.
+NAME = "goldfarb-idnani"
 N_MAX = 4
 BIG = 1e30  # |bound| >= BIG is no bound (DAQP's convention)
 EPS_PROX = 1e-6  # exact mode: ε of the semi-proximal weight, relative to max(1, max h)
@@ -78,7 +82,7 @@ DAQP_EPS_PROX = 1.0  # DAQP's proximal weight with eps_prox = -1
 CHECK_TOL = 1e-9  # feasibility and multiplier-sign tolerance of the polish (relative)
 DEP_TOL = 1e-24  # |d₂|² <= DEP_TOL |d|²: the new normal depends on the active ones
 
-OPTIMAL, INFEASIBLE, FAILED = 0, 1, 2
+OPTIMAL, INFEASIBLE, FAILED = int(QPStatus.OPTIMAL), int(QPStatus.INFEASIBLE), int(QPStatus.FAILED)
 
 # float workspace layout (n = N_MAX)
 _J = 0
@@ -102,19 +106,33 @@ _IW_FIXED = 2 * N_MAX + 1
 U_OFFSET = _U  # fw[U_OFFSET + j]: multiplier of active constraint j at the answer
 
 
+@njit(cache=True)
+def float_workspace_size(m_max):  # type: ignore[no-untyped-def]
+    """Length of the float workspace of :func:`solve_qp` for up to ``m_max`` rows."""
+    return _FW_FIXED + 2 * (m_max + N_MAX)
+
+
+@njit(cache=True)
+def int_workspace_size(m_max):  # type: ignore[no-untyped-def]
+    """Length of the int workspace of :func:`solve_qp` for up to ``m_max`` rows."""
+    return _IW_FIXED + m_max + N_MAX
+
+
 def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
     """Float and integer scratch for :func:`solve_qp` with up to ``m_max`` rows."""
-    fw = np.zeros(_FW_FIXED + 2 * (m_max + N_MAX))
-    iw = np.zeros(_IW_FIXED + m_max + N_MAX, dtype=np.int64)
-    return fw, iw
+    return np.zeros(float_workspace_size(m_max)), np.zeros(
+        int_workspace_size(m_max), dtype=np.int64
+    )
 
 
 @njit(cache=True, error_model="numpy")
-def make_workspace_nb(m_max):  # type: ignore[no-untyped-def]
-    """:func:`make_workspace` inside compiled code."""
-    fw = np.zeros(_FW_FIXED + 2 * (m_max + N_MAX))
-    iw = np.zeros(_IW_FIXED + m_max + N_MAX, dtype=np.int64)
-    return fw, iw
+def multipliers(n, m, fw, iw, duals):  # type: ignore[no-untyped-def]
+    """``duals[:n + m]``: the multiplier of each bound and row at the last answer of
+    :func:`solve_qp` (0 for the inactive ones)."""
+    for i in range(n + m):
+        duals[i] = 0.0
+    for j in range(iw[IW_Q]):
+        duals[iw[j]] = fw[U_OFFSET + j]
 
 
 @njit(cache=True, error_model="numpy")
@@ -563,7 +581,8 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
 @njit(cache=True, error_model="numpy")
 def solve_batch(h, f, A, lower, upper, lb, ub, n, m, x, status, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve ``K`` padded instances (leading axis) in one compiled loop."""
-    fw, iw = make_workspace_nb(A.shape[1])
+    fw = np.zeros(float_workspace_size(A.shape[1]))
+    iw = np.zeros(int_workspace_size(A.shape[1]), dtype=np.int64)
     for k in range(h.shape[0]):
         status[k] = solve_qp(
             h[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x[k], fw, iw, ptol
@@ -576,7 +595,7 @@ def diagonal_of(H: Array) -> Array:
     H = np.asarray(H, dtype=float)
     h = np.diag(H).copy()
     if np.any(H - np.diag(h)) or np.any(h < 0):
-        raise QuadcbfError("fast QP: the Hessian must be diagonal with non-negative entries")
+        raise QuadcbfError(f"solver: {NAME} needs a diagonal Hessian with non-negative entries")
     return h
 
 
@@ -584,7 +603,7 @@ def solve(qp: QP, primal_tol: float = 0.0) -> QPResult:
     """Solve a :class:`quadcbf.qp.QP` (diagonal ``H``) like ``quadcbf.qp.solve``."""
     n, m = qp.n, qp.m
     if n > N_MAX:
-        raise QuadcbfError(f"fast QP: at most {N_MAX} variables (got {n})")
+        raise QuadcbfError(f"solver: {NAME} takes at most {N_MAX} variables (got {n})")
     h = diagonal_of(qp.H)
     fw, iw = make_workspace(m)
     x = np.zeros(n)
@@ -599,5 +618,5 @@ def solve(qp: QP, primal_tol: float = 0.0) -> QPResult:
     status = QPStatus(int(code))
     if status != QPStatus.OPTIMAL:
         x = np.full(n, np.nan)
-        return QPResult(x, status, math.nan, elapsed, "fast", int(code))
-    return QPResult(x, status, qp.objective(x), elapsed, "fast", 0)
+        return QPResult(x, status, math.nan, elapsed, NAME, int(code))
+    return QPResult(x, status, qp.objective(x), elapsed, NAME, 0)

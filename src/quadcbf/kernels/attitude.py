@@ -1,0 +1,224 @@
+"""The virtual-to-physical mapping (paper eqs. 7-9) and the orientation-level CLF-CBF-QP
+(paper eqs. 10-12): assembly and its layer logic.
+
+**Mapping.** ``f = a + g e_z``; ``φ_d = atan2(-f_y, f_z)`` (eq. 9); ``u1d = m max(fᵀb(φ), 0)``
+with the thrust axis ``b(φ) = [-sin φ, cos φ]`` (eq. 8 read as a projection), or
+``u1d = m |f|`` (eq. 7, ``thrust_mapping: norm``).
+
+**QP.** Decision ``x = (u1, μ, δ_CLF, δ_CBF)`` with ``μ = u2 / l`` the rotor force difference
+``F_r - F_l`` (both inputs in newtons):
+
+    minimise   (u1 - u1d)² + w μ² + λ_CLF δ_CLF + λ_CBF δ_CBF
+    subject to L (l/Ixx) μ - δ_CLF <= c_V          roll CLF  V̇_o + γ_o V_o <= δ_CLF
+               (G_j b(φ)/m) u1 + δ_CBF >= c_j + g G_j,z
+                                                   the kept barrier rows on the real thrust
+               (-2φ)(l/Ixx) μ + δ_CBF >= c_tilt     tilt barrier  h = φ_max² - φ²
+               0 <= u1 ∓ μ <= 2 F_max               rotor limits  0 <= F_l, F_r <= F_max
+               0 <= u1 <= 2 F_max,  δ_CLF, δ_CBF >= 0.
+
+The roll error is ``e = φ - φ_d`` wrapped to (-π, π], ``ė = φ̇`` (``φ_d`` is held between
+position updates, so ``φ̇_d = φ̈_d = 0``); ``V_o = p_pos e² + 2 p_cross e ė + p_vel ė²``.
+The barrier rows are the position layer's at the current state with
+``a = -g e_z + (u1/m) b(φ)`` substituted. Every row but the rotor limits is soft, so the QP
+is feasible in exact arithmetic; a failed solve falls back to the roll PD law
+``φ̈ = -(p_cross e + p_vel ė) / r`` (the CLF's LQR gains) at ``u1d`` (``Fallback.EMERGENCY``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from quadcbf.kernels.layout import (
+    MAX_RESOLVES,
+    VIOLATION_TOL,
+    Fallback,
+    Flag,
+    Mapping,
+    Memory,
+    Param,
+    RowKind,
+    State,
+    QPStatus,
+)
+
+
+@njit(cache=True, error_model="numpy")
+def mapping(params, flags, memory, phi):  # type: ignore[no-untyped-def]
+    """``(u1d, φ_d)`` of the held virtual acceleration at roll ``φ`` into memory."""
+    fy = memory[Memory.ACCEL_Y]
+    fz = memory[Memory.ACCEL_Z] + params[Param.GRAVITY]
+    phi_d = math.atan2(-fy, fz)
+    if flags[Flag.MAPPING] == Mapping.NORM.value:
+        u1d = params[Param.MASS] * math.hypot(fy, fz)
+    else:
+        u1d = params[Param.MASS] * max(-fy * math.sin(phi) + fz * math.cos(phi), 0.0)
+    memory[Memory.U1D] = u1d
+    memory[Memory.PHI_D] = phi_d
+
+
+@njit(cache=True, error_model="numpy")
+def wrap_angle(angle):  # type: ignore[no-untyped-def]
+    """``angle`` wrapped to ``(-π, π]``."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+@njit(cache=True, error_model="numpy")
+def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+    """The QP of the module docstring (barrier rows only if the attitude layer imposes them);
+    writes the row-layout descriptor and returns ``(m, V_o, h_tilt)``."""
+    phi = x[State.PHI]
+    omega = x[State.OMEGA]
+    u1d = memory[Memory.U1D]
+    phi_d = memory[Memory.PHI_D]
+    p_pos = params[Param.ROLL_P_POS]
+    p_cross = params[Param.ROLL_P_CROSS]
+    p_vel = params[Param.ROLL_P_VEL]
+    roll_per_newton = params[Param.ARM] / params[Param.INERTIA]  # φ̈ per newton of μ
+    mass = params[Param.MASS]
+    g = params[Param.GRAVITY]
+    thrust_max = 2.0 * params[Param.ROTOR_FORCE_MAX]
+    hess[0] = 2.0
+    hess[1] = 2.0 * params[Param.MOMENT_WEIGHT]
+    hess[2] = 0.0
+    hess[3] = 0.0
+    cost[0] = -2.0 * u1d
+    cost[1] = 0.0
+    cost[2] = params[Param.ROLL_CLF_SLACK_WEIGHT]
+    cost[3] = params[Param.ROLL_CBF_SLACK_WEIGHT]
+    lb[0] = 0.0
+    ub[0] = thrust_max
+    lb[1] = -math.inf
+    ub[1] = math.inf
+    lb[2] = 0.0
+    ub[2] = math.inf
+    lb[3] = 0.0
+    ub[3] = math.inf
+    e = math.atan2(math.sin(phi - phi_d), math.cos(phi - phi_d))
+    V = p_pos * e * e + 2.0 * p_cross * e * omega + p_vel * omega * omega
+    L = 2.0 * (p_cross * e + p_vel * omega)
+    cV = -params[Param.ROLL_GAMMA] * V - 2.0 * omega * (p_pos * e + p_cross * omega)
+    A[0, 0] = 0.0
+    A[0, 1] = L * roll_per_newton
+    A[0, 2] = -1.0
+    A[0, 3] = 0.0
+    lower[0] = -math.inf
+    upper[0] = cV
+    row_kind[0] = RowKind.CLF.value
+    row_index[0] = 0
+    m = 1
+    if flags[Flag.ATTITUDE_OBSTACLES] != 0:
+        by = -math.sin(phi)
+        bz = math.cos(phi)
+        n_obstacle_rows = n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
+        for j in range(n_rows):
+            if keep[j] == 0:
+                continue
+            A[m, 0] = (G[j, 0] * by + G[j, 1] * bz) / mass
+            A[m, 1] = 0.0
+            A[m, 2] = 0.0
+            A[m, 3] = 1.0
+            lower[m] = c[j] + g * G[j, 1]
+            upper[m] = math.inf
+            if j < n_obstacle_rows:
+                row_kind[m] = RowKind.OBSTACLE.value
+                row_index[m] = j
+            else:
+                row_kind[m] = RowKind.WALL.value
+                row_index[m] = j - n_obstacle_rows
+            m += 1
+    max_tilt = params[Param.ROLL_MAX_TILT]
+    h_tilt = max_tilt * max_tilt - phi * phi
+    if flags[Flag.ATTITUDE_TILT] != 0:
+        hd = -2.0 * phi * omega
+        A[m, 0] = 0.0
+        A[m, 1] = (-2.0 * phi) * roll_per_newton
+        A[m, 2] = 0.0
+        A[m, 3] = 1.0
+        lower[m] = 2.0 * omega * omega - params[Param.TILT_BETA] * hd - params[Param.TILT_ALPHA] * h_tilt
+        upper[m] = math.inf
+        row_kind[m] = RowKind.TILT.value
+        row_index[m] = 0
+        m += 1
+    side = 0
+    for s in (-1.0, 1.0):
+        A[m, 0] = 1.0
+        A[m, 1] = s
+        A[m, 2] = 0.0
+        A[m, 3] = 0.0
+        lower[m] = 0.0
+        upper[m] = thrust_max
+        row_kind[m] = RowKind.ROTOR.value
+        row_index[m] = side
+        side += 1
+        m += 1
+    return m, V, h_tilt
+
+
+@njit(cache=True, error_model="numpy")
+def violated_rows(n_rows, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[no-untyped-def]
+    """Put back every left-out barrier row that ``(u1, δ_CBF)`` violates; returns how many."""
+    by = -math.sin(phi)
+    bz = math.cos(phi)
+    added = 0
+    for j in range(n_rows):
+        if keep[j] != 0:
+            continue
+        lhs = (G[j, 0] * by + G[j, 1] * bz) / mass * u1 + slack
+        rhs = c[j] + g * G[j, 1]
+        if lhs < rhs - VIOLATION_TOL * (1.0 + abs(rhs)):
+            keep[j] = 1
+            added += 1
+    return added
+
+
+@njit(cache=True, error_model="numpy")
+def start(memory):  # type: ignore[no-untyped-def]
+    """Begin the layer: no re-solve yet."""
+    memory[Memory.QP_FIRST] = 1.0
+    memory[Memory.ATT_RESOLVES] = 0.0
+    memory[Memory.ATT_SOLVE_TIME] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def roll_pd(x, params, memory):  # type: ignore[no-untyped-def]
+    """The emergency command: roll PD law with the CLF's LQR gains at ``u1d``."""
+    e = wrap_angle(x[State.PHI] - memory[Memory.PHI_D])
+    roll_accel = -(params[Param.ROLL_P_CROSS] * e + params[Param.ROLL_P_VEL] * x[State.OMEGA]) / params[Param.ROLL_R]
+    memory[Memory.U1] = min(max(memory[Memory.U1D], 0.0), 2.0 * params[Param.ROTOR_FORCE_MAX])
+    memory[Memory.U2] = roll_accel * params[Param.INERTIA]
+
+
+@njit(cache=True, error_model="numpy")
+def digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # type: ignore[no-untyped-def]
+    """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
+    again (a re-solve after selection), ``False`` when the input ``u`` is written."""
+    if memory[Memory.QP_FIRST] != 0.0:
+        memory[Memory.ATT_STATUS] = status
+        memory[Memory.QP_FIRST] = 0.0
+    tilt_rows = 1 if flags[Flag.ATTITUDE_TILT] != 0 else 0
+    memory[Memory.ATT_ROWS_IN_QP] = m - 3 - tilt_rows
+    if status != QPStatus.OPTIMAL.value:
+        memory[Memory.ATT_FALLBACK] = Fallback.EMERGENCY.value
+        memory[Memory.ATT_CLF_SLACK] = 0.0
+        memory[Memory.ATT_CBF_SLACK] = 0.0
+        roll_pd(x, params, memory)
+        return False
+    if (
+        flags[Flag.ATTITUDE_OBSTACLES] != 0
+        and n_rows > 0
+        and memory[Memory.ATT_RESOLVES] < MAX_RESOLVES
+        and violated_rows(
+            n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY],
+            qp_x[0], qp_x[3],
+        )
+    ):
+        memory[Memory.ATT_RESOLVES] += 1.0
+        return True
+    memory[Memory.ATT_FALLBACK] = Fallback.NONE.value
+    memory[Memory.ATT_CLF_SLACK] = max(qp_x[2], 0.0)
+    memory[Memory.ATT_CBF_SLACK] = max(qp_x[3], 0.0)
+    memory[Memory.U1] = qp_x[0]
+    memory[Memory.U2] = qp_x[1] * params[Param.ARM]
+    return False

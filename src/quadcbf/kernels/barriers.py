@@ -1,0 +1,225 @@
+"""The barrier rows of every barrier kind, their values, and the true-geometry clearance.
+
+Every barrier is imposed as the second-order condition (paper eqs. 6, 12, 19, with the
+typo ``ḣ + βḣ`` read as ``ḧ + βḣ``)
+
+    ḧ + β ḣ + α h >= 0,
+
+which is linear in the virtual acceleration ``a = (ÿ, z̈)``: a row ``G a >= c``. With the
+obstacle's centre ``o(t)`` and the relative state ``d = p - o``, ``w = v - ȯ``:
+
+- **disc** of radius ``r`` (``R = r + inflation``): ``h = |d|² - R²``, ``ḣ = 2 dᵀw``,
+  ``ḧ = 2|w|² + 2 dᵀ(a - ö)``; so ``G = 2d``, ``c = 2dᵀö - 2|w|² - βḣ - αh``.
+- **ellipse** (semi-axes ``A, B``, turned by ``θ``): ``h = dist(p, E(t)) - R``, the exact
+  distance from the vehicle's centre to the ellipse minus the inflation, so ``h >= 0`` is
+  exactly "the vehicle's inflated disc does not touch the ellipse". Outside the ellipse the
+  distance is smooth with ``∇dist = n`` (unit normal at the foot point) and
+  ``∇²dist = κ/(1 + κ dist) t tᵀ`` (:mod:`quadcbf.kernels.ellipse`), so
+  ``ḣ = nᵀw``, ``ḧ = κ/(1 + κ dist) (tᵀw)² + nᵀ(a - ö)``; ``G = n``,
+  ``c = nᵀö - κ/(1 + κ dist)(tᵀw)² - β ḣ - α h``. The ellipse translates with its motion law
+  (its angle is fixed).
+- **wall** with inward normal ``n`` and offset ``e`` (inside is ``nᵀp >= e``):
+  ``h = nᵀp - e - inflation``, ``G = n``, ``c = -β nᵀv - α h``.
+
+The time-invariant baseline is the same rows with ``ȯ = ö = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from quadcbf.kernels import ellipse
+from quadcbf.kernels.layout import BarrierMode, Flag, Hit, Obstacle, Param, Shape, State
+
+
+@njit(cache=True, error_model="numpy")
+def wall_geometry(side, params):  # type: ignore[no-untyped-def]
+    """Inward normal ``(n_y, n_z)`` and offset ``e`` of arena side ``side`` (0 left, 1 right,
+    2 ground, 3 ceiling): inside is ``nᵀp >= e``."""
+    if side == 0:
+        return 1.0, 0.0, params[Param.Y_MIN]
+    if side == 1:
+        return -1.0, 0.0, -params[Param.Y_MAX]
+    if side == 2:
+        return 0.0, 1.0, params[Param.Z_MIN]
+    return 0.0, -1.0, -params[Param.Z_MAX]
+
+
+@njit(cache=True, error_model="numpy")
+def obstacle_row(x, obstacle, params, time_varying):  # type: ignore[no-untyped-def]
+    """``(h, G_y, G_z, c, gap, closing, |ö|, |G|)`` of one obstacle's row at state ``x``.
+
+    ``gap`` is the distance left to the safety boundary and ``closing`` the speed at which
+    it shrinks (for constraint selection)."""
+    dy = x[State.Y] - obstacle[Obstacle.Y]
+    dz = x[State.Z] - obstacle[Obstacle.Z]
+    if time_varying:
+        wy = x[State.VY] - obstacle[Obstacle.VY]
+        wz = x[State.VZ] - obstacle[Obstacle.VZ]
+        ay = obstacle[Obstacle.AY]
+        az = obstacle[Obstacle.AZ]
+    else:
+        wy = x[State.VY]
+        wz = x[State.VZ]
+        ay = 0.0
+        az = 0.0
+    alpha = params[Param.CBF_ALPHA]
+    beta = params[Param.CBF_BETA]
+    inflation = params[Param.INFLATION]
+    obstacle_accel = math.sqrt(ay * ay + az * az)
+    if obstacle[Obstacle.SHAPE] == Shape.ELLIPSE.value:
+        dist, ny, nz, kappa = ellipse.distance(
+            x[State.Y], x[State.Z], obstacle[Obstacle.Y], obstacle[Obstacle.Z],
+            obstacle[Obstacle.SIZE_A], obstacle[Obstacle.SIZE_B], obstacle[Obstacle.ANGLE],
+        )
+        h = dist - inflation
+        hdot = ny * wy + nz * wz
+        tangential = -nz * wy + ny * wz
+        spread = 1.0 + kappa * dist
+        bend = kappa / spread if spread > 0.0 else 0.0
+        c = (ny * ay + nz * az) - bend * tangential * tangential - beta * hdot - alpha * h
+        return h, ny, nz, c, h, -hdot, obstacle_accel, 1.0
+    R = obstacle[Obstacle.SIZE_A] + inflation
+    dd = dy * dy + dz * dz
+    h = dd - R * R
+    hdot = 2.0 * (dy * wy + dz * wz)
+    c = (2.0 * (dy * ay + dz * az) - 2.0 * (wy * wy + wz * wz)) - beta * hdot - alpha * h
+    dist = math.sqrt(dd)
+    closing = -(dy * wy + dz * wz) / dist if dist > 0.0 else math.inf
+    return h, 2.0 * dy, 2.0 * dz, c, dist - R, closing, obstacle_accel, 2.0 * dist
+
+
+@njit(cache=True, error_model="numpy")
+def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # type: ignore[no-untyped-def]
+    """Rows ``G a >= c`` (and ``h``) of every obstacle barrier, then the four walls, at
+    state ``x``; ``keep[k] = 1`` for the rows constraint selection lets into the QP (all of
+    them without selection). Returns the number of rows.
+
+    Selection keeps a row when its gap to the safety boundary could close within the horizon
+    ``T`` under the worst relative motion, ``gap <= max(closing, 0) T + ½ (a_bound + |ö|) T²``,
+    or when it could bind for an acceleration as large as ``accel_guess`` (the last
+    answer's size plus a margin), ``c > -|G| accel_guess``. Rows left out are checked
+    against the answer afterwards, so selection never changes it.
+    """
+    horizon = params[Param.SELECTION_HORIZON]
+    accel_bound = params[Param.ACCEL_BOUND]
+    selection = flags[Flag.SELECTION] != 0
+    k = 0
+    mode = flags[Flag.BARRIER_MODE]
+    if mode != BarrierMode.NONE.value:
+        time_varying = mode == BarrierMode.TIME_VARYING.value
+        for j in range(obstacles.shape[0]):
+            hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = obstacle_row(
+                x, obstacles[j], params, time_varying
+            )
+            G[k, 0] = gy
+            G[k, 1] = gz
+            c[k] = cj
+            h[k] = hj
+            if selection:
+                reach = accel_bound + obstacle_accel
+                near = gap <= max(closing, 0.0) * horizon + 0.5 * reach * horizon * horizon
+                keep[k] = 1 if (near or cj > -g_norm * accel_guess) else 0
+            else:
+                keep[k] = 1
+            k += 1
+    if flags[Flag.WALLS] != 0:
+        inflation = params[Param.INFLATION]
+        alpha = params[Param.CBF_ALPHA]
+        beta = params[Param.CBF_BETA]
+        for side in range(4):
+            ny, nz, offset = wall_geometry(side, params)
+            hi = (ny * x[State.Y] + nz * x[State.Z]) - offset - inflation
+            hd = ny * x[State.VY] + nz * x[State.VZ]
+            G[k, 0] = ny
+            G[k, 1] = nz
+            c[k] = -beta * hd - alpha * hi
+            h[k] = hi
+            if selection:
+                near = hi <= max(-hd, 0.0) * horizon + 0.5 * accel_bound * horizon * horizon
+                keep[k] = 1 if (near or c[k] > -accel_guess) else 0
+            else:
+                keep[k] = 1
+            k += 1
+    return k
+
+
+@njit(cache=True, error_model="numpy")
+def barrier_values(x, obstacles, params, flags, n_rows, rows_h, values):  # type: ignore[no-untyped-def]
+    """``h`` of every obstacle (as its row defines it) and then of the four walls at ``x``,
+    whether or not the barriers are imposed (copied from the rows when they hold them all)."""
+    n = obstacles.shape[0]
+    if n_rows == n + 4:
+        for k in range(n_rows):
+            values[k] = rows_h[k]
+        return
+    for j in range(n):
+        values[j] = obstacle_row(x, obstacles[j], params, True)[0]
+    inflation = params[Param.INFLATION]
+    for side in range(4):
+        ny, nz, offset = wall_geometry(side, params)
+        values[n + side] = (ny * x[State.Y] + nz * x[State.Z]) - offset - inflation
+
+
+@njit(cache=True, error_model="numpy")
+def shape_gap(py, pz, obstacle, radius):  # type: ignore[no-untyped-def]
+    """The gap between a disc of ``radius`` at ``(py, pz)`` and the obstacle's true shape
+    (negative: they overlap)."""
+    if obstacle[Obstacle.SHAPE] == Shape.ELLIPSE.value:
+        dist = ellipse.distance(
+            py, pz, obstacle[Obstacle.Y], obstacle[Obstacle.Z], obstacle[Obstacle.SIZE_A],
+            obstacle[Obstacle.SIZE_B], obstacle[Obstacle.ANGLE],
+        )[0]
+        return dist - radius
+    oy = obstacle[Obstacle.Y] - py
+    oz = obstacle[Obstacle.Z] - pz
+    return math.sqrt(oy * oy + oz * oz) - obstacle[Obstacle.SIZE_A] - radius
+
+
+@njit(cache=True, error_model="numpy")
+def collision(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
+    """``(Hit, index)`` of what the vehicle's disc of ``radius`` overlaps at state ``x``:
+    the obstacle with the smallest gap if any gap is negative, else the arena side
+    (``arena = (y_min, y_max, z_min, z_max)``) furthest crossed, else ``(Hit.NONE.value, -1)``."""
+    py = x[State.Y]
+    pz = x[State.Z]
+    n = obstacles.shape[0]
+    if n:
+        j_min = 0
+        gap_min = math.inf
+        for j in range(n):
+            gap = shape_gap(py, pz, obstacles[j], radius)
+            if j == 0 or gap < gap_min:
+                gap_min = gap
+                j_min = j
+        if gap_min < 0.0:
+            return Hit.OBSTACLE.value, j_min
+    sides = (
+        (py - arena[0]) - radius,
+        (arena[1] - py) - radius,
+        (pz - arena[2]) - radius,
+        (arena[3] - pz) - radius,
+    )
+    worst = 0
+    for side in range(1, 4):
+        if sides[side] < sides[worst]:
+            worst = side
+    if sides[worst] < 0.0:
+        return Hit.WALL.value, worst
+    return Hit.NONE.value, -1
+
+
+@njit(cache=True, error_model="numpy")
+def shape_gaps(py, pz, centre_y, centre_z, shapes, radius, out):  # type: ignore[no-untyped-def]
+    """``out[k, j]``: the gap between the vehicle's disc at ``(py[k], pz[k])`` and obstacle
+    ``j`` (shape row ``shapes[j]``) centred at ``(centre_y[k, j], centre_z[k, j])``."""
+    row = np.zeros(shapes.shape[1])
+    for j in range(shapes.shape[0]):
+        row[:] = shapes[j]
+        for k in range(py.shape[0]):
+            row[Obstacle.Y] = centre_y[k, j]
+            row[Obstacle.Z] = centre_z[k, j]
+            out[k, j] = shape_gap(py[k], pz[k], row, radius)

@@ -1,0 +1,148 @@
+"""The flight: the log row, the stop conditions, and the whole flight in one compiled loop.
+
+Per attitude tick ``t_k = k dt``: sample the obstacles, stop on a non-finite state, run the
+control step (:func:`~quadcbf.kernels.step.control_step`), saturate the rotors, log the row,
+stop on a collision (true geometry) or at the goal, stop at the time limit, else integrate
+the plant with ``substeps`` RK4 steps, ``u`` held. ``quadcbf.simulator.Simulator`` runs the
+same sequence in Python (for any backend and any Python motion, reference or controller),
+calling these same kernels.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from quadcbf.kernels.barriers import collision
+from quadcbf.kernels.clock import cycles
+from quadcbf.kernels.layout import (
+    STATE_SIZE,
+    Hit,
+    LogColumn,
+    Memory,
+    Obstacle,
+    Outcome,
+    Param,
+    State,
+)
+from quadcbf.kernels.motion import obstacle_states
+from quadcbf.kernels.plant import integrate, saturate
+from quadcbf.kernels.regions import views
+from quadcbf.kernels.step import step_in
+
+
+@njit(cache=True, error_model="numpy")
+def record(k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y, obs_z, h_obstacle, h_wall):  # type: ignore[no-untyped-def]  # noqa: E501
+    """Write row ``k`` of the log (:class:`~quadcbf.kernels.layout.LogColumn`) and of the
+    per-obstacle and per-wall columns."""
+    row = log[k]
+    row[LogColumn.t] = t
+    row[LogColumn.y] = x[State.Y]
+    row[LogColumn.vy] = x[State.VY]
+    row[LogColumn.z] = x[State.Z]
+    row[LogColumn.vz] = x[State.VZ]
+    row[LogColumn.phi] = x[State.PHI]
+    row[LogColumn.omega] = x[State.OMEGA]
+    row[LogColumn.u1] = u1
+    row[LogColumn.u2] = u2
+    row[LogColumn.u1_cmd] = memory[Memory.U1]
+    row[LogColumn.u2_cmd] = memory[Memory.U2]
+    row[LogColumn.saturated] = 1.0 if saturated else 0.0
+    row[LogColumn.u1d] = memory[Memory.U1D]
+    row[LogColumn.phi_d] = memory[Memory.PHI_D]
+    row[LogColumn.a_y] = memory[Memory.ACCEL_Y]
+    row[LogColumn.a_z] = memory[Memory.ACCEL_Z]
+    row[LogColumn.V_p] = memory[Memory.POS_V]
+    row[LogColumn.V_o] = memory[Memory.ATT_V]
+    row[LogColumn.delta_p_clf] = memory[Memory.POS_CLF_SLACK]
+    row[LogColumn.delta_p_cbf] = memory[Memory.POS_CBF_SLACK]
+    row[LogColumn.delta_o_clf] = memory[Memory.ATT_CLF_SLACK]
+    row[LogColumn.delta_o_cbf] = memory[Memory.ATT_CBF_SLACK]
+    row[LogColumn.status_p] = memory[Memory.POS_STATUS]
+    row[LogColumn.status_o] = memory[Memory.ATT_STATUS]
+    row[LogColumn.fallback_p] = memory[Memory.POS_FALLBACK]
+    row[LogColumn.fallback_o] = memory[Memory.ATT_FALLBACK]
+    updated = memory[Memory.POSITION_UPDATED] != 0.0
+    row[LogColumn.position_updated] = 1.0 if updated else 0.0
+    row[LogColumn.n_active_p] = memory[Memory.POS_N_ACTIVE]
+    row[LogColumn.solve_time_p] = memory[Memory.POS_SOLVE_TIME] if updated else math.nan
+    row[LogColumn.solve_time_o] = memory[Memory.ATT_SOLVE_TIME]
+    row[LogColumn.step_time] = step_time
+    row[LogColumn.h_tilt] = memory[Memory.ATT_TILT_H]
+    n = obstacles.shape[0]
+    for j in range(n):
+        obs_y[k, j] = obstacles[j, Obstacle.Y]
+        obs_z[k, j] = obstacles[j, Obstacle.Z]
+        h_obstacle[k, j] = values[j]
+    for side in range(4):
+        h_wall[k, side] = values[n + side]
+
+
+@njit(cache=True, error_model="numpy")
+def goal_reached(x, goal):  # type: ignore[no-untyped-def]
+    """Whether ``x`` is within the goal region ``goal = (y, z, tolerance², speed²)``:
+    ``|p - goal|² <= tolerance²`` and ``|v|² <= speed²``."""
+    gy = x[State.Y] - goal[0]
+    gz = x[State.Z] - goal[1]
+    speed2 = x[State.VY] * x[State.VY] + x[State.VZ] * x[State.VZ]
+    return gy * gy + gz * gz <= goal[2] and speed2 <= goal[3]
+
+
+@njit(cache=True, error_model="numpy")
+def finite_state(x):  # type: ignore[no-untyped-def]
+    """Whether every entry of the state is finite."""
+    for i in range(STATE_SIZE):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, timing, log, obs_y, obs_z, h_obstacle, h_wall):  # type: ignore[no-untyped-def]  # noqa: E501
+    """Fly from ``x`` (updated in place) until a stop condition holds.
+
+    ``world = (y_min, y_max, z_min, z_max, vehicle radius, goal y, goal z, tolerance²,
+    speed², stop at goal, dt)``; ``obstacles`` holds the shape columns, the motion laws
+    fill the rest each tick. Returns ``(rows, Outcome, k_end, Hit, hit index)``.
+    """
+    dt = world[10]
+    step = dt / substeps
+    arena = world[0:4]
+    radius = world[4]
+    goal = world[5:9]
+    stop_at_goal = world[9] != 0.0
+    regions = views(scratch_f, scratch_i)
+    values = regions[3]
+    outcome = Outcome.TIME_LIMIT.value
+    hit = Hit.NONE.value
+    hit_index = -1
+    k = 0
+    rows = 0
+    while True:
+        t = k * dt
+        obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        if not finite_state(x):
+            outcome = Outcome.NON_FINITE.value
+            break
+        started = cycles() if timing else 0
+        step_in(t, x, obstacles, params, flags, memory, regions)
+        step_time = (cycles() - started) * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
+        u1, u2, saturated = saturate(memory[Memory.U1], memory[Memory.U2], plant)
+        record(
+            k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y, obs_z,
+            h_obstacle, h_wall,
+        )
+        rows = k + 1
+        hit, hit_index = collision(x, obstacles, radius, arena)
+        if hit != Hit.NONE.value:
+            outcome = Outcome.COLLISION.value
+            break
+        if stop_at_goal and goal_reached(x, goal):
+            outcome = Outcome.GOAL_REACHED.value
+            break
+        if k >= n_ticks:
+            break
+        integrate(x, u1, u2, step, substeps, plant)
+        k += 1
+    return rows, outcome, k, hit, hit_index

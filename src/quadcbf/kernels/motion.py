@@ -1,0 +1,150 @@
+"""Obstacle motion laws and the position reference law, compiled (numba).
+
+Each obstacle ``j`` has a law code ``kind[j]`` (:class:`~quadcbf.kernels.layout.MotionKind`)
+and a parameter row ``mpar[j]``:
+
+=====================  ==================================================
+law                    ``mpar[j]``
+=====================  ==================================================
+static                 ``y, z``
+constant velocity      ``y0, z0, vy, vz, t0``: ``o = o0 + v (t - t0)`` (paper eq. 16)
+sinusoid               ``cy, cz, Ay, Az, ωy, ωz, ψy, ψz``: ``o = c + A ⊙ sin(ω t + ψ)``
+waypoints              ``speed, total, loop, offset, segments``
+=====================  ==================================================
+
+A waypoint path keeps its (closed, if looping) polyline in the shared arrays ``wp_pts``
+(rows ``offset .. offset + segments``), ``wp_len`` and ``wp_cum`` (segment lengths, with a
+trailing 0, and cumulative lengths): constant speed along the polyline, ``ö = 0`` within a
+segment (the corners are instantaneous turns).
+
+:func:`obstacle_states` writes ``o, ȯ, ö`` into the first six columns of an obstacle table
+(:class:`~quadcbf.kernels.layout.Obstacle`); :func:`reference_state` writes
+``p_ref, v_ref, a_ref`` into a controller's memory.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from quadcbf.kernels.layout import Memory, MotionKind, Param, ReferenceKind
+
+#: Width of a motion parameter row.
+MPAR_WIDTH = 8
+
+
+@njit(cache=True, error_model="numpy")
+def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped-def]
+    speed = p[0]
+    total = p[1]
+    loop = p[2] != 0.0
+    off = int(p[3])
+    segs = int(p[4])
+    if total == 0.0 or speed == 0.0:
+        out[j, 0] = wp_pts[off, 0]
+        out[j, 1] = wp_pts[off, 1]
+        out[j, 2] = out[j, 3] = out[j, 4] = out[j, 5] = 0.0
+        return
+    s = speed * t
+    if loop:
+        s = np.fmod(s, total)  # exact, as math.fmod
+        if s < 0:
+            s += total
+    elif s >= total:
+        out[j, 0] = wp_pts[off + segs, 0]
+        out[j, 1] = wp_pts[off + segs, 1]
+        out[j, 2] = out[j, 3] = out[j, 4] = out[j, 5] = 0.0
+        return
+    # searchsorted(cumulative, s, side="right") - 1
+    k = -1
+    for i in range(segs + 1):
+        if wp_cum[off + i] <= s:
+            k = i
+        else:
+            break
+    k = min(max(k, 0), segs - 1)
+    while wp_len[off + k] == 0.0 and k + 1 < segs:
+        k += 1
+    length = wp_len[off + k]
+    dy = (wp_pts[off + k + 1, 0] - wp_pts[off + k, 0]) / length
+    dz = (wp_pts[off + k + 1, 1] - wp_pts[off + k, 1]) / length
+    along = s - wp_cum[off + k]
+    out[j, 0] = wp_pts[off + k, 0] + dy * along
+    out[j, 1] = wp_pts[off + k, 1] + dz * along
+    out[j, 2] = dy * speed
+    out[j, 3] = dz * speed
+    out[j, 4] = 0.0
+    out[j, 5] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
+    """``out[j, :6] = (oy, oz, ȯy, ȯz, öy, öz)`` of every obstacle at time ``t``."""
+    for j in range(kind.shape[0]):
+        p = mpar[j]
+        kd = kind[j]
+        if kd == MotionKind.STATIC.value:
+            out[j, 0] = p[0]
+            out[j, 1] = p[1]
+            out[j, 2] = out[j, 3] = out[j, 4] = out[j, 5] = 0.0
+        elif kd == MotionKind.CONSTANT_VELOCITY.value:
+            dt = t - p[4]
+            out[j, 0] = p[0] + p[2] * dt
+            out[j, 1] = p[1] + p[3] * dt
+            out[j, 2] = p[2]
+            out[j, 3] = p[3]
+            out[j, 4] = 0.0
+            out[j, 5] = 0.0
+        elif kd == MotionKind.SINUSOID.value:
+            for ax in range(2):
+                arg = p[4 + ax] * t + p[6 + ax]
+                s = math.sin(arg)
+                c = math.cos(arg)
+                amp = p[2 + ax]
+                w = p[4 + ax]
+                out[j, ax] = p[ax] + amp * s
+                out[j, 2 + ax] = amp * w * c
+                out[j, 4 + ax] = -amp * (w * w) * s
+        else:
+            _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j)
+
+
+@njit(cache=True, error_model="numpy")
+def reference_state(t, params, flags_reference, memory):  # type: ignore[no-untyped-def]
+    """``p_ref, v_ref, a_ref`` at time ``t`` into ``memory[Memory.REF_*]``.
+
+    Set-point: ``p_ref = goal``, ``v_ref = a_ref = 0``. Line: ``p_ref = start + s(τ) Δ``
+    with ``Δ = goal - start``, ``τ = clip(t / T, 0, 1)``, the minimum-jerk law
+    ``s = 10τ³ - 15τ⁴ + 6τ⁵`` and its derivatives (zero outside ``0 < t < T``); ``T`` is
+    chosen when the parameters are packed so that the peak speed ``1.875 |Δ| / T`` is the
+    reference's speed. An external reference (written by the caller) is left alone.
+    """
+    if flags_reference == ReferenceKind.EXTERNAL.value:
+        return
+    if flags_reference == ReferenceKind.SETPOINT.value:
+        memory[Memory.REF_PY] = params[Param.REF_GOAL_Y]
+        memory[Memory.REF_PZ] = params[Param.REF_GOAL_Z]
+        memory[Memory.REF_VY] = 0.0
+        memory[Memory.REF_VZ] = 0.0
+        memory[Memory.REF_AY] = 0.0
+        memory[Memory.REF_AZ] = 0.0
+        return
+    T = params[Param.REF_DURATION]
+    tau = min(max(t / T, 0.0), 1.0)
+    s = math.pow(tau, 3.0) * (10 - 15 * tau + 6 * math.pow(tau, 2.0))
+    if t >= T or t <= 0:
+        ds = 0.0
+        dds = 0.0
+    else:
+        ds = (30 * math.pow(tau, 2.0) - 60 * math.pow(tau, 3.0) + 30 * math.pow(tau, 4.0)) / T
+        dds = (60 * tau - 180 * math.pow(tau, 2.0) + 120 * math.pow(tau, 3.0)) / math.pow(T, 2.0)
+    dy = params[Param.REF_DELTA_Y]
+    dz = params[Param.REF_DELTA_Z]
+    memory[Memory.REF_PY] = params[Param.REF_START_Y] + s * dy
+    memory[Memory.REF_PZ] = params[Param.REF_START_Z] + s * dz
+    memory[Memory.REF_VY] = ds * dy
+    memory[Memory.REF_VZ] = ds * dz
+    memory[Memory.REF_AY] = dds * dy
+    memory[Memory.REF_AZ] = dds * dz

@@ -1,0 +1,248 @@
+"""The position-level CLF-CBF-QP (paper eqs. 4-6 and 18-19): assembly and its layer logic.
+
+Decision ``x = (a_y, a_z, δ[, δ_cbf])``, the virtual acceleration and the slacks:
+
+    minimise   |a|² + p δ            (or p δ² with a quadratic slack)  [+ λ δ_cbf]
+    subject to Lᵀa - δ <= c_V + Lᵀa_ref               CLF  V̇_p + γV_p <= δ
+               G_j a [+ δ | + δ_cbf] >= c_j           obstacle and wall HOCBFs (kept rows)
+               ±a_y - tan(φ_max) a_z <= tan(φ_max) g  tilt cone
+               -g <= a_z <= (u1_max/m) cos(φ_max) - g thrust bounds (inner polytope of
+                                                      |a + g e_z| <= u1_max/m)
+               δ, δ_cbf >= 0.
+
+CLF: the Riccati CLF of the double-integrator error ``e = p - p_ref``, ``ė = v - v_ref`` per
+axis, ``V = p_pos |e|² + 2 p_cross eᵀė + p_vel |ė|²``; ``V̇ = 2(p_pos eᵀė + p_cross |ė|²)
++ Lᵀ(a - a_ref)`` with ``L = 2(p_cross e + p_vel ė)``.
+
+The layer (:func:`digest`, called after each solve): with constraint selection, every
+left-out row the answer violates is put back and the QP solved again (at most
+``MAX_RESOLVES`` times, then the answer stands: the re-solve count is reported); a QP that
+is infeasible or fails is solved again with every barrier row softened by a separate slack
+of weight ``fallback_cbf_weight`` (``Fallback.RELAXED``); if that fails too the layer brakes,
+``a = -k v`` within the tilt and thrust bounds (``Fallback.EMERGENCY``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from quadcbf.kernels.layout import (
+    ACCEL_MARGIN,
+    BRAKE_GAIN,
+    MAX_RESOLVES,
+    VIOLATION_TOL,
+    Fallback,
+    Flag,
+    Memory,
+    Param,
+    RowKind,
+    SlackMode,
+    State,
+    QPStatus,
+)
+
+
+@njit(cache=True, error_model="numpy")
+def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+    """The QP of the module docstring over the kept barrier rows, with the slack mode and
+    weight of ``memory[QP_SLACK_MODE]``, ``memory[QP_SLACK_WEIGHT]``; writes the row-layout
+    descriptor and returns ``(n, m, V_p)``."""
+    slack_mode = int(memory[Memory.QP_SLACK_MODE])
+    slack_weight = memory[Memory.QP_SLACK_WEIGHT]
+    p_pos = params[Param.CLF_P_POS]
+    p_cross = params[Param.CLF_P_CROSS]
+    p_vel = params[Param.CLF_P_VEL]
+    gamma = params[Param.CLF_GAMMA]
+    ey = x[State.Y] - memory[Memory.REF_PY]
+    ez = x[State.Z] - memory[Memory.REF_PZ]
+    edy = x[State.VY] - memory[Memory.REF_VY]
+    edz = x[State.VZ] - memory[Memory.REF_VZ]
+    n = 4 if slack_mode == SlackMode.SEPARATE.value else 3
+    g = params[Param.GRAVITY]
+    tan_tilt = params[Param.TAN_MAX_TILT]
+    for i in range(4):
+        hess[i] = 0.0
+        cost[i] = 0.0
+    hess[0] = 2.0
+    hess[1] = 2.0
+    if flags[Flag.CLF_SLACK_QUADRATIC] == 0:
+        cost[2] = params[Param.CLF_SLACK_WEIGHT]
+    else:
+        hess[2] = 2.0 * params[Param.CLF_SLACK_WEIGHT]
+    if n == 4:
+        cost[3] = slack_weight
+    lb[0] = -math.inf
+    ub[0] = math.inf
+    lb[1] = -g
+    ub[1] = params[Param.ACCEL_Z_MAX]
+    for i in range(2, 4):
+        lb[i] = 0.0
+        ub[i] = math.inf
+    V = (
+        p_pos * (ey * ey + ez * ez)
+        + 2.0 * p_cross * (ey * edy + ez * edz)
+        + p_vel * (edy * edy + edz * edz)
+    )
+    Ly = 2.0 * (p_cross * ey + p_vel * edy)
+    Lz = 2.0 * (p_cross * ez + p_vel * edz)
+    cV = -gamma * V - 2.0 * (edy * (p_pos * ey + p_cross * edy) + edz * (p_pos * ez + p_cross * edz))
+    A[0, 0] = Ly
+    A[0, 1] = Lz
+    A[0, 2] = -1.0
+    A[0, 3] = 0.0
+    lower[0] = -math.inf
+    upper[0] = cV + (Ly * memory[Memory.REF_AY] + Lz * memory[Memory.REF_AZ])
+    row_kind[0] = RowKind.CLF.value
+    row_index[0] = 0
+    m = 1
+    shared = 1.0 if slack_mode == SlackMode.SHARED.value else 0.0
+    n_obstacle_rows = n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
+    for j in range(n_rows):
+        if keep[j] == 0:
+            continue
+        A[m, 0] = G[j, 0]
+        A[m, 1] = G[j, 1]
+        A[m, 2] = shared
+        A[m, 3] = 1.0 if n == 4 else 0.0
+        lower[m] = c[j]
+        upper[m] = math.inf
+        if j < n_obstacle_rows:
+            row_kind[m] = RowKind.OBSTACLE.value
+            row_index[m] = j
+        else:
+            row_kind[m] = RowKind.WALL.value
+            row_index[m] = j - n_obstacle_rows
+        m += 1
+    side = 0
+    for s in (1.0, -1.0):
+        A[m, 0] = s
+        A[m, 1] = -tan_tilt
+        A[m, 2] = 0.0
+        A[m, 3] = 0.0
+        lower[m] = -math.inf
+        upper[m] = tan_tilt * g
+        row_kind[m] = RowKind.TILT.value
+        row_index[m] = side
+        side += 1
+        m += 1
+    return n, m, V
+
+
+@njit(cache=True, error_model="numpy")
+def violated_rows(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
+    """Put back every left-out row that ``a`` violates; returns how many."""
+    added = 0
+    for j in range(n_rows):
+        if keep[j] == 0 and G[j, 0] * ay + G[j, 1] * az < c[j] - VIOLATION_TOL * (1.0 + abs(c[j])):
+            keep[j] = 1
+            added += 1
+    return added
+
+
+@njit(cache=True, error_model="numpy")
+def record_active(n, m, duals, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]
+    """Copy the constraints with a non-zero multiplier (the CLF row, each barrier row, the
+    tilt cone once, the thrust bounds once) into ``active_*``; returns how many."""
+    count = 0
+    tilt = False
+    for i in range(m):
+        if duals[n + i] == 0.0:
+            continue
+        if row_kind[i] == RowKind.TILT.value:
+            if tilt:
+                continue
+            tilt = True
+        active_kind[count] = row_kind[i]
+        active_index[count] = row_index[i]
+        count += 1
+    if duals[1] != 0.0:
+        active_kind[count] = RowKind.THRUST.value
+        active_index[count] = 0
+        count += 1
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def start(memory, params, flags):  # type: ignore[no-untyped-def]
+    """Begin the layer: the configured slack mode, no fallback, no re-solve yet."""
+    memory[Memory.QP_SLACK_MODE] = flags[Flag.SLACK_MODE]
+    memory[Memory.QP_SLACK_WEIGHT] = params[Param.CBF_SLACK_WEIGHT]
+    memory[Memory.QP_FIRST] = 1.0
+    memory[Memory.POS_FALLBACK] = Fallback.NONE.value
+    memory[Memory.POS_RESOLVES] = 0.0
+    memory[Memory.POS_SOLVE_TIME] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def brake(x, params, memory):  # type: ignore[no-untyped-def]
+    """The emergency command ``a = -k v``, clipped to the thrust bounds and the tilt cone."""
+    g = params[Param.GRAVITY]
+    az = -BRAKE_GAIN * x[State.VZ]
+    ay = -BRAKE_GAIN * x[State.VY]
+    az = min(max(az, -g), params[Param.ACCEL_Z_MAX])
+    limit = params[Param.TAN_MAX_TILT] * (az + g)
+    ay = min(max(ay, -limit), limit)
+    memory[Memory.ACCEL_Y] = ay
+    memory[Memory.ACCEL_Z] = az
+
+
+@njit(cache=True, error_model="numpy")
+def digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, duals, n, m, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]  # noqa: E501
+    """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
+    again (a re-solve or the relaxed retry), ``False`` when the layer's answer is written
+    (``memory[ACCEL_*]`` and the layer's diagnostics)."""
+    if memory[Memory.QP_FIRST] != 0.0:
+        memory[Memory.POS_STATUS] = status
+        memory[Memory.QP_FIRST] = 0.0
+    if status == QPStatus.OPTIMAL.value:
+        if (
+            flags[Flag.SELECTION] != 0
+            and memory[Memory.POS_RESOLVES] < MAX_RESOLVES
+            and violated_rows(n_rows, G, c, keep, qp_x[0], qp_x[1])
+        ):
+            memory[Memory.POS_RESOLVES] += 1.0
+            return True
+    elif memory[Memory.POS_FALLBACK] == Fallback.RELAXED.value:
+        memory[Memory.POS_FALLBACK] = Fallback.EMERGENCY.value
+        memory[Memory.POS_CLF_SLACK] = 0.0
+        memory[Memory.POS_CBF_SLACK] = 0.0
+        memory[Memory.POS_N_ACTIVE] = 0.0
+        memory[Memory.POS_ROWS_IN_QP] = m - 3
+        brake(x, params, memory)
+        return False
+    else:
+        memory[Memory.POS_FALLBACK] = Fallback.RELAXED.value
+        memory[Memory.QP_SLACK_MODE] = SlackMode.SEPARATE.value
+        memory[Memory.QP_SLACK_WEIGHT] = params[Param.FALLBACK_SLACK_WEIGHT]
+        for j in range(n_rows):
+            keep[j] = 1
+        return True
+    slack_mode = int(memory[Memory.QP_SLACK_MODE])
+    memory[Memory.ACCEL_GUESS] = min(
+        math.hypot(qp_x[0], qp_x[1]) + ACCEL_MARGIN, params[Param.ACCEL_BOUND]
+    )
+    memory[Memory.POS_CLF_SLACK] = max(qp_x[2], 0.0)
+    memory[Memory.POS_CBF_SLACK] = 0.0
+    if n == 4:
+        memory[Memory.POS_CBF_SLACK] = max(qp_x[3], 0.0)
+    elif slack_mode == SlackMode.SHARED.value:
+        # the shared δ relaxes the barrier rows by what they are short of without it
+        shortfall = -math.inf
+        any_kept = False
+        for j in range(n_rows):
+            if keep[j] != 0:
+                s = c[j] - (G[j, 0] * qp_x[0] + G[j, 1] * qp_x[1])
+                if not any_kept or s > shortfall:
+                    shortfall = s
+                any_kept = True
+        if any_kept:
+            memory[Memory.POS_CBF_SLACK] = max(shortfall, 0.0)
+    memory[Memory.POS_N_ACTIVE] = record_active(
+        n, m, duals, row_kind, row_index, active_kind, active_index
+    )
+    memory[Memory.POS_ROWS_IN_QP] = m - 3
+    memory[Memory.ACCEL_Y] = qp_x[0]
+    memory[Memory.ACCEL_Z] = qp_x[1]
+    return False

@@ -1,0 +1,94 @@
+"""The scratch buffers of a controller, cut into named regions.
+
+A controller owns one float and one int scratch array sized for ``capacity`` barrier rows
+(obstacles + 4 walls). :func:`scratch_sizes` gives their lengths and :func:`views` the named
+regions as views, in Python and in compiled code alike (one definition of the cut).
+
+Float regions: the barrier rows ``G a >= c`` (``rows_G``, ``rows_c``, ``rows_h``), the barrier
+values of every obstacle and wall for the log (``values``), the QP in the solver's form
+(``qp_hess`` the diagonal of ``H``, ``qp_cost`` = ``f``, ``qp_A``, ``qp_lower``, ``qp_upper``,
+``qp_lb``, ``qp_ub``), its answer ``qp_x`` and multipliers ``qp_duals`` (``[bounds; rows]``),
+and the compiled solver's float workspace. Int regions: which barrier rows are in the QP
+(``rows_keep``), the row-layout descriptor of the QP (``qp_row_kind``, ``qp_row_index``: see
+:class:`~quadcbf.kernels.layout.RowKind`), the constraints active at the position layer's
+last answer (``active_kind``, ``active_index``; kept while the attitude QP reuses the
+buffers) and the solver's int workspace.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from quadcbf.qp.compiled import N_MAX, float_workspace_size, int_workspace_size
+
+#: QP rows beyond the barrier rows: the CLF row, two tilt rows (position) or the tilt barrier
+#: and two rotor rows (attitude).
+EXTRA_ROWS = 4
+
+
+@njit(cache=True)
+def qp_rows_max(capacity):  # type: ignore[no-untyped-def]
+    """The most QP rows a layer can have with ``capacity`` barrier rows."""
+    return capacity + EXTRA_ROWS
+
+
+@njit(cache=True)
+def scratch_sizes(capacity):  # type: ignore[no-untyped-def]
+    """``(float length, int length)`` of the scratch arrays for ``capacity`` barrier rows."""
+    m = qp_rows_max(capacity)
+    floats = 5 * capacity + 5 * N_MAX + 3 * m + m * N_MAX + N_MAX + m + float_workspace_size(m)
+    ints = 1 + capacity + 4 * m + int_workspace_size(m)
+    return floats, ints
+
+
+@njit(cache=True)
+def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """The named regions (module docstring) of scratch arrays made by :func:`scratch_sizes`;
+    ``scratch_i[0]`` holds the capacity."""
+    capacity = scratch_i[0]
+    m = qp_rows_max(capacity)
+    at = 0
+    rows_G = scratch_f[at : at + 2 * capacity].reshape((capacity, 2))
+    at += 2 * capacity
+    rows_c = scratch_f[at : at + capacity]
+    at += capacity
+    rows_h = scratch_f[at : at + capacity]
+    at += capacity
+    values = scratch_f[at : at + capacity]
+    at += capacity
+    qp_hess = scratch_f[at : at + N_MAX]
+    at += N_MAX
+    qp_cost = scratch_f[at : at + N_MAX]
+    at += N_MAX
+    qp_A = scratch_f[at : at + m * N_MAX].reshape((m, N_MAX))
+    at += m * N_MAX
+    qp_lower = scratch_f[at : at + m]
+    at += m
+    qp_upper = scratch_f[at : at + m]
+    at += m
+    qp_lb = scratch_f[at : at + N_MAX]
+    at += N_MAX
+    qp_ub = scratch_f[at : at + N_MAX]
+    at += N_MAX
+    qp_x = scratch_f[at : at + N_MAX]
+    at += N_MAX
+    qp_duals = scratch_f[at : at + N_MAX + m]
+    at += N_MAX + m
+    solver_f = scratch_f[at:]
+    at_i = 1
+    rows_keep = scratch_i[at_i : at_i + capacity]
+    at_i += capacity
+    qp_row_kind = scratch_i[at_i : at_i + m]
+    at_i += m
+    qp_row_index = scratch_i[at_i : at_i + m]
+    at_i += m
+    active_kind = scratch_i[at_i : at_i + m]
+    at_i += m
+    active_index = scratch_i[at_i : at_i + m]
+    at_i += m
+    solver_i = scratch_i[at_i:]
+    return (
+        rows_G, rows_c, rows_h, values, qp_hess, qp_cost, qp_A, qp_lower, qp_upper, qp_lb,
+        qp_ub, qp_x, qp_duals, solver_f, rows_keep, qp_row_kind, qp_row_index, active_kind,
+        active_index, solver_i,
+    )

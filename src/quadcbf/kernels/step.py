@@ -1,0 +1,205 @@
+"""One control step of the hierarchical controller (paper Fig. 3), as a state machine
+around its QP solves, so that the compiled solver and any Python backend drive the same
+kernels.
+
+One step at time ``t`` and state ``x`` (called at the attitude rate):
+
+1. refuse non-finite input and time going backwards (:class:`~.layout.StepError`);
+2. the barrier rows of every obstacle and wall, and the ones selection keeps;
+3. if the position period has come: the reference at ``t``, then the position QP
+   (``Phase.POSITION_QP``), re-solved and relaxed as :mod:`.position` decides; otherwise the
+   held virtual acceleration stands (zero-order hold);
+4. the mapping at the current roll and the attitude QP (``Phase.ATTITUDE_QP``);
+5. the barrier values of every obstacle and wall (``Phase.DONE``).
+
+A driver calls :func:`begin`, then, while the phase is not ``DONE``, solves the QP in the
+scratch buffers (``qp_*`` regions: the answer into ``qp_x``, the multipliers of
+``[bounds; rows]`` into ``qp_duals``) and calls :func:`advance` with the status.
+:func:`control_step` is that driver with the compiled solver, in compiled code.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from quadcbf.kernels import attitude, position
+from quadcbf.kernels.barriers import barrier_rows, barrier_values
+from quadcbf.kernels.clock import cycles
+from quadcbf.kernels.layout import (
+    PERIOD_TOL,
+    STATE_SIZE,
+    Flag,
+    Memory,
+    Param,
+    Phase,
+    State,
+    StepError,
+)
+from quadcbf.kernels.motion import reference_state
+from quadcbf.kernels.regions import views
+from quadcbf.qp.compiled import multipliers, solve_qp
+
+
+@njit(cache=True, error_model="numpy")
+def _refuse(t, x, memory):  # type: ignore[no-untyped-def]
+    """The :class:`StepError` of this input (``NONE`` when it can be used); the obstacle
+    table is checked where it is made (:class:`quadcbf.world.obstacles.ObstacleSnapshot`)."""
+    if not math.isfinite(t):
+        return StepError.TIME_NOT_FINITE.value
+    if t < memory[Memory.LAST_TIME]:
+        return StepError.TIME_BACKWARDS.value
+    for i in range(STATE_SIZE):
+        if not math.isfinite(x[i]):
+            return StepError.STATE_NOT_FINITE.value
+    return StepError.NONE.value
+
+
+@njit(cache=True, error_model="numpy")
+def _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+    """Assemble the QP of the current phase into the buffers."""
+    n_rows = int(memory[Memory.ROW_COUNT])
+    if memory[Memory.PHASE] == Phase.POSITION_QP.value:
+        n, m, V = position.assemble(
+            x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb,
+            ub, row_kind, row_index,
+        )
+        memory[Memory.QP_N] = n
+        memory[Memory.QP_M] = m
+        memory[Memory.POS_V] = V
+        return
+    m, V, h_tilt = attitude.assemble(
+        x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub,
+        row_kind, row_index,
+    )
+    memory[Memory.QP_N] = 4
+    memory[Memory.QP_M] = m
+    memory[Memory.ATT_V] = V
+    memory[Memory.ATT_TILT_H] = h_tilt
+
+
+@njit(cache=True, error_model="numpy")
+def _start_attitude(x, memory, params, flags):  # type: ignore[no-untyped-def]
+    """Map the held virtual acceleration and begin the attitude layer."""
+    attitude.mapping(params, flags, memory, x[State.PHI])
+    attitude.start(memory)
+    memory[Memory.PHASE] = Phase.ATTITUDE_QP.value
+
+
+@njit(cache=True, error_model="numpy")
+def _begin(t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+    """:func:`begin` on the named regions of :func:`~quadcbf.kernels.regions.views`."""
+    error = _refuse(t, x, memory)
+    memory[Memory.ERROR] = error
+    if error != StepError.NONE.value:
+        memory[Memory.PHASE] = Phase.DONE.value
+        return Phase.DONE.value
+    memory[Memory.LAST_TIME] = t
+    memory[Memory.ROW_COUNT] = barrier_rows(
+        x, obstacles, params, flags, memory[Memory.ACCEL_GUESS], G, c, rows_h, keep
+    )
+    period = params[Param.POSITION_PERIOD]
+    due = t >= memory[Memory.NEXT_UPDATE] * period - PERIOD_TOL
+    memory[Memory.POSITION_UPDATED] = 1.0 if due else 0.0
+    if due:
+        while memory[Memory.NEXT_UPDATE] * period <= t + PERIOD_TOL:
+            memory[Memory.NEXT_UPDATE] += 1.0
+        reference_state(t, params, flags[Flag.REFERENCE], memory)
+        position.start(memory, params, flags)
+        memory[Memory.PHASE] = Phase.POSITION_QP.value
+    else:
+        _start_attitude(x, memory, params, flags)
+    _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index)
+    return int(memory[Memory.PHASE])
+
+
+@njit(cache=True, error_model="numpy")
+def _advance(status, x, obstacles, params, flags, memory, G, c, rows_h, values, keep, hess, cost, A, lower, upper, lb, ub, qp_x, duals, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]  # noqa: E501
+    """:func:`advance` on the named regions of :func:`~quadcbf.kernels.regions.views`."""
+    n_rows = int(memory[Memory.ROW_COUNT])
+    n = int(memory[Memory.QP_N])
+    m = int(memory[Memory.QP_M])
+    if memory[Memory.PHASE] == Phase.POSITION_QP.value:
+        again = position.digest(
+            status, x, memory, params, flags, n_rows, G, c, keep, qp_x,
+            duals, n, m, row_kind, row_index, active_kind, active_index,
+        )
+        if not again:
+            _start_attitude(x, memory, params, flags)
+        _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index)
+        return Phase.POSITION_QP.value if again else Phase.ATTITUDE_QP.value
+    again = attitude.digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m)
+    if again:
+        _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index)
+        return Phase.ATTITUDE_QP.value
+    barrier_values(x, obstacles, params, flags, n_rows, rows_h, values)
+    memory[Memory.PHASE] = Phase.DONE.value
+    return Phase.DONE.value
+
+
+@njit(cache=True, error_model="numpy")
+def step_in(t, x, obstacles, params, flags, memory, regions):  # type: ignore[no-untyped-def]
+    """:func:`control_step` on the regions of :func:`~quadcbf.kernels.regions.views`."""
+    (
+        G, c, rows_h, values, hess, cost, A, lower, upper, lb, ub, qp_x, duals, solver_f, keep,
+        row_kind, row_index, active_kind, active_index, solver_i,
+    ) = regions
+    phase = _begin(
+        t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cost, A, lower,
+        upper, lb, ub, row_kind, row_index,
+    )
+    timing = flags[Flag.TIMING] != 0
+    tolerance = params[Param.PRIMAL_TOL]
+    while phase != Phase.DONE.value:
+        n = int(memory[Memory.QP_N])
+        m = int(memory[Memory.QP_M])
+        started = cycles() if timing else 0
+        status = solve_qp(
+            hess, cost, A, lower, upper, lb, ub, n, m, qp_x, solver_f, solver_i, tolerance
+        )
+        if timing:
+            spent = (cycles() - started) * params[Param.SECONDS_PER_CYCLE]
+            slot = Memory.POS_SOLVE_TIME if phase == Phase.POSITION_QP.value else Memory.ATT_SOLVE_TIME
+            memory[slot] += spent
+        multipliers(n, m, solver_f, solver_i, duals)
+        phase = _advance(
+            status, x, obstacles, params, flags, memory, G, c, rows_h, values, keep, hess,
+            cost, A, lower, upper, lb, ub, qp_x, duals, row_kind, row_index, active_kind,
+            active_index,
+        )
+    return int(memory[Memory.ERROR])
+
+
+@njit(cache=True, error_model="numpy")
+def begin(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """Start a step (module docstring, steps 1-3); returns the phase (``DONE`` with
+    ``memory[ERROR]`` set when the input is refused)."""
+    (
+        G, c, rows_h, _values, hess, cost, A, lower, upper, lb, ub, _qx, _duals, _sf, keep,
+        row_kind, row_index, _ak, _ai, _si,
+    ) = views(scratch_f, scratch_i)
+    return _begin(
+        t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cost, A, lower,
+        upper, lb, ub, row_kind, row_index,
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def advance(status, t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """Take the status of the solve of the QP in the buffers (its answer in ``qp_x``, its
+    multipliers in ``qp_duals``) and move on; returns the next phase."""
+    (
+        G, c, rows_h, values, hess, cost, A, lower, upper, lb, ub, qp_x, duals, _sf, keep,
+        row_kind, row_index, active_kind, active_index, _si,
+    ) = views(scratch_f, scratch_i)
+    return _advance(
+        status, x, obstacles, params, flags, memory, G, c, rows_h, values, keep, hess, cost,
+        A, lower, upper, lb, ub, qp_x, duals, row_kind, row_index, active_kind, active_index,
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def control_step(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """One whole step with the compiled solver; returns ``memory[ERROR]`` (0: none)."""
+    return step_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
