@@ -282,9 +282,15 @@ def test_parts_survive_torn_writes_and_the_lock_excludes_a_second_campaign(tmp_p
                 ResultsFolder(tmp_path / "r").locked():
             pass
         assert set(folder.finished()) == {"a" * 64}
+        # read without quarantine (as --dry-run does): nothing is touched
+        assert (folder.parts / f"{'c' * 64}.json").exists()
     with folder.locked():  # released, and the temporary file is cleaned up
         assert not list(folder.parts.glob(".*.tmp"))
+        assert set(folder.finished(quarantine=True)) == {"a" * 64}
+        # the torn part is moved aside, never deleted
         assert not (folder.parts / f"{'c' * 64}.json").exists()
+        moved = list((folder.path / "rejected").glob(f"{'c' * 64}.*.json"))
+        assert len(moved) == 1 and moved[0].read_text() == '{"trial_id": "ccc'
 
 
 def test_more_trials_later_reuses_the_finished_ones(

@@ -34,6 +34,7 @@ def _summary(name: str, m: dict[str, Any]) -> str:
                 else ""
             ),
         ),
+        ("min clearance, walls too [m]", f(m.get("min_clearance_all_m"), ".3f")),
         ("collision", str(m["collision"])),
         ("QP failures pos / att", f"{m['position_qp_failures']} / {m['attitude_qp_failures']}"),
         (
@@ -72,6 +73,9 @@ def _progress(total: float, label: str) -> tuple[Callable[[float], None], Callab
 
 
 def _default_out(name: str) -> Path:
+    from quadcbf.results.run_dir import safe_folder_name
+
+    name = safe_folder_name(name)  # a scenario's name never picks a path outside runs/
     base = Path("runs") / name
     if not base.exists():
         return base
@@ -86,9 +90,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quadcbf.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario, args.set)
+    from quadcbf.results.run_dir import check_out
+
     out = Path(args.out) if args.out else _default_out(scenario.name)
-    if out.exists() and any(out.iterdir()) and not args.force:
-        raise QuadcbfError(f"out: '{out}' already holds files (choose another folder or --force)")
+    check_out(out, args.force)  # before the flight: refuse a folder it must not replace
     update, close = _progress(scenario.duration, scenario.name)
     try:
         result = run(scenario, progress=update)
@@ -227,6 +232,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `quadcbf scenarios | head`
         sys.stderr.close()
         return 0
+    except OSError as exc:  # a read-only folder, a full disk, ...: one line, not a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"quadcbf: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (MemoryError, RecursionError) as exc:
+        what = "out of memory" if isinstance(exc, MemoryError) else "input nested too deep"
+        print(f"quadcbf: error: {what} (reduce the size of the input)", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.executors import Executor
 from quadcbf.experiments.plan import Plan, trial_identity
 from quadcbf.experiments.store import ResultsFolder
@@ -77,7 +78,7 @@ def run_plan(
     t0 = time.perf_counter()
     ids = plan.ids()
     with folder.locked():
-        finished = folder.finished()
+        finished = folder.finished(quarantine=True)
         keep = {
             i for i, row in finished.items()
             if not (retry_errors and row.get("status") == "error")
@@ -88,9 +89,16 @@ def run_plan(
         meta = metadata(plan, executor.name)
         ran = failed = 0
         bar = _progress(len(todo), plan.spec.name) if progress and todo else None
+        failing = True
         try:
             for _trial, row in executor.run(todo):
-                folder.write_part(row)
+                try:
+                    folder.write_part(row)
+                except OSError as exc:
+                    raise QuadcbfError(
+                        f"out: cannot write in '{out}': {exc.strerror or exc} (the {ran} "
+                        "trials finished so far are saved; rerun to fly the rest)"
+                    ) from None
                 ran += 1
                 if row.get("status") == "error":
                     failed += 1
@@ -98,10 +106,19 @@ def run_plan(
                     bar.update(1)
                     if failed:
                         bar.set_postfix(errors=failed)
+            failing = False
         finally:
             if bar is not None:
                 bar.close()
-            rows, meta = folder.compact(plan.trials, meta)
+            try:
+                rows, meta = folder.compact(plan.trials, meta)
+            except OSError as exc:
+                if not failing:
+                    raise QuadcbfError(
+                        f"out: cannot write the table in '{out}': {exc.strerror or exc} (the "
+                        "trials are saved in parts/; rerun to write the table)"
+                    ) from None
+                # already failing: keep the first error, the parts are saved
     return Summary(
         out=Path(out), planned=len(ids), already_done=done_before, ran=ran, failed=failed,
         rows=rows, complete=bool(meta["complete"]), wall_time_s=time.perf_counter() - t0,

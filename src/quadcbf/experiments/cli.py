@@ -37,6 +37,8 @@ def _executor(args: argparse.Namespace) -> Any:
             raise QuadcbfError(f"--scheduler: cannot be combined with --executor {kind}")
         kind = "dask"
     kind = kind or "pool"
+    if not 0 < args.scheduler_timeout <= 86400:
+        raise QuadcbfError("--scheduler-timeout: must be between 0 and 86400 seconds")
     if kind == "dask":
         if not args.scheduler:
             raise QuadcbfError("--executor dask: give the cluster with --scheduler ADDRESS")

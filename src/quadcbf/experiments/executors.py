@@ -15,6 +15,7 @@ identity of a trial and the sort of the table make the order irrelevant.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import sys
@@ -158,19 +159,28 @@ class DaskExecutor:
     name = "dask"
 
     def __init__(self, address: str | None = None, client: Any = None,
-                 timeout: float = 20.0) -> None:
+                 timeout: float = 20.0, retries: int = 2) -> None:
         try:
             from dask.distributed import Client
         except ImportError as exc:  # pragma: no cover - dask is a dependency
             raise QuadcbfError(f"--scheduler: dask.distributed is not installed ({exc})") from None
         self._own = client is None
+        self.retries = retries
         if client is None:
             if not address:
                 raise QuadcbfError("--scheduler: give a scheduler address (tcp://HOST:PORT)")
+            if not timeout > 0 or timeout > 86400:
+                raise QuadcbfError("--scheduler-timeout: must be between 0 and 86400 seconds")
             try:
                 client = Client(address, timeout=timeout)
             except (OSError, TimeoutError) as exc:
                 raise QuadcbfError(f"--scheduler: cannot reach '{address}': {exc}") from None
+            except (ValueError, TypeError) as exc:
+                msg = " ".join(str(exc).split())
+                raise QuadcbfError(
+                    f"--scheduler: '{address}' is not a scheduler address (tcp://HOST:PORT): "
+                    f"{msg}"
+                ) from None
         self.client = client
         self.address = address or str(getattr(client.scheduler, "address", "?"))
         self._check_workers(timeout)
@@ -205,32 +215,66 @@ class DaskExecutor:
             self.client.close()
 
     def run(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
-        """Submit every trial (keyed by its identity); yield rows as futures complete."""
+        """Submit every trial (keyed by its identity); yield rows as futures complete.
+
+        :func:`run_trial` turns every failure of a flight into an error row, so a future
+        that ends in error failed in the cluster (a killed worker, a lost connection):
+        such a trial is submitted again up to ``retries`` times, and then left without a
+        row (the rerun flies it) and reported by :class:`ExecutionError` once the other
+        trials are done. A lost scheduler raises :class:`ExecutionError` at once."""
         from dask.distributed import as_completed
 
         if not trials:
             return
         by_key: dict[str, Trial] = {}
-        futures = []
-        for t in trials:
-            key = f"quadcbf-trial-{t.trial_id}"
-            by_key[key] = t
-            futures.append(self.client.submit(run_trial, t, key=key, pure=False, retries=0))
+        attempts: dict[str, int] = {}
+        futures: list[Any] = []
+        lost: list[tuple[Trial, str]] = []
         clean = False
         try:
-            for fut in as_completed(futures):
-                t = by_key[fut.key]
-                if fut.status == "error":
-                    exc = fut.exception()
-                    yield t, error_row(t, f"dask: {type(exc).__name__}: {exc}")
-                elif fut.status == "cancelled":
-                    raise ExecutionError(
-                        "the Dask cluster cancelled a trial (scheduler restarted or lost)"
-                    )
-                else:
-                    yield t, fut.result()
+            for t in trials:
+                futures.append(self._submit(t, 0, by_key))
+            queue = as_completed(futures)
+            for fut in queue:
+                t = by_key.pop(fut.key)
+                if fut.status == "finished":
+                    row = fut.result()
+                    fut.release()
+                    yield t, row
+                    continue
+                why = (f"{type(fut.exception()).__name__}" if fut.status == "error"
+                       else fut.status)
                 fut.release()
+                n = attempts.get(t.trial_id, 0) + 1
+                attempts[t.trial_id] = n
+                if n <= self.retries:
+                    print(f"quadcbf: note: the cluster lost trial {t.trial_id[:12]} ({why}); "
+                          f"submitting it again ({n}/{self.retries})", file=sys.stderr)
+                    new = self._submit(t, n, by_key)
+                    futures.append(new)
+                    queue.add(new)
+                else:
+                    lost.append((t, why))
             clean = True
+        except (ExecutionError, GeneratorExit, KeyboardInterrupt):
+            raise
+        except Exception as exc:
+            msg = " ".join(str(exc).split())[:200]
+            raise ExecutionError(
+                f"lost the Dask cluster at {self.address} ({type(exc).__name__}: {msg})"
+            ) from None
         finally:
             if not clean:
-                self.client.cancel(futures)
+                with contextlib.suppress(Exception):
+                    self.client.cancel(futures)
+        if lost:
+            t, why = lost[0]
+            raise ExecutionError(
+                f"the Dask cluster lost {len(lost)} trials after {self.retries + 1} attempts "
+                f"each (first: {t.trial_id[:12]}, {why}); they have no row"
+            )
+
+    def _submit(self, t: Trial, attempt: int, by_key: dict[str, Trial]) -> Any:
+        key = f"quadcbf-trial-{t.trial_id}" + (f"-retry{attempt}" if attempt else "")
+        by_key[key] = t
+        return self.client.submit(run_trial, t, key=key, pure=False, retries=0)

@@ -201,8 +201,19 @@ def plan(spec: CampaignSpec, folder: Path | None = None) -> Plan:
     skipped: list[SkippedPoint] = []
     seen: dict[str, str] = {}
     kept_points: list[dict[str, Any]] = []
+    first_of: dict[str, int] = {}
     for p_index, point in enumerate(points):
         label = point_label(point) if is_sweep else ""
+        if is_sweep:
+            # random samples may coincide (integer or choices params): fly the point once
+            key = json.dumps(point, sort_keys=True, default=repr)
+            if key in first_of:
+                skipped.append(SkippedPoint(
+                    p_index, label, dict(point),
+                    f"the same values as point {first_of[key]} (a repeated sample)",
+                ))
+                continue
+            first_of[key] = p_index
         point_trials: list[Trial] = []
         try:
             for fam, setting in cells:

@@ -153,6 +153,7 @@ def group_stats(g: Any) -> dict[str, Any]:
     coll = wilson(_bool_count(_col(ok, "collision")), n)
     err = _finite(_col(ok, "final_error_pct"))
     clr = _finite(_col(ok, "min_clearance_m"))
+    clr_all = _finite(_col(ok, "min_clearance_all_m"))
     fails = (_col(ok, "position_qp_failures").fillna(0).astype(float)
              + _col(ok, "attitude_qp_failures").fillna(0).astype(float))
     solves = (_col(ok, "position_solves").fillna(0).astype(float)
@@ -179,6 +180,7 @@ def group_stats(g: Any) -> dict[str, Any]:
         "clearance_min": float(np.min(clr)) if len(clr) else math.nan,
         "clearance_p5": _pctl(clr, 5),
         "clearance_median": _median(clr),
+        "clearance_all_min": float(np.min(clr_all)) if len(clr_all) else math.nan,
         "qp_fail": wilson(int((fails > 0).sum()), n),
         "qp_fail_per_1k": 1000.0 * float(fails.sum()) / total_solves if total_solves else math.nan,
         "slack": wilson(int((slack > 0).sum()), n),
@@ -208,6 +210,7 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
                 f"{_num(s['clearance_min'], '.3f')} / {_num(s['clearance_p5'], '.3f')} / "
                 f"{_num(s['clearance_median'], '.3f')}"
             ),
+            "min clearance m, walls too": _num(s["clearance_all_min"], ".3f"),
         })
         solver.append({
             "family": fam, "setting": setting,
@@ -260,8 +263,11 @@ def equal_work(df: Any) -> dict[str, Any] | None:
 def _save(fig: Any, path: Path) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    from quadcbf.results.atomic import atomic_target
+
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110)
+    with atomic_target(path) as tmp:  # a kill never leaves a half-written figure
+        fig.savefig(tmp, dpi=110)
     return path
 
 
@@ -668,12 +674,18 @@ def write_report(results: str | Path, out: str | Path | None = None) -> Report:
         dest.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise QuadcbfError(f"--out: cannot create '{dest}': {exc.strerror}") from None
+    from quadcbf.results.atomic import atomic_write_text, clean_temporaries
+
+    clean_temporaries(dest)  # what a killed earlier report left
     figures: list[Path] = []
     tables: dict[str, list[dict[str, Any]]] = {}
-    md = _sections(df, meta, Path(results), dest, figures, tables)
-    text = "\n".join(md)
     path = dest / "report.md"
-    path.write_text(text)
+    try:
+        md = _sections(df, meta, Path(results), dest, figures, tables)
+        atomic_write_text(path, "\n".join(md))
+    except OSError as exc:
+        where = exc.filename or dest
+        raise QuadcbfError(f"--out: cannot write '{where}': {exc.strerror or exc}") from None
     return Report(path=path, figures=figures, text=_console(tables), tables=tables)
 
 

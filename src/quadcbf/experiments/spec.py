@@ -34,14 +34,25 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.scenarios.loader import format_validation_error, parse_yaml_mapping, read_yaml_file
+from quadcbf.scenarios.loader import (
+    check_dotted_key,
+    format_validation_error,
+    parse_value,
+    parse_yaml_mapping,
+    read_yaml_file,
+)
 from quadcbf.settings import FiniteFloat, Strict
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+=,-]*$"
+#: seeds are stored as 64-bit signed integers (the table's ``seed`` column)
+MAX_SEED = 2**63 - 1
+Seed = Annotated[int, Field(ge=0, le=MAX_SEED)]
+#: keys a sweep cannot vary: the campaign sets them on every trial (``seed + i``, the
+#: family's name), so a point's value would be overwritten
+NOT_SWEPT = ("seed", "name")
 Name = Annotated[str, Field(pattern=NAME_PATTERN, max_length=80)]
 Overrides = dict[str, Any]
 
@@ -51,6 +62,14 @@ def _check_keys(overrides: Overrides) -> Overrides:
         if not key or any(not part for part in key.split(".")):
             raise ValueError(f"'{key}' is not a dotted setting name")
     return overrides
+
+
+def _not_swept(where: str, keys: dict[str, Any]) -> None:
+    for key in NOT_SWEPT:
+        if key in keys:
+            what = ("the trial seeds are the spec's seed, seed + 1, ... (use 'seed' and "
+                    "'trials')" if key == "seed" else "each trial is named by its family")
+            raise ValueError(f"{where}.{key}: cannot be swept: {what}")
 
 
 class FamilySpec(Strict):
@@ -89,7 +108,7 @@ class CampaignSpec(Strict):
     name: Name
     description: str = ""
     trials: Annotated[int, Field(ge=1, le=1_000_000)]
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
     set: Overrides = Field(default_factory=dict)
     set_last: Overrides = Field(default_factory=dict)
     families: Annotated[list[FamilySpec], Field(min_length=1)]
@@ -100,6 +119,11 @@ class CampaignSpec(Strict):
 
     @model_validator(mode="after")
     def _names(self) -> CampaignSpec:
+        if self.seed + self.trials - 1 > MAX_SEED:
+            raise ValueError(
+                f"seed: the last trial's seed {self.seed} + {self.trials - 1} is above "
+                f"2^63 - 1 (seeds are 64-bit integers)"
+            )
         _check_keys(self.set)
         _check_keys(self.set_last)
         for label, items in (("families", self.families), ("settings", self.settings)):
@@ -152,7 +176,7 @@ class RandomSampling(Strict):
     """``samples`` points drawn with their own ``seed`` (independent of the trial seeds)."""
 
     samples: Annotated[int, Field(ge=1, le=100_000)]
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
     params: dict[str, RandomParam]
 
     @model_validator(mode="after")
@@ -160,6 +184,7 @@ class RandomSampling(Strict):
         if not self.params:
             raise ValueError("params: give at least one setting to sample")
         _check_keys(dict.fromkeys(self.params))
+        _not_swept("random.params", self.params)
         return self
 
 
@@ -178,6 +203,7 @@ class SweepSpec(CampaignSpec):
             if not self.grid:
                 raise ValueError("grid: give at least one setting to sweep")
             _check_keys(self.grid)
+            _not_swept("grid", self.grid)
             for key, values in self.grid.items():
                 if not isinstance(values, list) or not values:
                     raise ValueError(f"grid.{key}: give a non-empty list of values")
@@ -225,12 +251,8 @@ def parse_set(items: list[str]) -> Overrides:
             raise QuadcbfError(f"--set {item}: expected key=value")
         key, raw = item.split("=", 1)
         key = key.strip()
-        if not key or any(not part for part in key.split(".")):
-            raise QuadcbfError(f"--set {item}: '{key}' is not a dotted setting name")
-        try:
-            out[key] = yaml.safe_load(raw)
-        except yaml.YAMLError as exc:
-            raise QuadcbfError(f"--set {key}: value is not valid YAML") from exc
+        check_dotted_key(key, item)
+        out[key] = parse_value(key, raw)
     return out
 
 

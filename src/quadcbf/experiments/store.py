@@ -7,14 +7,18 @@ Layout of a results folder::
       results.parquet         the table: one row a trial, sorted by trial id
       results.csv             the same table as CSV
       results.json            sidecar: package version, the spec, counts, skipped points
+      rejected/               parts that could not be read, moved aside (never deleted)
       .lock                   held (flock) while a campaign runs in the folder
 
 Durability: a part is written to a temporary file in ``parts/``, flushed and fsync'ed, then
 renamed onto ``<trial_id>.json`` (``os.replace`` is atomic). A process killed at any
 instant (``kill -9``) leaves either the complete part or none, plus at most a temporary
 file that the next run deletes; so a rerun sees each finished trial exactly once (the
-file name *is* the identity) and flies only the missing ones. The table, the CSV and the
-sidecar are replaced the same way, so a reader never sees half of one. The parts are the
+file name *is* the identity) and flies only the missing ones. A part that cannot be read
+anyway (a machine crash, a hand edit) is moved to ``rejected/``, reported, and its trial is
+flown again; reading a folder without its lock (``--dry-run``) changes nothing. The
+table, the CSV and the sidecar are replaced the same way, so a reader never sees half of
+one. The parts are the
 source of truth and are kept; the table is rebuilt from them at the end of every run
 (also an interrupted one).
 """
@@ -26,6 +30,7 @@ import fcntl
 import json
 import os
 import platform
+import sys
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
@@ -36,12 +41,14 @@ import numpy as np
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.plan import Trial
 from quadcbf.experiments.trial import ID_COLUMNS, nondeterministic, relabel
+from quadcbf.results.atomic import atomic_target, atomic_write_bytes, clean_temporaries, fsync_dir
 
 PARTS = "parts"
 TABLE = "results.parquet"
 CSV = "results.csv"
 SIDECAR = "results.json"
 LOCK = ".lock"
+REJECTED = "rejected"
 METADATA_KEY = b"quadcbf"
 FORMAT = 1
 
@@ -53,23 +60,12 @@ def _json_default(x: Any) -> Any:
 
 
 def _fsync_dir(path: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+    fsync_dir(path)
 
 
 def atomic_write(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` via a fsync'ed temporary file and an atomic rename."""
-    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
+    atomic_write_bytes(path, data)
 
 
 class ResultsFolder:
@@ -91,7 +87,10 @@ class ResultsFolder:
             self.parts.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise QuadcbfError(f"out: cannot create '{self.path}': {exc.strerror}") from exc
-        fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise QuadcbfError(f"out: cannot write in '{self.path}': {exc.strerror}") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -110,9 +109,9 @@ class ResultsFolder:
             self._lock_fd = None
 
     def _clean_temporaries(self) -> None:
-        for p in list(self.parts.glob(".*.tmp")) + list(self.path.glob(".*.tmp")):
-            with contextlib.suppress(OSError):
-                p.unlink()
+        # the lock is held: no other writer is alive in this folder
+        clean_temporaries(self.parts, any_pid=True)
+        clean_temporaries(self.path, any_pid=True)
 
     # -- parts -------------------------------------------------------------------------
 
@@ -121,24 +120,42 @@ class ResultsFolder:
         text = json.dumps(row, default=_json_default, sort_keys=True)
         atomic_write(self.parts / f"{row['trial_id']}.json", text.encode())
 
-    def finished(self) -> dict[str, dict[str, Any]]:
+    def finished(self, quarantine: bool = False) -> dict[str, dict[str, Any]]:
         """Every finished trial in ``parts/``: identity → row. A part that cannot be read
-        (only possible after a crash of the machine itself) is deleted and counts as not
-        finished."""
+        (empty, truncated, not a row of its own trial) counts as not finished, so its
+        trial is flown again; with ``quarantine`` (only under the lock) it is moved aside
+        to ``rejected/`` (never deleted) and reported on stderr."""
         out: dict[str, dict[str, Any]] = {}
         if not self.parts.is_dir():
             return out
         for p in sorted(self.parts.glob("*.json")):
             try:
-                row = json.loads(p.read_text())
+                row = json.loads(p.read_bytes().decode("utf-8"))
+                if not isinstance(row, dict):
+                    raise ValueError(f"holds {type(row).__name__}, not a row")
                 if row.get("trial_id") != p.stem:
                     raise ValueError("identity does not match the file name")
-            except (OSError, ValueError):
-                with contextlib.suppress(OSError):
-                    p.unlink()
+            except (OSError, ValueError) as exc:
+                if quarantine:
+                    self._reject(p, exc)
                 continue
             out[p.stem] = row
         return out
+
+    def _reject(self, part: Path, why: Exception) -> None:
+        dest_dir = self.path / REJECTED
+        stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
+        dest = dest_dir / f"{part.stem}.{stamp}.{os.getpid()}.json"
+        try:
+            dest_dir.mkdir(exist_ok=True)
+            os.replace(part, dest)
+        except OSError as exc:
+            print(f"quadcbf: warning: cannot move the unreadable part {part} aside "
+                  f"({exc.strerror}); its trial is flown again", file=sys.stderr)
+            return
+        reason = " ".join(str(why).split())[:120]
+        print(f"quadcbf: warning: part {part.name} could not be read ({reason}): moved to "
+              f"{dest}; its trial is flown again", file=sys.stderr)
 
     # -- the table ---------------------------------------------------------------------
 
@@ -197,7 +214,7 @@ def rows_to_table(rows: list[dict[str, Any]]) -> Any:
         values = _column_values(rows, col)
         try:
             arrays[col] = pa.array(values)
-        except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError):
+        except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError, OverflowError):
             arrays[col] = pa.array(
                 [None if v is None else json.dumps(v, default=_json_default) for v in values],
                 type=pa.string(),
@@ -214,17 +231,13 @@ def write_table(table: Any, meta: dict[str, Any], folder: Path) -> None:
 
     text = json.dumps(meta, default=_json_default, sort_keys=True)
     with_meta = table.replace_schema_metadata({METADATA_KEY: text.encode()})
-    tmp = folder / f".{TABLE}.{os.getpid()}.tmp"
-    pq.write_table(with_meta, tmp)
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, folder / TABLE)
-    tmp_csv = folder / f".{CSV}.{os.getpid()}.tmp"
+    with atomic_target(folder / TABLE) as tmp:
+        pq.write_table(with_meta, tmp)
     csv_table = table.select(
         [c for c in table.column_names if str(table.schema.field(c).type) != "null"]
     ) if table.num_columns else table
-    pacsv.write_csv(csv_table, tmp_csv)
-    os.replace(tmp_csv, folder / CSV)
+    with atomic_target(folder / CSV) as tmp:
+        pacsv.write_csv(csv_table, tmp)
     atomic_write(folder / SIDECAR, (json.dumps(meta, indent=2, default=_json_default,
                                                sort_keys=True) + "\n").encode())
     _fsync_dir(folder)

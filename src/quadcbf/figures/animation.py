@@ -144,6 +144,10 @@ def animate(
     anim = FuncAnimation(
         fig, update, frames=len(frames), interval=1000.0 / fps, blit=False, repeat=False
     )
-    anim.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)
+    from quadcbf.results.atomic import atomic_target, clean_temporaries
+
+    clean_temporaries(out.parent)
+    with atomic_target(out) as tmp:  # a kill never leaves a half-written GIF
+        anim.save(str(tmp), writer=PillowWriter(fps=fps), dpi=dpi)
     fig.clear()
     return out

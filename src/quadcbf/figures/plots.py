@@ -681,14 +681,18 @@ def save_all(log: RunLog, scene: Scene, out_dir: Path | str, *, dpi: int = 130) 
     Rendering uses the Agg canvas only; each figure is released after it is written.
     Returns the paths written, in that order.
     """
+    from quadcbf.results.atomic import atomic_target, clean_temporaries
+
     check_log(log, scene)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    clean_temporaries(out)  # what a killed earlier call left
     written: list[Path] = []
     for name, make in FIGURES.items():
         fig = make(log, scene)
         path = out / name
-        fig.savefig(path, dpi=dpi)
+        with atomic_target(path) as tmp:  # a kill never leaves a half-written figure
+            fig.savefig(tmp, dpi=dpi)
         fig.clear()
         written.append(path)
     return written

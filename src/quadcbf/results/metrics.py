@@ -90,6 +90,13 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
     y_min, y_max, z_min, z_max = geometry.arena
     walls = np.column_stack([p[:, 0] - y_min, y_max - p[:, 0], p[:, 1] - z_min, z_max - p[:, 1]])
     m["min_wall_clearance_m"] = float(np.min(walls) - geometry.vehicle_radius)
+    # the overall clearance: obstacles, side walls, ground and ceiling alike (negative
+    # whenever the flight touched anything; min_clearance_m covers the obstacles only)
+    m["min_clearance_all_m"] = (
+        m["min_wall_clearance_m"]
+        if m["min_clearance_m"] is None
+        else min(m["min_clearance_m"], m["min_wall_clearance_m"])
+    )
     m["collision"] = bool(
         (gaps.size and float(np.min(gaps)) < 0.0) or m["min_wall_clearance_m"] < 0.0
     )

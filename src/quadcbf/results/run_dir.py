@@ -1,16 +1,21 @@
 """A run folder: the step log, ``metrics.json``, the resolved scenario and a run record.
 
-A folder is written under a temporary name and renamed into place when complete, so an
-interrupted run never leaves a half-written folder where a finished one is expected, and
-an existing run is never overwritten unless asked.
+A folder is written under a temporary name (``.NAME.tmp-PID``) and renamed into place when
+complete, so an interrupted run never leaves a half-written folder where a finished one is
+expected; what a killed writer leaves is removed by the next write of the same folder. An
+existing run is never overwritten unless asked (``force``), and a folder that is not a run
+folder (no ``run.json``) is never replaced or deleted.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
+import re
 import shutil
+import zipfile
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -60,6 +65,91 @@ def _json_default(x: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
+RUN_FILES = (LOG_FILE, METRICS_FILE, SCENARIO_FILE, RECORD_FILE)
+_TMP = ".tmp-"
+_OLD = ".old-"
+
+
+def safe_folder_name(name: str, limit: int = 80) -> str:
+    """``name`` as one safe folder name: letters, digits and ``_.+=,-`` kept, anything
+    else (``/``, ``..``, spaces, control characters) replaced by ``_``; no leading dot
+    or dash; never empty."""
+    out = re.sub(r"[^A-Za-z0-9_.+=,-]", "_", name)
+    out = out.lstrip(".-")[:limit]
+    return out or "run"
+
+
+def is_run_folder(path: Path) -> bool:
+    """Whether ``path`` is a folder this package wrote: a run folder with its record."""
+    return path.is_dir() and (path / RECORD_FILE).is_file()
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _leftovers(out_dir: Path) -> list[tuple[Path, str, int]]:
+    """Temporary and replaced copies of ``out_dir`` left by a writer (``.NAME.tmp-PID``,
+    ``.NAME.old-PID``): (path, kind, pid)."""
+    found = []
+    prefix = f".{out_dir.name}"
+    with contextlib.suppress(OSError):
+        for p in out_dir.parent.iterdir():
+            for kind in (_TMP, _OLD):
+                head = prefix + kind
+                if p.name.startswith(head) and p.name[len(head):].isdigit():
+                    found.append((p, kind, int(p.name[len(head):])))
+    return found
+
+
+def clean_leftovers(out_dir: Path) -> None:
+    """Remove what a killed writer of ``out_dir`` left (its temporary folder; a replaced
+    run it had set aside, or put that run back if the new one never arrived)."""
+    for p, kind, pid in _leftovers(out_dir):
+        if pid == os.getpid() or _pid_alive(pid):
+            continue
+        if kind == _OLD and not out_dir.exists() and is_run_folder(p):
+            with contextlib.suppress(OSError):
+                p.rename(out_dir)  # killed between the two renames: the old run is back
+            continue
+        if kind == _TMP or is_run_folder(p):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def check_out(out_dir: Path, force: bool) -> Path:
+    """Refuse an output folder that cannot be written or would lose files; returns the
+    folder as an absolute path. ``force`` replaces only a previous run folder."""
+    out_dir = Path(os.path.abspath(out_dir))
+    if out_dir.exists() and not out_dir.is_dir():
+        raise QuadcbfError(f"out: '{out_dir}' exists and is not a folder")
+    cwd = Path(os.path.abspath(os.getcwd()))
+    if out_dir == cwd or out_dir in cwd.parents or out_dir.parent == out_dir:
+        raise QuadcbfError(
+            f"out: '{out_dir}' is the current folder or holds it: choose a new folder"
+        )
+    if out_dir.is_dir():
+        try:
+            entries = list(out_dir.iterdir())
+        except OSError as exc:
+            raise QuadcbfError(f"out: cannot read '{out_dir}': {exc.strerror}") from None
+        if entries and not force:
+            raise QuadcbfError(
+                f"out: '{out_dir}' already holds files (choose another folder or --force)"
+            )
+        if entries and not is_run_folder(out_dir):
+            raise QuadcbfError(
+                f"out: '{out_dir}' is not a run folder (no {RECORD_FILE}): --force replaces "
+                "only a previous run, never other files"
+            )
+    return out_dir
+
+
 def write_run(
     out_dir: Path,
     log: RunLog,
@@ -68,31 +158,62 @@ def write_run(
     record: dict[str, Any],
     force: bool = False,
 ) -> Path:
-    """Write a complete run folder at ``out_dir`` (atomically: temp folder, then rename)."""
-    out_dir = Path(out_dir)
-    if out_dir.exists() and any(out_dir.iterdir()) and not force:
-        raise QuadcbfError(
-            f"out: '{out_dir}' already holds files (choose another folder or --force)"
-        )
-    if out_dir.exists() and not out_dir.is_dir():
-        raise QuadcbfError(f"out: '{out_dir}' exists and is not a folder")
+    """Write a complete run folder at ``out_dir`` (atomically: temp folder, then rename).
+
+    An existing non-empty folder is replaced only with ``force`` and only if it is a run
+    folder; it is set aside under a temporary name until the new one is in place, so a
+    kill at any moment leaves the old run or the new one (the next write cleans up)."""
+    out_dir = check_out(Path(out_dir), force)
     parent = out_dir.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
+        clean_leftovers(out_dir)
+        tmp = parent / f".{out_dir.name}{_TMP}{os.getpid()}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        try:
+            log.save(tmp / LOG_FILE)
+            _write_text(tmp / METRICS_FILE,
+                        json.dumps(metrics, indent=2, default=_json_default) + "\n")
+            _write_text(tmp / SCENARIO_FILE, yaml.safe_dump(scenario, sort_keys=False))
+            _write_text(tmp / RECORD_FILE, json.dumps(record, indent=2) + "\n")
+            _fsync_dir(tmp)
+            old = None
+            if out_dir.exists():
+                check_out(out_dir, force)  # still a run folder, after the flight
+                if any(out_dir.iterdir()):
+                    old = parent / f".{out_dir.name}{_OLD}{os.getpid()}"
+                    out_dir.rename(old)
+                else:
+                    out_dir.rmdir()
+            tmp.rename(out_dir)
+            _fsync_dir(parent)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     except OSError as exc:
-        raise QuadcbfError(f"out: cannot create '{parent}': {exc.strerror}") from exc
-    tmp = parent / f".{out_dir.name}.tmp-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    log.save(tmp / LOG_FILE)
-    (tmp / METRICS_FILE).write_text(json.dumps(metrics, indent=2, default=_json_default) + "\n")
-    (tmp / SCENARIO_FILE).write_text(yaml.safe_dump(scenario, sort_keys=False))
-    (tmp / RECORD_FILE).write_text(json.dumps(record, indent=2) + "\n")
-    if out_dir.exists():
-        shutil.rmtree(out_dir)
-    tmp.rename(out_dir)
+        where = exc.filename or out_dir
+        raise QuadcbfError(f"out: cannot write '{where}': {exc.strerror or exc}") from None
     return out_dir
+
+
+def _write_text(path: Path, text: str) -> None:
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _fsync_dir(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
 
 
 def read_run(run_dir: Path) -> tuple[RunLog, dict[str, Any], dict[str, Any]]:
@@ -100,7 +221,14 @@ def read_run(run_dir: Path) -> tuple[RunLog, dict[str, Any], dict[str, Any]]:
     run_dir = Path(run_dir)
     if not (run_dir / LOG_FILE).exists():
         raise QuadcbfError(f"run: '{run_dir}' is not a run folder (no {LOG_FILE})")
-    log = RunLog.load(run_dir / LOG_FILE)
-    metrics = json.loads((run_dir / METRICS_FILE).read_text())
-    scenario = yaml.safe_load((run_dir / SCENARIO_FILE).read_text())
+    from quadcbf.scenarios.loader import load_yaml
+
+    try:
+        log = RunLog.load(run_dir / LOG_FILE)
+        metrics = json.loads((run_dir / METRICS_FILE).read_text())
+        scenario = load_yaml((run_dir / SCENARIO_FILE).read_text(), str(run_dir), "run")
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+        raise QuadcbfError(f"run: cannot read the run folder '{run_dir}': {exc}") from None
+    if not isinstance(metrics, dict) or not isinstance(scenario, dict):
+        raise QuadcbfError(f"run: '{run_dir}' holds a damaged metrics.json or scenario.yaml")
     return log, metrics, scenario
