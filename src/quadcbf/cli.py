@@ -11,6 +11,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
+
 from quadcbf.errors import QuadcbfError
 
 EXIT_BAD_INPUT = 2
@@ -225,6 +227,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return code
     except QuadcbfError as exc:
         print(f"quadcbf: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ValidationError as exc:  # settings validated outside the loaders (e.g. bench)
+        from quadcbf.scenarios.loader import format_validation_error
+
+        print(f"quadcbf: error: {format_validation_error(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("quadcbf: interrupted", file=sys.stderr)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from collections import Counter
 from pathlib import Path
@@ -110,7 +111,16 @@ def _run(args: argparse.Namespace, kind: str) -> int:
         from quadcbf.fast import warm_up
 
         warm_up()  # compile or load the kernels once here, before the workers start
+    from quadcbf.experiments.store import ResultsFolder
+
     executor = _executor(args)
+    try:
+        os.close(ResultsFolder(out).prepare())  # a file, a read-only place: one line, now
+    except QuadcbfError:
+        close = getattr(executor, "close", None)
+        if close is not None:
+            close()
+        raise
     print(f"{kind} {spec.name}: {len(plan.trials)} trials on {executor.describe()} "
           f"({args.engine} engine) -> {out}", file=sys.stderr)
     try:

@@ -78,19 +78,24 @@ class ResultsFolder:
 
     # -- locking -----------------------------------------------------------------------
 
-    @contextlib.contextmanager
-    def locked(self) -> Iterator[ResultsFolder]:
-        """Hold the folder's lock (one campaign at a time; released even by ``kill -9``)."""
+    def prepare(self) -> int:
+        """Create the folder and its lock file (refusing a file, a read-only or full
+        place with one line); returns the lock file's descriptor (the caller closes it)."""
         if self.path.exists() and not self.path.is_dir():
             raise QuadcbfError(f"out: '{self.path}' exists and is not a folder")
         try:
             self.parts.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise QuadcbfError(f"out: cannot create '{self.path}': {exc.strerror}") from exc
+            raise QuadcbfError(f"out: cannot create '{self.path}': {exc.strerror}") from None
         try:
-            fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+            return os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             raise QuadcbfError(f"out: cannot write in '{self.path}': {exc.strerror}") from None
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[ResultsFolder]:
+        """Hold the folder's lock (one campaign at a time; released even by ``kill -9``)."""
+        fd = self.prepare()
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
