@@ -9,6 +9,7 @@ the assertions are the same, so the tests do not depend on timing.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -56,10 +57,8 @@ def _kill_when(cmd: list[str], ready: Callable[[], bool], delay: float) -> int:
     while not ready() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
     time.sleep(delay)
-    try:
+    with contextlib.suppress(ProcessLookupError):
         os.killpg(proc.pid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
     return proc.wait(timeout=60)
 
 
