@@ -342,14 +342,20 @@ def test_the_largest_seed_still_gets_a_table(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("key", ["seed", "name"])
-def test_grid_over_seed_or_name_says_why(
-    key: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize("section", ["grid", "random"])
+def test_sweep_over_seed_or_name_says_why(
+    key: str, section: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = tmp_path / "s.yaml"
-    path.write_text(CAMPAIGN + f"grid: {{{key}: [1, 2]}}\n")
+    if section == "grid":
+        path.write_text(CAMPAIGN + f"grid: {{{key}: [1, 2]}}\n")
+    else:
+        path.write_text(CAMPAIGN + f"random: {{samples: 3, params: {{{key}: "
+                        "{choices: [1, 2]}}}\n")
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
     line = _one_line(capsys)
-    assert f"grid.{key}: cannot be swept" in line and "same flight" not in line
+    where = "grid" if section == "grid" else "random.params"
+    assert f"{where}.{key}: cannot be swept" in line and "same flight" not in line
 
 
 def test_random_integer_samples_that_coincide_are_flown_once(
@@ -593,6 +599,8 @@ PHYSICAL = {
     "gravity 1e300": "vehicle: {gravity: 1.0e+300}",
     "duration: true": "duration: true",
     "position rate 1e-300 Hz": "rates: {position: 1.0e-300, attitude: 1000}",
+    # the start 0.02 m from the obstacle's disc, inside the 0.05 m safety margin
+    "start inside the safety margin": "obstacles: [{radius: 0.5, position: [1.62, 5.0]}]",
 }
 
 
