@@ -266,7 +266,7 @@ def _save(fig: Any, path: Path) -> Path:
     from quadcbf.results.atomic import atomic_target
 
     FigureCanvasAgg(fig)
-    with atomic_target(path) as tmp:  # a kill never leaves a half-written figure
+    with atomic_target(path, keep_suffix=True) as tmp:  # never a half-written figure
         fig.savefig(tmp, dpi=110)
     return path
 

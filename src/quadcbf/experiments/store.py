@@ -134,6 +134,8 @@ class ResultsFolder:
         if not self.parts.is_dir():
             return out
         for p in sorted(self.parts.glob("*.json")):
+            if p.name.startswith("."):
+                continue  # a writer's temporary file, not a part
             try:
                 row = json.loads(p.read_bytes().decode("utf-8"))
                 if not isinstance(row, dict):

@@ -147,7 +147,7 @@ def animate(
     from quadcbf.results.atomic import atomic_target, clean_temporaries
 
     clean_temporaries(out.parent)
-    with atomic_target(out) as tmp:  # a kill never leaves a half-written GIF
+    with atomic_target(out, keep_suffix=True) as tmp:  # never a half-written GIF
         anim.save(str(tmp), writer=PillowWriter(fps=fps), dpi=dpi)
     fig.clear()
     return out

@@ -691,7 +691,7 @@ def save_all(log: RunLog, scene: Scene, out_dir: Path | str, *, dpi: int = 130) 
     for name, make in FIGURES.items():
         fig = make(log, scene)
         path = out / name
-        with atomic_target(path) as tmp:  # a kill never leaves a half-written figure
+        with atomic_target(path, keep_suffix=True) as tmp:  # never a half-written figure
             fig.savefig(tmp, dpi=dpi)
         fig.clear()
         written.append(path)
