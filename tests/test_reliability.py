@@ -614,3 +614,21 @@ def test_meaningless_physical_settings_are_refused(
     path.write_text("name: x\nstart: [1.0, 5.0]\ngoal: [4.0, 5.0]\n" + text + "\n")
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     _one_line(capsys)
+
+
+def test_a_trial_the_pool_cannot_run_gets_no_error_row(tmp_path: Path) -> None:
+    import dataclasses
+    import threading
+
+    from quadcbf.experiments.campaign import run_plan
+    from quadcbf.experiments.executors import ExecutionError, PoolExecutor
+
+    plan = _tiny_plan(tmp_path)
+    # a trial that cannot be sent to a worker (its data does not pickle): the pool's
+    # failure, not the trial's
+    bad = plan.trials[0]
+    plan.trials[0] = dataclasses.replace(bad, scenario={**bad.scenario, "x": threading.Lock()})
+    with pytest.raises(ExecutionError, match="could not run 1 trials"):
+        run_plan(plan, tmp_path / "o", PoolExecutor(1), progress=False)
+    parts = {p.stem for p in (tmp_path / "o" / "parts").glob("*.json")}
+    assert parts == {plan.trials[1].trial_id}

@@ -77,7 +77,9 @@ class PoolExecutor:
 
     A worker that dies (killed, out of memory) breaks a ``ProcessPoolExecutor`` for every
     trial in flight; the pool is then started again for the trials that have no row yet,
-    up to ``restarts`` times, after which :class:`ExecutionError` is raised.
+    up to ``restarts`` times, after which :class:`ExecutionError` is raised. A trial the
+    pool cannot run at all (it cannot be pickled) gets no row, never an error row: the
+    others finish, then :class:`ExecutionError` says which.
     """
 
     name = "pool"
@@ -97,13 +99,17 @@ class PoolExecutor:
         """Submit every trial; yield rows as futures complete."""
         remaining = list(trials)
         broken = 0
+        lost: list[tuple[Trial, str]] = []
         while remaining:
             finished: set[str] = set()
             try:
-                for t, row in self._round(remaining):
+                for t, row, failure in self._round(remaining):
                     finished.add(t.trial_id)
+                    if failure is not None:
+                        lost.append((t, failure))
+                        continue
                     yield t, row
-                return
+                remaining = []
             except BrokenProcessPool:
                 broken += 1
                 remaining = [t for t in remaining if t.trial_id not in finished]
@@ -114,8 +120,19 @@ class PoolExecutor:
                     ) from None
                 print(f"quadcbf: note: a worker process died; restarting the pool for the "
                       f"{len(remaining)} trials left", file=sys.stderr)
+        if lost:
+            t, why = lost[0]
+            raise ExecutionError(
+                f"the process pool could not run {len(lost)} trials (first: "
+                f"{t.trial_id[:12]}, {why}); they have no row"
+            )
 
-    def _round(self, trials: Sequence[Trial]) -> Iterator[tuple[Trial, dict[str, Any]]]:
+    def _round(
+        self, trials: Sequence[Trial]
+    ) -> Iterator[tuple[Trial, dict[str, Any], str | None]]:
+        """Yield ``(trial, row, None)``, or ``(trial, {}, why)`` for a trial the pool
+        itself failed to run (``run_trial`` never raises an ``Exception``: one from the
+        future is the pool's, e.g. a trial or row that cannot be pickled)."""
         ctx = multiprocessing.get_context("spawn")
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(trials)), mp_context=ctx)
         pending: dict[Future[dict[str, Any]], Trial] = {}
@@ -133,9 +150,9 @@ class PoolExecutor:
                     if exc is not None and not isinstance(exc, Exception):
                         raise exc  # KeyboardInterrupt / SystemExit in a worker
                     if exc is not None:
-                        yield t, error_row(t, f"{type(exc).__name__}: {exc}")
+                        yield t, {}, " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
                     else:
-                        yield t, fut.result()
+                        yield t, fut.result(), None
             clean = True
         finally:
             if clean:
