@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from collections import Counter
 from pathlib import Path
@@ -39,6 +40,8 @@ def _executor(args: argparse.Namespace) -> Any:
             raise QuadcbfError(f"--scheduler: cannot be combined with --executor {kind}")
         kind = "dask"
     kind = kind or "pool"
+    if not 0 < args.scheduler_timeout <= 86400:
+        raise QuadcbfError("--scheduler-timeout: must be between 0 and 86400 seconds")
     if kind == "dask":
         if not args.scheduler:
             raise QuadcbfError("--executor dask: give the cluster with --scheduler ADDRESS")
@@ -109,7 +112,16 @@ def _run(args: argparse.Namespace, kind: str) -> int:
     from quadcbf.engine import warm_up
 
     warm_up()  # compile or load the kernels once here, before the workers start
+    from quadcbf.experiments.store import ResultsFolder
+
     executor = _executor(args)
+    try:
+        os.close(ResultsFolder(out).prepare())  # a file, a read-only place: one line, now
+    except QuadcbfError:
+        close = getattr(executor, "close", None)
+        if close is not None:
+            close()
+        raise
     print(f"{kind} {spec.name}: {len(plan.trials)} trials on {executor.describe()} "
           f"({args.engine} engine) -> {out}", file=sys.stderr)
     try:
