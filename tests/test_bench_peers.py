@@ -9,7 +9,6 @@ without it. No timing is asserted: these machines are shared.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import sys
 
@@ -168,13 +167,6 @@ def test_missing_cbfpy_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
 ANSWER_TOL = 1e-5
 
 
-def _backends() -> list[str]:
-    out = ["qpax"]
-    if importlib.util.find_spec("elastiqp") is not None:
-        out.insert(0, "elastiqp")
-    return out
-
-
 def test_cbfpy_rows_are_ours() -> None:
     pytest.importorskip("cbfpy")
     states, snaps = accelerating_cases(5, 4, seed=11)
@@ -195,7 +187,7 @@ def test_cbfpy_rows_are_ours() -> None:
             assert G @ a - c == pytest.approx(fd, rel=1e-9, abs=1e-9)
 
 
-@pytest.mark.parametrize("backend", _backends())
+@pytest.mark.parametrize("backend", peers.available_backends())
 def test_cbfpy_answers_are_the_exact_answers(backend: str) -> None:
     pytest.importorskip("cbfpy")
     states, snaps = accelerating_cases(15, 12, seed=13)

@@ -46,6 +46,7 @@ the NumPy certificate rows, the QP and DAQP).
 from __future__ import annotations
 
 import gc
+import importlib.util
 import math
 import os
 import sys
@@ -252,6 +253,11 @@ def require_cbfpy() -> None:
         raise ImportError(INSTALL_HINT) from exc
 
 
+def available_backends() -> tuple[str, ...]:
+    """The cbfpy backends installed here (``elastiqp`` is an extra of cbfpy's own)."""
+    return tuple(b for b in BACKENDS if importlib.util.find_spec(b) is not None)
+
+
 def make_cbfpy_filter(
     radius: Array,
     settings: PositionSettings,
@@ -269,6 +275,8 @@ def make_cbfpy_filter(
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     require_cbfpy()
+    if backend not in available_backends():
+        raise ImportError(f"cbfpy's {backend} backend is not installed: {INSTALL_HINT}")
     import jax.numpy as jnp
     from cbfpy import CBF, CBFConfig
 
@@ -586,14 +594,17 @@ def run_peer_bench(
     counts: Sequence[int] = (1, 15, 100),
     samples: int = 50,
     seed: int = 0,
-    backends: Sequence[str] = BACKENDS,
+    backends: Sequence[str] | None = None,
     solver_tol: float = DEFAULT_TOL,
     rounds: int = 3,
 ) -> list[dict[str, Any]]:
-    """One row per obstacle count and cbfpy backend (default settings, a 10 m × 10 m arena,
-    goal (8, 8)): cbfpy's median and p90 µs per call, ours, their ratio and cbfpy's largest
-    answer error against the exact solver. Raises ``ImportError`` without cbfpy."""
+    """One row per obstacle count and cbfpy backend (default: every one installed;
+    default settings, a 10 m × 10 m arena, goal (8, 8)): cbfpy's median and p90 µs per
+    call, ours, their ratio and cbfpy's largest answer error against the exact solver.
+    Raises ``ImportError`` without cbfpy."""
     require_cbfpy()
+    if backends is None:
+        backends = available_backends()
     settings = PositionSettings()
     vehicle = VehicleParams()
     arena = Arena()
