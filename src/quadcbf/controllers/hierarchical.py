@@ -33,6 +33,7 @@ from quadcbf.kernels.layout import (
     Param,
     Phase,
     StepError,
+    StepPart,
 )
 from quadcbf.kernels.regions import scratch_sizes, views
 from quadcbf.qp import COMPILED, buffer_solver
@@ -51,6 +52,9 @@ _REFUSALS = {
 }
 
 
+_PARTS = {part.name.lower(): float(part.value) for part in StepPart}
+
+
 class Command:
     """One control step's output: the input ``u = (u1, u2)`` and what produced it.
 
@@ -65,7 +69,7 @@ class Command:
         memory: Array,
         values: Array,
         n_obstacles: int,
-        active: tuple[str, ...],
+        active: tuple[NDArray[np.int64], NDArray[np.int64]],
         step_time: float,
     ) -> None:
         self.memory = memory
@@ -102,7 +106,7 @@ class Command:
     @property
     def position(self) -> LayerDiagnostics:
         """The position layer's diagnostics (of its last update)."""
-        return position_diagnostics(self.memory, self._active)
+        return position_diagnostics(self.memory, active_names(*self._active))
 
     @property
     def attitude(self) -> LayerDiagnostics:
@@ -164,6 +168,8 @@ class HierarchicalController:
         self.scratch_i = np.zeros(ints, dtype=np.int64)
         self.scratch_i[0] = capacity
         self._views = views(self.scratch_f, self.scratch_i)
+        self._values = self._views[3]
+        self._active_kind, self._active_index = self._views[17], self._views[18]
         self.capacity = capacity
 
     def ensure_capacity(self, n_obstacles: int) -> None:
@@ -178,15 +184,26 @@ class HierarchicalController:
         self.memory[Memory.LAST_TIME] = -np.inf
         self.memory[Memory.ACCEL_GUESS] = self.params[Param.ACCEL_BOUND]
         self.memory[Memory.U1D] = self.vehicle.mass * self.vehicle.gravity
-        self._active: tuple[str, ...] = ()
+        empty = np.zeros(0, dtype=np.int64)
+        self._active: tuple[NDArray[np.int64], NDArray[np.int64]] = (empty, empty)
 
-    def step(self, t: float, state: Array, obstacles: ObstacleSnapshot) -> Command:
+    def step(
+        self, t: float, state: Array, obstacles: ObstacleSnapshot, part: str = "natural"
+    ) -> Command:
         """Compute ``u = (u1, u2)`` at time ``t`` for ``state = [y, ẏ, z, ż, φ, φ̇]``.
 
+        ``part``: ``natural`` (the position layer when its period has come, then the
+        attitude layer), ``full`` (both, the position layer forced), ``position`` (the
+        position layer and the mapping only: ``u`` is left as it was) or ``attitude``
+        (the attitude layer only, on the held virtual acceleration).
         Refused with :class:`~quadcbf.errors.QuadcbfError`: a state that is not 6 finite
-        numbers, non-finite obstacles, a non-finite time or one before the last step's.
+        numbers, a non-finite time or one before the last step's, an unknown ``part``.
         """
         started = time.perf_counter()
+        code = _PARTS.get(part)
+        if code is None:
+            raise QuadcbfError(f"part: unknown step part '{part}' (use one of {', '.join(_PARTS)})")
+        self.memory[Memory.STEP_PART] = code
         if not (isinstance(state, np.ndarray) and state.dtype == np.float64):
             state = np.asarray(state, dtype=float)
         if state.shape != (STATE_SIZE,):
@@ -208,8 +225,8 @@ class HierarchicalController:
         memory = self.memory.copy()
         if memory[Memory.POSITION_UPDATED]:
             count = int(memory[Memory.POS_N_ACTIVE])
-            self._active = active_names(self._views[18][:count], self._views[19][:count])
-        values = self._views[3][: n + 4].copy()
+            self._active = (self._active_kind[:count].copy(), self._active_index[:count].copy())
+        values = self._values[: n + 4].copy()
         return Command(memory, values, n, self._active, time.perf_counter() - started)
 
     def _write_reference(self, t: float) -> None:

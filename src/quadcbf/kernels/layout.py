@@ -123,6 +123,15 @@ class Phase(Ordered):
     DONE = auto()
 
 
+class StepPart(Ordered):
+    """What one call of the control step does (``memory[STEP_PART]``)."""
+
+    NATURAL = auto()  # the position layer when its period has come, then the attitude layer
+    FULL = auto()  # both layers, the position layer forced to run (a full step)
+    POSITION = auto()  # the position layer (rows, position QP, mapping) only
+    ATTITUDE = auto()  # the attitude layer (rows, mapping, attitude QP) only
+
+
 class StepError(Ordered):
     """Why a control step refused its input (raised as an error by the Python caller)."""
 
@@ -324,6 +333,7 @@ class Memory(Ordered):
     ATT_SOLVE_TIME = auto()
     # the state machine of one step (kernels.step)
     ROW_COUNT = auto()  # barrier rows at this step's state
+    STEP_PART = auto()  # StepPart of this call
     PHASE = auto()
     QP_N = auto()  # variables and rows of the QP in the buffers
     QP_M = auto()

@@ -6,7 +6,8 @@ One step at time ``t`` and state ``x`` (called at the attitude rate):
 
 1. refuse non-finite input and time going backwards (:class:`~.layout.StepError`);
 2. the barrier rows of every obstacle and wall, and the ones selection keeps;
-3. if the position period has come: the reference at ``t``, then the position QP
+3. if the position period has come (or the call asks for it: ``memory[STEP_PART]``,
+   :class:`~.layout.StepPart`): the reference at ``t``, then the position QP
    (``Phase.POSITION_QP``), re-solved and relaxed as :mod:`.position` decides; otherwise the
    held virtual acceleration stands (zero-order hold);
 4. the mapping at the current roll and the attitude QP (``Phase.ATTITUDE_QP``);
@@ -36,6 +37,7 @@ from quadcbf.kernels.layout import (
     Phase,
     State,
     StepError,
+    StepPart,
 )
 from quadcbf.kernels.motion import reference_state
 from quadcbf.kernels.regions import views
@@ -100,7 +102,11 @@ def _begin(t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cos
         x, obstacles, params, flags, memory[Memory.ACCEL_GUESS], G, c, rows_h, keep
     )
     period = params[Param.POSITION_PERIOD]
-    due = t >= memory[Memory.NEXT_UPDATE] * period - PERIOD_TOL
+    part = int(memory[Memory.STEP_PART])
+    if part == StepPart.NATURAL.value:
+        due = t >= memory[Memory.NEXT_UPDATE] * period - PERIOD_TOL
+    else:
+        due = part != StepPart.ATTITUDE.value
     memory[Memory.POSITION_UPDATED] = 1.0 if due else 0.0
     if due:
         while memory[Memory.NEXT_UPDATE] * period <= t + PERIOD_TOL:
@@ -125,6 +131,11 @@ def _advance(status, x, obstacles, params, flags, memory, G, c, rows_h, values, 
             status, x, memory, params, flags, n_rows, G, c, keep, qp_x,
             duals, n, m, row_kind, row_index, active_kind, active_index,
         )
+        if not again and memory[Memory.STEP_PART] == StepPart.POSITION.value:
+            attitude.mapping(params, flags, memory, x[State.PHI])
+            barrier_values(x, obstacles, params, flags, n_rows, rows_h, values)
+            memory[Memory.PHASE] = Phase.DONE.value
+            return Phase.DONE.value
         if not again:
             _start_attitude(x, memory, params, flags)
         _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index)
