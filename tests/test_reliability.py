@@ -208,7 +208,7 @@ BAD_FILES: dict[str, tuple[bytes, str]] = {
     "only comments": (b"# nothing here\n", "is empty"),
     "too large": (b"# " + b"x" * 1_100_000 + b"\n", "larger than"),
     "huge duration": (b"duration: 1.0e+300\n", "duration:"),
-    "huge attitude rate": (b"rates: {position: 100, attitude: 1.0e+200}\n", "duration:"),
+    "huge attitude rate": (b"rates: {position: 100, attitude: 1.0e+200}\n", "rates.attitude"),
 }
 
 
@@ -604,7 +604,6 @@ PHYSICAL = {
 }
 
 
-@pytest.mark.xfail(strict=True, reason="physical ranges go in schema.py (the lead's file)")
 @pytest.mark.parametrize("case", sorted(PHYSICAL))
 def test_meaningless_physical_settings_are_refused(
     case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import flown
+from oracle.geometry import CHORD_ERROR
+from oracle.geometry import min_gap as oracle_gap
 from quadcbf.results.metrics import clearances
 from quadcbf.runner import geometry_of
 from quadcbf.scenarios import builtin_names, load_scenario, resolve
-from quadcbf.world import ObstacleField
 
 BUILTINS = builtin_names()
 
@@ -18,19 +19,8 @@ BUILTINS = builtin_names()
 def true_min_gap(name: str, *overrides: str) -> float:
     """Minimum vehicle-to-obstacle gap recomputed from the scenario's own motion models
     (not from the log's obstacle columns, nor from the controller's barrier values)."""
-    from quadcbf.scenarios.build import make_obstacles
-
     result = flown(name, *overrides)
-    scenario = resolve(load_scenario(name, list(overrides)))
-    field: ObstacleField = make_obstacles(scenario)
-    log = result.log
-    p = np.column_stack([log["y"], log["z"]])
-    r_v = scenario.vehicle.collision_radius
-    gaps = []
-    for k, t in enumerate(log["t"]):
-        snap = field.at(float(t))
-        gaps.append(np.min(np.linalg.norm(snap.position - p[k], axis=1) - snap.radius - r_v))
-    return float(np.min(gaps))
+    return oracle_gap(resolve(load_scenario(name, list(overrides))), result.log)
 
 
 def test_the_paper_experiments_are_all_built_in() -> None:
@@ -60,7 +50,9 @@ def test_builtin_reaches_goal_without_collision(name: str) -> None:
     assert not m["collision"]
     assert m["final_error_m"] <= scenario.goal_tolerance + 1e-9
     # the metrics' own clearance agrees with the independent recomputation
-    assert m["min_clearance_m"] == pytest.approx(gap, abs=1e-9)
+    # the brute force samples the ellipses' boundaries: exact to within its chord error
+    shaped = any(o.shape is not None for o in scenario.obstacles)
+    assert m["min_clearance_m"] == pytest.approx(gap, abs=CHORD_ERROR if shaped else 1e-9)
     assert m["position_emergency"] == 0 and m["attitude_emergency"] == 0
 
 

@@ -61,7 +61,9 @@ def resolve_engine(simulator: Simulator, engine: str) -> str:
 def add_engine_argument(parser: Any) -> None:
     """The ``--engine`` option of every command that flies (run, campaign, sweep, bench)."""
     parser.add_argument(
-        "--engine", choices=ENGINES, default="auto",
+        "--engine",
+        choices=ENGINES,
+        default="auto",
         help="auto (default): the compiled loop where it applies, else the Python loop; "
         "python: the step-by-step loop in Python (any QP backend); compiled: the whole "
         "flight in one compiled loop. Both fly the same flight",
@@ -118,20 +120,45 @@ def _fly_compiled(simulator: Simulator, x0: np.ndarray) -> SimulationResult:
     controller.ensure_capacity(n_obstacles)
     controller.reset()
     arena = simulator.arena
-    world = np.array([
-        arena.y_min, arena.y_max, arena.z_min, arena.z_max, simulator.radius,
-        *simulator.goal.packed, 1.0 if simulator.stop_at_goal else 0.0, dt,
-    ])
+    world = np.array(
+        [
+            arena.y_min,
+            arena.y_max,
+            arena.z_min,
+            arena.z_max,
+            simulator.radius,
+            *simulator.goal.packed,
+            1.0 if simulator.stop_at_goal else 0.0,
+            dt,
+        ]
+    )
     recorder = RunLog.recorder(n_ticks + 1, n_obstacles)
     x = np.array(x0, dtype=float)
     rows, outcome, k_end, hit, hit_index = fly(
-        x, simulator.plant.packed, controller.params, controller.flags, controller.memory,
-        controller.scratch_f, controller.scratch_i, field.law, field.parameters, field.wp_pts,
-        field.wp_len, field.wp_cum, field.base.copy(), world, n_ticks, rates.plant_substeps,
-        bool(controller.flags[Flag.TIMING]), recorder.matrix, *recorder.per_obstacle,
+        x,
+        simulator.plant.packed,
+        controller.params,
+        controller.flags,
+        controller.memory,
+        controller.scratch_f,
+        controller.scratch_i,
+        field.law,
+        field.parameters,
+        field.wp_pts,
+        field.wp_len,
+        field.wp_cum,
+        field.base.copy(),
+        world,
+        n_ticks,
+        rates.plant_substeps,
+        bool(controller.flags[Flag.TIMING]),
+        recorder.matrix,
+        *recorder.per_obstacle,
     )
     recorder.length = rows
     return SimulationResult(
-        log=recorder.finish(), outcome=Outcome.of(int(outcome)), t_end=k_end * dt,
+        log=recorder.finish(),
+        outcome=Outcome.of(int(outcome)),
+        t_end=k_end * dt,
         collided_with=hit_name(int(hit), int(hit_index)),
     )

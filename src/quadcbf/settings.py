@@ -12,6 +12,17 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+# the ranges a real vehicle and flight can have (anything else is refused); strict: a bool
+# is not a number
+Mass = Annotated[float, Field(ge=0.01, le=100.0, allow_inf_nan=False, strict=True)]
+Inertia = Annotated[float, Field(ge=1e-7, le=10.0, allow_inf_nan=False, strict=True)]
+Length = Annotated[float, Field(ge=0.01, le=2.0, allow_inf_nan=False, strict=True)]
+Gravity = Annotated[float, Field(ge=0.1, le=30.0, allow_inf_nan=False, strict=True)]
+ThrustToWeight = Annotated[float, Field(gt=1.0, le=20.0, allow_inf_nan=False, strict=True)]
+PositionRate = Annotated[float, Field(ge=1.0, le=1e4, allow_inf_nan=False, strict=True)]
+AttitudeRate = Annotated[float, Field(ge=1.0, le=1e5, allow_inf_nan=False, strict=True)]
+
 NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 
@@ -28,14 +39,18 @@ class VehicleParams(Strict):
     ``thrust_to_weight`` bounds each rotor, ``0 <= F <= F_max`` with
     ``2 F_max = thrust_to_weight * m g``; ``None`` is the paper's unlimited actuator.
     ``radius`` is the vehicle's collision radius (default: the half-arm length ``l``).
+
+    Ranges (what a real vehicle can have; anything else is refused): mass 0.01-100 kg,
+    inertia 1e-7-10 kg·m², arm length 0.01-2 m, gravity 0.1-30 m/s², thrust-to-weight
+    above 1 and at most 20, radius 0.01-2 m.
     """
 
-    mass: PositiveFloat = 0.3
-    inertia: PositiveFloat = 1e-5
-    arm_length: PositiveFloat = 0.1
-    gravity: PositiveFloat = 9.81
-    thrust_to_weight: PositiveFloat | None = 2.5
-    radius: PositiveFloat | None = None
+    mass: Mass = 0.3
+    inertia: Inertia = 1e-5
+    arm_length: Length = 0.1
+    gravity: Gravity = 9.81
+    thrust_to_weight: ThrustToWeight | None = 2.5
+    radius: Length | None = None
 
     @model_validator(mode="after")
     def _check(self) -> VehicleParams:
@@ -149,11 +164,12 @@ class Rates(Strict):
     """Loop rates in Hz; inputs are held (zero-order hold) between updates.
 
     The attitude rate must be a whole multiple of the position rate, and the plant is
-    integrated with ``plant_substeps`` RK4 steps per attitude period.
+    integrated with ``plant_substeps`` RK4 steps per attitude period. Ranges: position
+    1-10 000 Hz, attitude 1-100 000 Hz.
     """
 
-    position: PositiveFloat = 100.0
-    attitude: PositiveFloat = 1000.0
+    position: PositionRate = 100.0
+    attitude: AttitudeRate = 1000.0
     plant_substeps: Annotated[int, Field(ge=1, le=1000)] = 1
 
     @model_validator(mode="after")

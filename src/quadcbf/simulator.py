@@ -162,8 +162,18 @@ class Simulator:
             cmd = self.controller.step(t, x, snap)
             u1, u2, saturated = saturate(cmd.memory[Memory.U1], cmd.memory[Memory.U2], plant)
             record(
-                k, t, x, u1, u2, saturated, cmd.memory, cmd.step_time, log.matrix, snap.table,
-                cmd.values, *log.per_obstacle,
+                k,
+                t,
+                x,
+                u1,
+                u2,
+                saturated,
+                cmd.memory,
+                cmd.step_time,
+                log.matrix,
+                snap.table,
+                cmd.values,
+                *log.per_obstacle,
             )
             log.length = k + 1
             hit, hit_index = collision(x, snap.table, self.radius, arena)
@@ -178,7 +188,8 @@ class Simulator:
             integrate(x, u1, u2, step, sub, plant)
             k += 1
         return SimulationResult(
-            log=log.finish(), outcome=Outcome.of(int(outcome)), t_end=k * dt,
+            log=log.finish(),
+            outcome=Outcome.of(int(outcome)),
+            t_end=k * dt,
             collided_with=hit_name(int(hit), int(hit_index)),
         )
-

@@ -13,7 +13,7 @@ from quadcbf.qp import QPStatus
 
 Array = NDArray[np.float64]
 
-__all__ = ["Fallback", "LayerDiagnostics", "position_diagnostics", "attitude_diagnostics"]
+__all__ = ["Fallback", "LayerDiagnostics", "attitude_diagnostics", "position_diagnostics"]
 
 
 @dataclass(frozen=True)

@@ -152,7 +152,9 @@ class HierarchicalController:
         self.rates = rates if rates is not None else Rates()
         self.compiled = settings.solver == COMPILED
         self._solve = None if self.compiled else buffer_solver(settings.solver)
-        box = None if arena is None else ArenaBox(arena.y_min, arena.y_max, arena.z_min, arena.z_max)
+        box = (
+            None if arena is None else ArenaBox(arena.y_min, arena.y_max, arena.z_min, arena.z_max)
+        )
         law = reference.law if isinstance(reference, BuiltinReference) else None
         self._external_reference = law is None
         self.params, self.flags = controller_params(
@@ -215,7 +217,13 @@ class HierarchicalController:
             self._write_reference(float(t))
         if self.compiled:
             error = kernel.control_step(
-                float(t), state, table, self.params, self.flags, self.memory, self.scratch_f,
+                float(t),
+                state,
+                table,
+                self.params,
+                self.flags,
+                self.memory,
+                self.scratch_f,
                 self.scratch_i,
             )
         else:
@@ -237,8 +245,28 @@ class HierarchicalController:
 
     def _drive(self, t: float, state: Array, table: Array) -> int:
         """The control step's state machine with a Python QP backend."""
-        (_G, _c, _h, _v, hess, cost, A, lower, upper, lb, ub, qp_x, duals, _sf, _keep,
-         _rk, _ri, _ak, _ai, _si) = self._views
+        (
+            _G,
+            _c,
+            _h,
+            _v,
+            hess,
+            cost,
+            A,
+            lower,
+            upper,
+            lb,
+            ub,
+            qp_x,
+            duals,
+            _sf,
+            _keep,
+            _rk,
+            _ri,
+            _ak,
+            _ai,
+            _si,
+        ) = self._views
         assert self._solve is not None
         args = (state, table, self.params, self.flags, self.memory, self.scratch_f, self.scratch_i)
         phase = kernel.begin(t, *args)
@@ -260,8 +288,15 @@ class HierarchicalController:
 
 
 def tight_rows(
-    A: Array, lower: Array, upper: Array, lb: Array, ub: Array, x: Array,
-    n: int, m: int, tol: float = 1e-6,
+    A: Array,
+    lower: Array,
+    upper: Array,
+    lb: Array,
+    ub: Array,
+    x: Array,
+    n: int,
+    m: int,
+    tol: float = 1e-6,
 ) -> Array:
     """Stand-in multipliers (1 where a bound or row holds with equality, relative ``tol``)
     for backends that return none."""

@@ -14,10 +14,9 @@ import os
 import sys
 from collections import Counter
 from pathlib import Path
-
-from quadcbf.engine import add_engine_argument
 from typing import Any
 
+from quadcbf.engine import add_engine_argument
 from quadcbf.errors import QuadcbfError
 
 EXIT_EXECUTION_FAILED = 1

@@ -38,9 +38,9 @@ from quadcbf.kernels.layout import (
     Mapping,
     Memory,
     Param,
+    QPStatus,
     RowKind,
     State,
-    QPStatus,
 )
 
 
@@ -65,7 +65,25 @@ def wrap_angle(angle):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+def assemble(
+    x,
+    memory,
+    params,
+    flags,
+    n_rows,
+    G,
+    c,
+    keep,
+    hess,
+    cost,
+    A,
+    lower,
+    upper,
+    lb,
+    ub,
+    row_kind,
+    row_index,
+):  # type: ignore[no-untyped-def]
     """The QP of the module docstring (barrier rows only if the attitude layer imposes them);
     writes the row-layout descriptor and returns ``(m, V_o, h_tilt)``."""
     phi = x[State.PHI]
@@ -136,13 +154,15 @@ def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower,
         A[m, 1] = (-2.0 * phi) * roll_per_newton
         A[m, 2] = 0.0
         A[m, 3] = 1.0
-        lower[m] = 2.0 * omega * omega - params[Param.TILT_BETA] * hd - params[Param.TILT_ALPHA] * h_tilt
+        lower[m] = (
+            2.0 * omega * omega - params[Param.TILT_BETA] * hd - params[Param.TILT_ALPHA] * h_tilt
+        )
         upper[m] = math.inf
         row_kind[m] = RowKind.TILT.value
         row_index[m] = 0
         m += 1
-    side = 0
-    for s in (-1.0, 1.0):
+    for side in range(2):
+        s = -1.0 if side == 0 else 1.0
         A[m, 0] = 1.0
         A[m, 1] = s
         A[m, 2] = 0.0
@@ -151,7 +171,6 @@ def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower,
         upper[m] = thrust_max
         row_kind[m] = RowKind.ROTOR.value
         row_index[m] = side
-        side += 1
         m += 1
     return m, V, h_tilt
 
@@ -185,7 +204,10 @@ def start(memory):  # type: ignore[no-untyped-def]
 def roll_pd(x, params, memory):  # type: ignore[no-untyped-def]
     """The emergency command: roll PD law with the CLF's LQR gains at ``u1d``."""
     e = wrap_angle(x[State.PHI] - memory[Memory.PHI_D])
-    roll_accel = -(params[Param.ROLL_P_CROSS] * e + params[Param.ROLL_P_VEL] * x[State.OMEGA]) / params[Param.ROLL_R]
+    roll_accel = (
+        -(params[Param.ROLL_P_CROSS] * e + params[Param.ROLL_P_VEL] * x[State.OMEGA])
+        / params[Param.ROLL_R]
+    )
     memory[Memory.U1] = min(max(memory[Memory.U1D], 0.0), 2.0 * params[Param.ROTOR_FORCE_MAX])
     memory[Memory.U2] = roll_accel * params[Param.INERTIA]
 
@@ -210,8 +232,15 @@ def digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # ty
         and n_rows > 0
         and memory[Memory.ATT_RESOLVES] < MAX_RESOLVES
         and violated_rows(
-            n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY],
-            qp_x[0], qp_x[3],
+            n_rows,
+            G,
+            c,
+            keep,
+            x[State.PHI],
+            params[Param.MASS],
+            params[Param.GRAVITY],
+            qp_x[0],
+            qp_x[3],
         )
     ):
         memory[Memory.ATT_RESOLVES] += 1.0

@@ -72,8 +72,13 @@ def obstacle_row(x, obstacle, params, time_varying):  # type: ignore[no-untyped-
     obstacle_accel = math.sqrt(ay * ay + az * az)
     if obstacle[Obstacle.SHAPE] == Shape.ELLIPSE.value:
         dist, ny, nz, kappa = ellipse.distance(
-            x[State.Y], x[State.Z], obstacle[Obstacle.Y], obstacle[Obstacle.Z],
-            obstacle[Obstacle.SIZE_A], obstacle[Obstacle.SIZE_B], obstacle[Obstacle.ANGLE],
+            x[State.Y],
+            x[State.Z],
+            obstacle[Obstacle.Y],
+            obstacle[Obstacle.Z],
+            obstacle[Obstacle.SIZE_A],
+            obstacle[Obstacle.SIZE_B],
+            obstacle[Obstacle.ANGLE],
         )
         h = dist - inflation
         hdot = ny * wy + nz * wz
@@ -170,8 +175,13 @@ def shape_gap(py, pz, obstacle, radius):  # type: ignore[no-untyped-def]
     (negative: they overlap)."""
     if obstacle[Obstacle.SHAPE] == Shape.ELLIPSE.value:
         dist = ellipse.distance(
-            py, pz, obstacle[Obstacle.Y], obstacle[Obstacle.Z], obstacle[Obstacle.SIZE_A],
-            obstacle[Obstacle.SIZE_B], obstacle[Obstacle.ANGLE],
+            py,
+            pz,
+            obstacle[Obstacle.Y],
+            obstacle[Obstacle.Z],
+            obstacle[Obstacle.SIZE_A],
+            obstacle[Obstacle.SIZE_B],
+            obstacle[Obstacle.ANGLE],
         )[0]
         return dist - radius
     oy = obstacle[Obstacle.Y] - py

@@ -33,7 +33,23 @@ from quadcbf.kernels.step import step_in
 
 
 @njit(cache=True, error_model="numpy")
-def record(k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y, obs_z, h_obstacle, h_wall):  # type: ignore[no-untyped-def]  # noqa: E501
+def record(
+    k,
+    t,
+    x,
+    u1,
+    u2,
+    saturated,
+    memory,
+    step_time,
+    log,
+    obstacles,
+    values,
+    obs_y,
+    obs_z,
+    h_obstacle,
+    h_wall,
+):  # type: ignore[no-untyped-def]
     """Write row ``k`` of the log (:class:`~quadcbf.kernels.layout.LogColumn`) and of the
     per-obstacle and per-wall columns."""
     row = log[k]
@@ -92,14 +108,37 @@ def goal_reached(x, goal):  # type: ignore[no-untyped-def]
 @njit(cache=True, error_model="numpy")
 def finite_state(x):  # type: ignore[no-untyped-def]
     """Whether every entry of the state is finite."""
-    for i in range(STATE_SIZE):
+    for i in range(STATE_SIZE):  # noqa: SIM110 (a loop numba compiles)
         if not math.isfinite(x[i]):
             return False
     return True
 
 
 @njit(cache=True, error_model="numpy")
-def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, timing, log, obs_y, obs_z, h_obstacle, h_wall):  # type: ignore[no-untyped-def]  # noqa: E501
+def fly(
+    x,
+    plant,
+    params,
+    flags,
+    memory,
+    scratch_f,
+    scratch_i,
+    motion_kind,
+    motion_par,
+    wp_pts,
+    wp_len,
+    wp_cum,
+    obstacles,
+    world,
+    n_ticks,
+    substeps,
+    timing,
+    log,
+    obs_y,
+    obs_z,
+    h_obstacle,
+    h_wall,
+):  # type: ignore[no-untyped-def]
     """Fly from ``x`` (updated in place) until a stop condition holds.
 
     ``world = (y_min, y_max, z_min, z_max, vehicle radius, goal y, goal z, tolerance²,
@@ -130,8 +169,21 @@ def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, moti
         step_time = (cycles() - started) * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
         u1, u2, saturated = saturate(memory[Memory.U1], memory[Memory.U2], plant)
         record(
-            k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y, obs_z,
-            h_obstacle, h_wall,
+            k,
+            t,
+            x,
+            u1,
+            u2,
+            saturated,
+            memory,
+            step_time,
+            log,
+            obstacles,
+            values,
+            obs_y,
+            obs_z,
+            h_obstacle,
+            h_wall,
         )
         rows = k + 1
         hit, hit_index = collision(x, obstacles, radius, arena)

@@ -78,4 +78,8 @@ def saturate(u1, u2, plant):  # type: ignore[no-untyped-def]
     excess = max(abs(left_applied - left), abs(right_applied - right))
     if excess <= 1e-9 * plant[PlantParam.MASS] * plant[PlantParam.GRAVITY]:
         return u1, u2, False
-    return left_applied + right_applied, plant[PlantParam.ARM] * (right_applied - left_applied), True
+    return (
+        left_applied + right_applied,
+        plant[PlantParam.ARM] * (right_applied - left_applied),
+        True,
+    )

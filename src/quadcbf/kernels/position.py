@@ -37,15 +37,33 @@ from quadcbf.kernels.layout import (
     Flag,
     Memory,
     Param,
+    QPStatus,
     RowKind,
     SlackMode,
     State,
-    QPStatus,
 )
 
 
 @njit(cache=True, error_model="numpy")
-def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+def assemble(
+    x,
+    memory,
+    params,
+    flags,
+    n_rows,
+    G,
+    c,
+    keep,
+    hess,
+    cost,
+    A,
+    lower,
+    upper,
+    lb,
+    ub,
+    row_kind,
+    row_index,
+):  # type: ignore[no-untyped-def]
     """The QP of the module docstring over the kept barrier rows, with the slack mode and
     weight of ``memory[QP_SLACK_MODE]``, ``memory[QP_SLACK_WEIGHT]``; writes the row-layout
     descriptor and returns ``(n, m, V_p)``."""
@@ -87,7 +105,9 @@ def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower,
     )
     Ly = 2.0 * (p_cross * ey + p_vel * edy)
     Lz = 2.0 * (p_cross * ez + p_vel * edz)
-    cV = -gamma * V - 2.0 * (edy * (p_pos * ey + p_cross * edy) + edz * (p_pos * ez + p_cross * edz))
+    cV = -gamma * V - 2.0 * (
+        edy * (p_pos * ey + p_cross * edy) + edz * (p_pos * ez + p_cross * edz)
+    )
     A[0, 0] = Ly
     A[0, 1] = Lz
     A[0, 2] = -1.0
@@ -115,8 +135,8 @@ def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower,
             row_kind[m] = RowKind.WALL.value
             row_index[m] = j - n_obstacle_rows
         m += 1
-    side = 0
-    for s in (1.0, -1.0):
+    for side in range(2):
+        s = 1.0 if side == 0 else -1.0
         A[m, 0] = s
         A[m, 1] = -tan_tilt
         A[m, 2] = 0.0
@@ -125,7 +145,6 @@ def assemble(x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower,
         upper[m] = tan_tilt * g
         row_kind[m] = RowKind.TILT.value
         row_index[m] = side
-        side += 1
         m += 1
     return n, m, V
 
@@ -189,7 +208,25 @@ def brake(x, params, memory):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, duals, n, m, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]  # noqa: E501
+def digest(
+    status,
+    x,
+    memory,
+    params,
+    flags,
+    n_rows,
+    G,
+    c,
+    keep,
+    qp_x,
+    duals,
+    n,
+    m,
+    row_kind,
+    row_index,
+    active_kind,
+    active_index,
+):  # type: ignore[no-untyped-def]
     """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
     again (a re-solve or the relaxed retry), ``False`` when the layer's answer is written
     (``memory[ACCEL_*]`` and the layer's diagnostics)."""

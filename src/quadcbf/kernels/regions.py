@@ -88,7 +88,24 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     at_i += m
     solver_i = scratch_i[at_i:]
     return (
-        rows_G, rows_c, rows_h, values, qp_hess, qp_cost, qp_A, qp_lower, qp_upper, qp_lb,
-        qp_ub, qp_x, qp_duals, solver_f, rows_keep, qp_row_kind, qp_row_index, active_kind,
-        active_index, solver_i,
+        rows_G,
+        rows_c,
+        rows_h,
+        values,
+        qp_hess,
+        qp_cost,
+        qp_A,
+        qp_lower,
+        qp_upper,
+        qp_lb,
+        qp_ub,
+        qp_x,
+        qp_duals,
+        solver_f,
+        rows_keep,
+        qp_row_kind,
+        qp_row_index,
+        active_kind,
+        active_index,
+        solver_i,
     )

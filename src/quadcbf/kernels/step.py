@@ -59,21 +59,53 @@ def _refuse(t, x, memory):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+def _assemble(
+    x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index
+):  # type: ignore[no-untyped-def]
     """Assemble the QP of the current phase into the buffers."""
     n_rows = int(memory[Memory.ROW_COUNT])
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         n, m, V = position.assemble(
-            x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb,
-            ub, row_kind, row_index,
+            x,
+            memory,
+            params,
+            flags,
+            n_rows,
+            G,
+            c,
+            keep,
+            hess,
+            cost,
+            A,
+            lower,
+            upper,
+            lb,
+            ub,
+            row_kind,
+            row_index,
         )
         memory[Memory.QP_N] = n
         memory[Memory.QP_M] = m
         memory[Memory.POS_V] = V
         return
     m, V, h_tilt = attitude.assemble(
-        x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub,
-        row_kind, row_index,
+        x,
+        memory,
+        params,
+        flags,
+        n_rows,
+        G,
+        c,
+        keep,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        row_kind,
+        row_index,
     )
     memory[Memory.QP_N] = 4
     memory[Memory.QP_M] = m
@@ -90,7 +122,27 @@ def _start_attitude(x, memory, params, flags):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def _begin(t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index):  # type: ignore[no-untyped-def]  # noqa: E501
+def _begin(
+    t,
+    x,
+    obstacles,
+    params,
+    flags,
+    memory,
+    G,
+    c,
+    rows_h,
+    keep,
+    hess,
+    cost,
+    A,
+    lower,
+    upper,
+    lb,
+    ub,
+    row_kind,
+    row_index,
+):  # type: ignore[no-untyped-def]
     """:func:`begin` on the named regions of :func:`~quadcbf.kernels.regions.views`."""
     error = _refuse(t, x, memory)
     memory[Memory.ERROR] = error
@@ -116,20 +168,77 @@ def _begin(t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cos
         memory[Memory.PHASE] = Phase.POSITION_QP.value
     else:
         _start_attitude(x, memory, params, flags)
-    _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index)
+    _assemble(
+        x,
+        memory,
+        params,
+        flags,
+        G,
+        c,
+        keep,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        row_kind,
+        row_index,
+    )
     return int(memory[Memory.PHASE])
 
 
 @njit(cache=True, error_model="numpy")
-def _advance(status, x, obstacles, params, flags, memory, G, c, rows_h, values, keep, hess, cost, A, lower, upper, lb, ub, qp_x, duals, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]  # noqa: E501
+def _advance(
+    status,
+    x,
+    obstacles,
+    params,
+    flags,
+    memory,
+    G,
+    c,
+    rows_h,
+    values,
+    keep,
+    hess,
+    cost,
+    A,
+    lower,
+    upper,
+    lb,
+    ub,
+    qp_x,
+    duals,
+    row_kind,
+    row_index,
+    active_kind,
+    active_index,
+):  # type: ignore[no-untyped-def]
     """:func:`advance` on the named regions of :func:`~quadcbf.kernels.regions.views`."""
     n_rows = int(memory[Memory.ROW_COUNT])
     n = int(memory[Memory.QP_N])
     m = int(memory[Memory.QP_M])
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         again = position.digest(
-            status, x, memory, params, flags, n_rows, G, c, keep, qp_x,
-            duals, n, m, row_kind, row_index, active_kind, active_index,
+            status,
+            x,
+            memory,
+            params,
+            flags,
+            n_rows,
+            G,
+            c,
+            keep,
+            qp_x,
+            duals,
+            n,
+            m,
+            row_kind,
+            row_index,
+            active_kind,
+            active_index,
         )
         if not again and memory[Memory.STEP_PART] == StepPart.POSITION.value:
             attitude.mapping(params, flags, memory, x[State.PHI])
@@ -138,11 +247,45 @@ def _advance(status, x, obstacles, params, flags, memory, G, c, rows_h, values, 
             return Phase.DONE.value
         if not again:
             _start_attitude(x, memory, params, flags)
-        _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index)
+        _assemble(
+            x,
+            memory,
+            params,
+            flags,
+            G,
+            c,
+            keep,
+            hess,
+            cost,
+            A,
+            lower,
+            upper,
+            lb,
+            ub,
+            row_kind,
+            row_index,
+        )
         return Phase.POSITION_QP.value if again else Phase.ATTITUDE_QP.value
     again = attitude.digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m)
     if again:
-        _assemble(x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index)
+        _assemble(
+            x,
+            memory,
+            params,
+            flags,
+            G,
+            c,
+            keep,
+            hess,
+            cost,
+            A,
+            lower,
+            upper,
+            lb,
+            ub,
+            row_kind,
+            row_index,
+        )
         return Phase.ATTITUDE_QP.value
     barrier_values(x, obstacles, params, flags, n_rows, rows_h, values)
     memory[Memory.PHASE] = Phase.DONE.value
@@ -153,12 +296,47 @@ def _advance(status, x, obstacles, params, flags, memory, G, c, rows_h, values, 
 def step_in(t, x, obstacles, params, flags, memory, regions):  # type: ignore[no-untyped-def]
     """:func:`control_step` on the regions of :func:`~quadcbf.kernels.regions.views`."""
     (
-        G, c, rows_h, values, hess, cost, A, lower, upper, lb, ub, qp_x, duals, solver_f, keep,
-        row_kind, row_index, active_kind, active_index, solver_i,
+        G,
+        c,
+        rows_h,
+        values,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        qp_x,
+        duals,
+        solver_f,
+        keep,
+        row_kind,
+        row_index,
+        active_kind,
+        active_index,
+        solver_i,
     ) = regions
     phase = _begin(
-        t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cost, A, lower,
-        upper, lb, ub, row_kind, row_index,
+        t,
+        x,
+        obstacles,
+        params,
+        flags,
+        memory,
+        G,
+        c,
+        rows_h,
+        keep,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        row_kind,
+        row_index,
     )
     timing = flags[Flag.TIMING] != 0
     tolerance = params[Param.PRIMAL_TOL]
@@ -171,12 +349,35 @@ def step_in(t, x, obstacles, params, flags, memory, regions):  # type: ignore[no
         )
         if timing:
             spent = (cycles() - started) * params[Param.SECONDS_PER_CYCLE]
-            slot = Memory.POS_SOLVE_TIME if phase == Phase.POSITION_QP.value else Memory.ATT_SOLVE_TIME
+            slot = (
+                Memory.POS_SOLVE_TIME if phase == Phase.POSITION_QP.value else Memory.ATT_SOLVE_TIME
+            )
             memory[slot] += spent
         multipliers(n, m, solver_f, solver_i, duals)
         phase = _advance(
-            status, x, obstacles, params, flags, memory, G, c, rows_h, values, keep, hess,
-            cost, A, lower, upper, lb, ub, qp_x, duals, row_kind, row_index, active_kind,
+            status,
+            x,
+            obstacles,
+            params,
+            flags,
+            memory,
+            G,
+            c,
+            rows_h,
+            values,
+            keep,
+            hess,
+            cost,
+            A,
+            lower,
+            upper,
+            lb,
+            ub,
+            qp_x,
+            duals,
+            row_kind,
+            row_index,
+            active_kind,
             active_index,
         )
     return int(memory[Memory.ERROR])
@@ -187,12 +388,47 @@ def begin(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type
     """Start a step (module docstring, steps 1-3); returns the phase (``DONE`` with
     ``memory[ERROR]`` set when the input is refused)."""
     (
-        G, c, rows_h, _values, hess, cost, A, lower, upper, lb, ub, _qx, _duals, _sf, keep,
-        row_kind, row_index, _ak, _ai, _si,
+        G,
+        c,
+        rows_h,
+        _values,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        _qx,
+        _duals,
+        _sf,
+        keep,
+        row_kind,
+        row_index,
+        _ak,
+        _ai,
+        _si,
     ) = views(scratch_f, scratch_i)
     return _begin(
-        t, x, obstacles, params, flags, memory, G, c, rows_h, keep, hess, cost, A, lower,
-        upper, lb, ub, row_kind, row_index,
+        t,
+        x,
+        obstacles,
+        params,
+        flags,
+        memory,
+        G,
+        c,
+        rows_h,
+        keep,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        row_kind,
+        row_index,
     )
 
 
@@ -201,12 +437,52 @@ def advance(status, t, x, obstacles, params, flags, memory, scratch_f, scratch_i
     """Take the status of the solve of the QP in the buffers (its answer in ``qp_x``, its
     multipliers in ``qp_duals``) and move on; returns the next phase."""
     (
-        G, c, rows_h, values, hess, cost, A, lower, upper, lb, ub, qp_x, duals, _sf, keep,
-        row_kind, row_index, active_kind, active_index, _si,
+        G,
+        c,
+        rows_h,
+        values,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        qp_x,
+        duals,
+        _sf,
+        keep,
+        row_kind,
+        row_index,
+        active_kind,
+        active_index,
+        _si,
     ) = views(scratch_f, scratch_i)
     return _advance(
-        status, x, obstacles, params, flags, memory, G, c, rows_h, values, keep, hess, cost,
-        A, lower, upper, lb, ub, qp_x, duals, row_kind, row_index, active_kind, active_index,
+        status,
+        x,
+        obstacles,
+        params,
+        flags,
+        memory,
+        G,
+        c,
+        rows_h,
+        values,
+        keep,
+        hess,
+        cost,
+        A,
+        lower,
+        upper,
+        lb,
+        ub,
+        qp_x,
+        duals,
+        row_kind,
+        row_index,
+        active_kind,
+        active_index,
     )
 
 

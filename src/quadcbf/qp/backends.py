@@ -210,11 +210,25 @@ def buffer_solver(name: str) -> BufferSolve:
         return _daqp_buffers
 
     def solve_held(
-        hess: np.ndarray, cost: np.ndarray, A: np.ndarray, lower: np.ndarray,
-        upper: np.ndarray, lb: np.ndarray, ub: np.ndarray, n: int, m: int,
+        hess: np.ndarray,
+        cost: np.ndarray,
+        A: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        n: int,
+        m: int,
     ) -> tuple[np.ndarray, QPStatus, np.ndarray | None]:
-        qp = QP(np.diag(hess[:n]), cost[:n].copy(), A[:m, :n].copy(), lower[:m].copy(),
-                upper[:m].copy(), lb[:n].copy(), ub[:n].copy())
+        qp = QP(
+            np.diag(hess[:n]),
+            cost[:n].copy(),
+            A[:m, :n].copy(),
+            lower[:m].copy(),
+            upper[:m].copy(),
+            lb[:n].copy(),
+            ub[:n].copy(),
+        )
         result = solve(qp, name)
         return result.x, result.status, None
 
@@ -222,8 +236,15 @@ def buffer_solver(name: str) -> BufferSolve:
 
 
 def _daqp_buffers(
-    hess: np.ndarray, cost: np.ndarray, A: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-    lb: np.ndarray, ub: np.ndarray, n: int, m: int,
+    hess: np.ndarray,
+    cost: np.ndarray,
+    A: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    n: int,
+    m: int,
 ) -> tuple[np.ndarray, QPStatus, np.ndarray | None]:
     """DAQP on a controller's buffers (the ``daqp`` backend's settings), with multipliers."""
     H = np.diag(hess[:n])
@@ -231,7 +252,9 @@ def _daqp_buffers(
     lower_all = np.maximum(np.concatenate([lb[:n], lower[:m]]), -_INF)
     sense = np.zeros(n + m, dtype=np.int32)
     rows = np.ascontiguousarray(A[:m, :n])
-    x, _fval, flag, info = _daqp_solve(H, cost[:n].copy(), rows, upper_all, lower_all, sense, eps_prox=-1)
+    x, _fval, flag, info = _daqp_solve(
+        H, cost[:n].copy(), rows, upper_all, lower_all, sense, eps_prox=-1
+    )
     if flag in (1, 2):
         return x, QPStatus.OPTIMAL, info["lam"]
     return x, QPStatus.INFEASIBLE if flag == -1 else QPStatus.FAILED, info["lam"]

@@ -55,9 +55,10 @@ def make_arena(scenario: Scenario) -> Arena:
 
 def make_obstacles(scenario: Scenario) -> ObstacleField:
     """The obstacles of a resolved scenario (see :func:`generators.resolve`)."""
-    return ObstacleField(
-        [Obstacle(o.geometry(), make_motion(o.resolved_motion()), o.name) for o in scenario.obstacles]
-    )
+    return ObstacleField([
+        Obstacle(o.geometry(), make_motion(o.resolved_motion()), o.name)
+        for o in scenario.obstacles
+    ])
 
 
 def make_reference(scenario: Scenario) -> Reference:

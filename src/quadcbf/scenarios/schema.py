@@ -14,8 +14,6 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from quadcbf.world.geometry import shape_gap
-from quadcbf.world.obstacles import Disc, Ellipse
 from quadcbf.settings import (
     ControllerSettings,
     FiniteFloat,
@@ -25,6 +23,8 @@ from quadcbf.settings import (
     Strict,
     VehicleParams,
 )
+from quadcbf.world.geometry import shape_gap
+from quadcbf.world.obstacles import Disc, Ellipse
 
 Vec2 = tuple[FiniteFloat, FiniteFloat]
 Range = tuple[NonNegFloat, NonNegFloat]
@@ -214,7 +214,7 @@ class Scenario(Strict):
     goal_tolerance: PositiveFloat = 0.05
     goal_speed: PositiveFloat = 0.1
     stop_at_goal: bool = True
-    duration: PositiveFloat = 30.0
+    duration: Annotated[float, Field(gt=0, le=3600, allow_inf_nan=False, strict=True)] = 30.0
     seed: Annotated[int, Field(ge=0)] = 0
     obstacles: list[ObstacleSpec] = Field(default_factory=list)
     random_obstacles: RandomField | None = None
@@ -224,21 +224,25 @@ class Scenario(Strict):
 
     @model_validator(mode="after")
     def _geometry(self) -> Scenario:
-        r = self.vehicle.collision_radius
+        # start and goal must leave the barriers' safety margin to every obstacle and side:
+        # a start inside it violates a barrier (h < 0) before the flight begins
+        margin = self.controller.position.safety_margin
+        r = self.vehicle.collision_radius + margin
         a = self.arena
         for label, (y, z) in (("start", self.start), ("goal", self.goal)):
             if not (a.y_min + r <= y <= a.y_max - r and a.z_min + r <= z <= a.z_max - r):
                 raise ValueError(
                     f"{label}: ({y:g}, {z:g}) is outside the arena "
                     f"[{a.y_min:g}, {a.y_max:g}] x [{a.z_min:g}, {a.z_max:g}] "
-                    f"(with the vehicle radius {r:g} m)"
+                    f"(with the vehicle radius and the safety margin, {r:g} m)"
                 )
             for i, ob in enumerate(self.obstacles):
                 oy, oz = ob.initial_position()
-                gap = shape_gap(ob.geometry(), (oy, oz), (y, z)) - r
-                if gap < 0:
+                gap = shape_gap(ob.geometry(), (oy, oz), (y, z)) - self.vehicle.collision_radius
+                if gap < margin:
+                    where = "inside" if gap < 0 else f"within the {margin:g} m safety margin of"
                     raise ValueError(
-                        f"{label}: ({y:g}, {z:g}) is inside obstacle {i} "
+                        f"{label}: ({y:g}, {z:g}) is {where} obstacle {i} "
                         f"(centre ({oy:g}, {oz:g}), size {ob.bounding_radius:g} m)"
                     )
         return self

@@ -1,5 +1,5 @@
 """The true geometry of a flight: gaps between the vehicle's disc and the obstacles' shapes
-(the same kernel the simulators' collision check uses, :func:`quadcbf.kernels.barriers.shape_gap`)."""
+(the kernel the simulators' collision check uses, :func:`quadcbf.kernels.barriers.shape_gap`)."""
 
 from __future__ import annotations
 
@@ -25,7 +25,11 @@ def shape_rows(shapes: Sequence[Disc | Ellipse]) -> Array:
 
 
 def gaps(
-    shapes: Sequence[Disc | Ellipse], centre_y: Array, centre_z: Array, y: Array, z: Array,
+    shapes: Sequence[Disc | Ellipse],
+    centre_y: Array,
+    centre_z: Array,
+    y: Array,
+    z: Array,
     radius: float,
 ) -> Array:
     """``T × N`` gaps between a disc of ``radius`` at ``(y[k], z[k])`` and obstacle ``j``
@@ -35,15 +39,28 @@ def gaps(
     out = np.zeros((y.shape[0], len(shapes)))
     if len(shapes):
         shape_gaps(
-            y, z, np.ascontiguousarray(centre_y, dtype=float),
-            np.ascontiguousarray(centre_z, dtype=float), shape_rows(shapes), float(radius), out,
+            y,
+            z,
+            np.ascontiguousarray(centre_y, dtype=float),
+            np.ascontiguousarray(centre_z, dtype=float),
+            shape_rows(shapes),
+            float(radius),
+            out,
         )
     return out
 
 
-def shape_gap(shape: Disc | Ellipse, centre: tuple[float, float], point: tuple[float, float]) -> float:
+def shape_gap(
+    shape: Disc | Ellipse, centre: tuple[float, float], point: tuple[float, float]
+) -> float:
     """The distance from ``point`` to the shape centred at ``centre`` (negative inside)."""
     return float(
-        gaps([shape], np.array([[centre[0]]]), np.array([[centre[1]]]), np.array([point[0]]),
-             np.array([point[1]]), 0.0)[0, 0]
+        gaps(
+            [shape],
+            np.array([[centre[0]]]),
+            np.array([[centre[1]]]),
+            np.array([point[0]]),
+            np.array([point[1]]),
+            0.0,
+        )[0, 0]
     )

@@ -55,8 +55,13 @@ class BuiltinMotion:
         table = np.zeros((1, OBSTACLE_COLUMNS))
         kind = np.array([int(self.law)], dtype=np.int64)
         obstacle_states(
-            float(t), kind, self.parameters[None, :], self.points, np.append(self.lengths, 0.0),
-            self.cumulative, table,
+            float(t),
+            kind,
+            self.parameters[None, :],
+            self.points,
+            np.append(self.lengths, 0.0),
+            self.cumulative,
+            table,
         )
         row = table[0]
         return row[0:2].copy(), row[2:4].copy(), row[4:6].copy()
@@ -117,7 +122,9 @@ class Waypoints(BuiltinMotion):
         super().__init__()
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2:
-            raise QuadcbfError(f"points: expected at least 2 points of shape (k, 2), got {pts.shape}")
+            raise QuadcbfError(
+                f"points: expected at least 2 points of shape (k, 2), got {pts.shape}"
+            )
         if not np.all(np.isfinite(pts)):
             raise QuadcbfError("points: must be finite")
         if not (np.isfinite(speed) and speed >= 0):

@@ -62,7 +62,13 @@ ShapeSpec = Disc | Ellipse
 def shape_columns(shape: ShapeSpec) -> tuple[float, float, float, float, float]:
     """``(SHAPE, SIZE_A, SIZE_B, ANGLE, BOUND)`` of a shape's table row."""
     if isinstance(shape, Ellipse):
-        return float(Shape.ELLIPSE), shape.semi_axes[0], shape.semi_axes[1], shape.angle, shape.bound
+        return (
+            float(Shape.ELLIPSE),
+            shape.semi_axes[0],
+            shape.semi_axes[1],
+            shape.angle,
+            shape.bound,
+        )
     return float(Shape.DISC), shape.radius, shape.radius, 0.0, shape.radius
 
 
@@ -205,7 +211,9 @@ class ObstacleField:
         self.base = np.zeros((n, OBSTACLE_COLUMNS))
         for j, ob in enumerate(self.obstacles):
             self.base[j, Column.SHAPE :] = shape_columns(ob.geometry)
-        self.builtin = [j for j, ob in enumerate(self.obstacles) if isinstance(ob.motion, BuiltinMotion)]
+        self.builtin = [
+            j for j, ob in enumerate(self.obstacles) if isinstance(ob.motion, BuiltinMotion)
+        ]
         self.custom = [j for j in range(n) if j not in set(self.builtin)]
         motions = [self.obstacles[j].motion for j in self.builtin]
         self.law, self.parameters, self.wp_pts, self.wp_len, self.wp_cum = pack_motions(
@@ -234,10 +242,14 @@ class ObstacleField:
             return self._cache
         table = self.base.copy()
         if self.all_builtin:
-            obstacle_states(t, self.law, self.parameters, self.wp_pts, self.wp_len, self.wp_cum, table)
+            obstacle_states(
+                t, self.law, self.parameters, self.wp_pts, self.wp_len, self.wp_cum, table
+            )
         else:
             part = table[self._rows]
-            obstacle_states(t, self.law, self.parameters, self.wp_pts, self.wp_len, self.wp_cum, part)
+            obstacle_states(
+                t, self.law, self.parameters, self.wp_pts, self.wp_len, self.wp_cum, part
+            )
             table[self._rows] = part
             for j in self.custom:
                 o, v, a = self.obstacles[j].motion.state(t)

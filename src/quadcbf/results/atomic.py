@@ -1,0 +1,99 @@
+"""Atomic file writes: a file is written under a temporary name in its own folder, flushed
+to disk, and renamed onto its name (``os.replace`` is atomic), so a reader never sees half a
+file and a writer killed at any moment leaves either the old file or the new one.
+
+Temporary names start with a dot and carry the writer's process id, ``.NAME.tmp-PID`` (or
+``.STEM.tmp-PID.SUFFIX`` where the writer needs the suffix, e.g. matplotlib choosing the
+format): readers skip dot files, and :func:`clean_temporaries` removes what dead writers
+left.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+TMP_MARK = ".tmp-"
+
+
+def temporary_name(path: Path, keep_suffix: bool = False) -> Path:
+    """The temporary file this process writes ``path`` under."""
+    pid = os.getpid()
+    if keep_suffix:
+        return path.with_name(f".{path.stem}{TMP_MARK}{pid}{path.suffix}")
+    return path.with_name(f".{path.name}{TMP_MARK}{pid}")
+
+
+def fsync_dir(path: Path) -> None:
+    """Flush a folder's entries (the renames in it) to disk, where the system allows it."""
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_target(path: Path, keep_suffix: bool = False) -> Iterator[Path]:
+    """A temporary path to write ``path``'s content to; on leaving the block normally it is
+    flushed and renamed onto ``path``; on any exception (a ``KeyboardInterrupt`` too) it
+    is removed and ``path`` is left as it was."""
+    path = Path(path)
+    tmp = temporary_name(path, keep_suffix)
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    fsync_dir(path.parent)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (module docstring)."""
+    with atomic_target(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _writer_pid(name: str) -> int | None:
+    """The process id in a temporary file's name, or None if it is not one."""
+    if not name.startswith(".") or TMP_MARK not in name:
+        return None
+    tail = name.rsplit(TMP_MARK, 1)[1]
+    digits = tail.split(".", 1)[0]
+    return int(digits) if digits.isdigit() else None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_temporaries(folder: Path, any_pid: bool = False) -> None:
+    """Remove the temporary files in ``folder`` left by writers that are no longer alive
+    (``any_pid``: by any writer but this process, for a caller that holds the folder's
+    lock)."""
+    with contextlib.suppress(OSError):
+        for p in Path(folder).iterdir():
+            pid = _writer_pid(p.name)
+            if pid is None or pid == os.getpid() or not p.is_file():
+                continue
+            if any_pid or not _alive(pid):
+                with contextlib.suppress(OSError):
+                    p.unlink()
