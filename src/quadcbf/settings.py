@@ -105,7 +105,7 @@ class HOCBFSettings(Strict):
 
 
 class PositionSettings(Strict):
-    """Position-level CLF-CBF-QP (paper eqs. 4-6, 18-19; DESIGN §1).
+    """Position-level CLF-CBF-QP (paper eqs. 4-6, 18-19; docs/maths.md).
 
     Decision ``(a_y, a_z, δ[, δ_cbf])``; objective ``||a||² + p δ`` (``clf_slack: linear``)
     or ``||a||² + p δ²`` (``clf_slack: quadratic``).

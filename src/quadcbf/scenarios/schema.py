@@ -1,4 +1,4 @@
-"""The scenario schema: everything a run needs, as validated data (DESIGN §2).
+"""The scenario schema: everything a run needs, as validated data (docs/architecture.md).
 
 A scenario names the arena, the start and goal (or a reference path), the obstacles with
 their motion, the vehicle, the controller settings, the loop rates, the duration and the
