@@ -1,4 +1,7 @@
-"""Control barrier functions of relative degree two and their linear QP constraints.
+"""Test oracle: the readable NumPy reference of the disc and wall barrier rows (and the
+tilt barrier), kept to check the compiled kernels of :mod:`quadcbf.kernels.barriers`.
+
+Control barrier functions of relative degree two and their linear QP constraints.
 
 Every barrier here is imposed as the high-order condition (paper eqs. 6, 12, 19, with the
 typo ``ḣ + βḣ`` read as ``ḧ + βḣ``)
@@ -17,8 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.world.arena import Arena
-from quadcbf.world.obstacles import ObstacleSnapshot
+from quadcbf.world import Arena, ObstacleSnapshot
 
 Array = NDArray[np.float64]
 
