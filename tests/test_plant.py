@@ -1,5 +1,7 @@
-"""The plant (paper §II-A), its rotor limits and its integration, checked against closed
-forms, an independent high-order integrator (scipy's DOP853) and a hand-written loop."""
+"""The plant (paper §II-A), its rotor limits and its integration (the kernels of
+:mod:`quadcbf.kernels.plant` behind :class:`PlanarQuadrotor`), checked against closed
+forms, an independent high-order integrator (scipy's DOP853), a hand-written RK4 and a
+hand-written closed loop."""
 
 from __future__ import annotations
 
@@ -11,7 +13,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from quadcbf.controllers import HierarchicalController, SetPoint
-from quadcbf.model import PlanarQuadrotor, rk4_step
+from quadcbf.errors import QuadcbfError
+from quadcbf.kernels import plant as plant_kernels
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.model import PlanarQuadrotor
 from quadcbf.settings import ControllerSettings, Rates, VehicleParams
 from quadcbf.simulator import GoalTest, Outcome, Simulator
 from quadcbf.world import (
@@ -49,9 +54,10 @@ def reference_dynamics(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.nda
 
 
 def solve_tick(plant: PlanarQuadrotor, x: np.ndarray, u: np.ndarray, t0: float, t1: float):
-    """The exact flow over one tick with ``u`` held, to DOP853's 1e-12 tolerance."""
+    """The exact flow over one tick with ``u`` held, to DOP853's 1e-12 tolerance (of the
+    paper's equations as written here, not of the package's dynamics)."""
     sol = solve_ivp(
-        lambda _t, s: plant.dynamics(s, u),
+        lambda _t, s: reference_dynamics(s, u, plant.params),
         (t0, t1),
         x,
         method="DOP853",
@@ -86,7 +92,7 @@ def test_hover_holds(params: VehicleParams) -> None:
     u = np.array([params.mass * params.gravity, 0.0])
     x = x0.copy()
     for _ in range(1000):  # 1 s at 1 kHz
-        x = rk4_step(plant.dynamics, x, u, DT)
+        x = plant.step(x, u, DT)
     assert np.max(np.abs(x - x0)) <= 1e-12
 
 
@@ -102,7 +108,7 @@ def test_free_fall_is_a_parabola(params: VehicleParams) -> None:
         x0 = np.array([y0, rng.normal(), z0, rng.normal(), rng.normal(), rng.normal()])
         x = x0.copy()
         for k in range(1, 1001):
-            x = rk4_step(plant.dynamics, x, np.zeros(2), DT)
+            x = plant.step(x, np.zeros(2), DT)
             if k % 250 == 0:
                 t = k * DT
                 expected = np.array(
@@ -126,7 +132,7 @@ def test_pure_roll_moment_gives_exact_quadratic_roll(params: VehicleParams) -> N
     x0 = np.array([5.0, 0.2, 5.0, -0.1, 0.1, -0.4])
     x = x0.copy()
     for _ in range(500):
-        x = rk4_step(plant.dynamics, x, np.array([0.0, u2]), DT)
+        x = plant.step(x, np.array([0.0, u2]), DT)
     t = 0.5
     assert x[4] == pytest.approx(x0[4] + x0[5] * t + 0.5 * 0.3 * t * t, abs=1e-12)
     assert x[5] == pytest.approx(x0[5] + 0.3 * t, abs=1e-12)
@@ -146,10 +152,67 @@ def test_rk4_is_fourth_order() -> None:
     for n in (50, 100, 200):
         x = x0.copy()
         for _ in range(n):
-            x = rk4_step(plant.dynamics, x, u, T / n)
+            x = plant.step(x, u, T / n)
         errors.append(np.max(np.abs(x - exact)))
     for coarse, fine in itertools.pairwise(errors):
         assert 12.0 < coarse / fine < 20.0
+
+
+@pytest.mark.parametrize("params", VEHICLES)
+def test_one_step_is_classical_rk4(params: VehicleParams) -> None:
+    # the kernel's step against RK4 written out here on the paper's equations
+    rng = np.random.default_rng(12)
+    plant = PlanarQuadrotor(params)
+    own = OwnPlant(params)
+    mg = params.mass * params.gravity
+    for _ in range(100):
+        x = rng.normal(0.0, 2.0, 6)
+        u = np.array([rng.uniform(0.0, 3.0) * mg, rng.normal(0, 0.3) * mg * params.arm_length])
+        h = float(rng.uniform(1e-4, 2e-2))
+        want = own.advance(x, u, h)
+        np.testing.assert_allclose(plant.step(x, u, h), want, rtol=1e-13,
+                                   atol=1e-13 * (1 + np.abs(want).max()))
+
+
+def test_substeps_are_repeated_steps_and_converge_to_the_flow() -> None:
+    params = VehicleParams()
+    plant = PlanarQuadrotor(params)
+    x0 = np.array([5.0, 0.3, 5.0, -0.2, 0.2, 1.0])
+    u = np.array([1.3 * params.mass * params.gravity, 2.0 * params.inertia])
+    T = 0.5
+    for n in (1, 3, 10):
+        x = x0.copy()
+        for _ in range(n):
+            x = plant.step(x, u, T / n)
+        # the same arithmetic: bit for bit
+        np.testing.assert_array_equal(plant.step(x0, u, T, substeps=n), x)
+        # the kernel integrates in place and leaves nothing else touched
+        y = x0.copy()
+        plant_kernels.integrate(y, float(u[0]), float(u[1]), T / n, n, plant.packed)
+        np.testing.assert_array_equal(y, x)
+    exact = solve_tick(plant, x0, u, 0.0, T)
+    errors = [np.max(np.abs(plant.step(x0, u, T, substeps=n) - exact)) for n in (20, 40, 80)]
+    for coarse, fine in itertools.pairwise(errors):
+        assert 12.0 < coarse / fine < 20.0
+    assert errors[-1] < 1e-8
+    np.testing.assert_array_equal(x0, [5.0, 0.3, 5.0, -0.2, 0.2, 1.0])  # input untouched
+
+
+def test_plant_refuses_bad_inputs() -> None:
+    plant = PlanarQuadrotor()
+    x, u = np.zeros(6), np.array([1.0, 0.0])
+    for bad in (
+        lambda: plant.step(x, u, 0.0),
+        lambda: plant.step(x, u, -1e-3),
+        lambda: plant.step(x, u, math.nan),
+        lambda: plant.step(x, u, 1e-3, substeps=0),
+        lambda: plant.step(np.full(6, math.nan), u, 1e-3),
+        lambda: plant.step(np.zeros(5), u, 1e-3),
+        lambda: plant.dynamics(x, np.array([math.inf, 0.0])),
+        lambda: plant.saturate(np.zeros(3)),
+    ):
+        with pytest.raises(QuadcbfError):
+            bad()
 
 
 # ----------------------------------------------------------------------------------------
@@ -182,7 +245,7 @@ def test_saturate_clips_each_rotor(params: VehicleParams) -> None:
     plant = PlanarQuadrotor(params)
     mg, l = params.mass * params.gravity, params.arm_length
     f_max = 0.5 * params.thrust_to_weight * mg
-    assert plant.f_max == pytest.approx(f_max, rel=1e-15)
+    assert plant.packed[PlantParam.ROTOR_FORCE_MAX] == pytest.approx(f_max, rel=1e-15)
     n_clipped = n_free = 0
     for _ in range(2000):
         Fl, Fr = rng.uniform(-0.5 * f_max, 1.5 * f_max, 2)
@@ -198,16 +261,26 @@ def test_saturate_clips_each_rotor(params: VehicleParams) -> None:
             n_free += 1
             np.testing.assert_array_equal(applied, u)  # untouched, not just close
     assert n_clipped > 100 and n_free > 100
-    # the limits themselves are not clipping
+    # the limits themselves are not clipping, nor is a round-off beyond them (1e-9 m g is
+    # the documented tolerance); a real excess is
     for F in ([0.0, 0.0], [f_max, f_max], [0.0, f_max], [f_max, 0.0]):
         _, clipped = plant.saturate(plant.inputs_from_rotor_forces(np.array(F)))
         assert not clipped
+    for F, excess in (([f_max, 0.5 * f_max], [1e-12, 0.0]), ([0.5 * f_max, 0.0], [0.0, -1e-12])):
+        u = plant.inputs_from_rotor_forces(np.array(F) + np.array(excess) * mg)
+        applied, clipped = plant.saturate(u)
+        assert not clipped
+        np.testing.assert_array_equal(applied, u)
+        u = plant.inputs_from_rotor_forces(np.array(F) + 1e6 * np.array(excess) * mg)
+        applied, clipped = plant.saturate(u)
+        assert clipped
+        np.testing.assert_allclose(plant.rotor_forces(applied), F, rtol=0, atol=1e-12 * mg)
 
 
 def test_unlimited_actuator_clips_only_below_zero() -> None:
     params = VehicleParams(thrust_to_weight=None)
     plant = PlanarQuadrotor(params)
-    assert math.isinf(plant.f_max)
+    assert math.isinf(plant.packed[PlantParam.ROTOR_FORCE_MAX])
     mg, l = params.mass * params.gravity, params.arm_length
     rng = np.random.default_rng(6)
     for _ in range(500):
@@ -252,7 +325,7 @@ def test_rk4_agrees_with_dop853_in_closed_loop() -> None:
         u, _ = plant.saturate(cmd.u)
         inputs.append(u)
         active.update(cmd.position.active)
-        x_rk4 = rk4_step(plant.dynamics, x, u, DT)
+        x_rk4 = plant.step(x, u, DT)
         x_ref = solve_tick(plant, x, u, t, t + DT)
         worst_local = np.maximum(worst_local, np.abs(x_rk4 - x_ref))
         x = x_rk4
