@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -64,7 +65,7 @@ EPS = 1e-3  # step of the five-point stencil: truncation O(ε⁴), rounding O(1e
 EPS2 = 4e-3  # step of the second-derivative stencil: rounding O(1e-16/ε²)
 
 
-def ddt(f: Callable[[float], Array], t: float, eps: float = EPS) -> Array:
+def ddt(f: Callable[[float], Any], t: float, eps: float = EPS) -> Array:
     """Fourth-order central difference ``(-f(t+2ε) + 8f(t+ε) - 8f(t-ε) + f(t-2ε)) / 12ε``."""
     return (
         -np.asarray(f(t + 2 * eps))
@@ -74,7 +75,7 @@ def ddt(f: Callable[[float], Array], t: float, eps: float = EPS) -> Array:
     ) / (12 * eps)
 
 
-def d2dt2(f: Callable[[float], Array], t: float, eps: float = EPS2) -> Array:
+def d2dt2(f: Callable[[float], Any], t: float, eps: float = EPS2) -> Array:
     """Fourth-order central second difference
     ``(-f(t+2ε) + 16f(t+ε) - 30f(t) + 16f(t-ε) - f(t-2ε)) / 12ε²``."""
     return (
@@ -488,6 +489,11 @@ def test_wall_rows_match_finite_differences() -> None:
             np.testing.assert_allclose(h, h_def, rtol=1e-13, atol=1e-13 * (1 + np.abs(p).max()))
             np.testing.assert_array_equal(G, [[1, 0], [-1, 0], [0, 1], [0, -1]])
             assert_condition(G @ a - c, d2dt2(h_of, t), ddt(h_of, t), h, alpha, beta)
+            # walls do not move: the time-invariant and no-obstacle modes give the same rows
+            for mode in (BarrierMode.TIME_INVARIANT, BarrierMode.NONE):
+                other = kernel_rows(traj.state(t), table, params, barrier_flags(mode, walls=True))
+                for got, want in zip((r[-4:] for r in other), (G, c, h), strict=True):
+                    np.testing.assert_array_equal(got, want)
 
 
 # ----------------------------------------------------------------------------------------
@@ -557,6 +563,25 @@ def test_ellipse_distance_of_a_circle_and_on_the_axes() -> None:
     # turned by 90°: the long axis along z
     assert distance(0.0, 3.0, 0.0, 0.0, a, b, math.pi / 2)[0] == pytest.approx(1.0, abs=1e-12)
     assert distance(1.5, 0.0, 0.0, 0.0, a, b, math.pi / 2)[0] == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "kernels.ellipse.foot_point: an inside point exactly on the long axis (p_v == 0) within "
+    "the evolute, |p_u| < a - b²/a, gets the distance to the vertex, a - |p_u|, not the true "
+    "one; at the centre the normal is NaN (the root s is at the pole -b², removed by p_v = 0)"
+))
+def test_ellipse_distance_inside_on_the_long_axis() -> None:
+    a, b = 2.0, 1.0
+    for angle, centre in ((0.0, (0.0, 0.0)), (0.6, (3.0, -1.0))):
+        for pu in (0.0, 0.5, 1.0, 1.4, -0.8):
+            p = np.array(centre) + pu * np.array([math.cos(angle), math.sin(angle)])
+            dist, ny, nz, kappa = distance(p[0], p[1], centre[0], centre[1], a, b, angle)
+            want, _, kappa_want, _ = brute_ellipse(p, np.array(centre), a, b, angle)
+            # closed form inside the evolute: two foot points off the axis
+            assert want == pytest.approx(-b * math.sqrt(1 - pu**2 / (a**2 - b**2)), abs=1e-9)
+            assert dist == pytest.approx(want, abs=1e-9)
+            assert math.isfinite(ny) and math.isfinite(nz) and math.isfinite(kappa)
+            assert kappa == pytest.approx(kappa_want, rel=1e-6)
 
 
 ELLIPSE_MOTIONS = ["static", "constant_velocity", "sinusoid"]

@@ -126,3 +126,96 @@ def test_metrics_clearance_is_true_geometry() -> None:
     R = radii + r_v + margin
     dist = np.sqrt(result.log["h_obstacle"] + R[None, :] ** 2)
     np.testing.assert_allclose(dist - radii[None, :] - r_v, gaps, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------------------
+# the scenario schema's ellipse obstacles
+# (imported here, not at the top: this section is self-contained)
+
+from quadcbf.errors import QuadcbfError  # noqa: E402
+from quadcbf.scenarios import Scenario, validate  # noqa: E402
+
+
+def _scenario(*obstacles: dict[str, object], **extra: object) -> Scenario:
+    return validate({"start": [1.0, 1.0], "goal": [9.0, 9.0], "obstacles": list(obstacles),
+                     **extra})
+
+
+def _refusal(*obstacles: dict[str, object], **extra: object) -> str:
+    with pytest.raises(QuadcbfError) as info:
+        _scenario(*obstacles, **extra)
+    return str(info.value)
+
+
+ELLIPSE = {"kind": "ellipse", "semi_axes": [2.0, 0.3], "angle": 0.0}
+
+
+def test_ellipse_obstacles_are_accepted_and_built() -> None:
+    from quadcbf.kernels.layout import Obstacle as Col
+    from quadcbf.kernels.layout import Shape
+    from quadcbf.scenarios.build import make_obstacles
+    from quadcbf.world.obstacles import Disc, Ellipse
+
+    sc = _scenario(
+        {"shape": {"kind": "ellipse", "semi_axes": [1.5, 0.4], "angle": 0.7}, "position": [5, 5]},
+        {"shape": {"kind": "ellipse", "semi_axes": [0.3, 0.9]},
+         "motion": {"kind": "constant_velocity", "position": [3, 7], "velocity": [0.5, 0]}},
+        {"shape": {"kind": "disc", "radius": 0.6}, "position": [7, 3]},
+        {"radius": 0.4, "position": [2, 5]},
+    )
+    assert [o.geometry() for o in sc.obstacles] == [
+        Ellipse((1.5, 0.4), 0.7), Ellipse((0.3, 0.9), 0.0), Disc(0.6), Disc(0.4)
+    ]
+    assert [o.bounding_radius for o in sc.obstacles] == [1.5, 0.9, 0.6, 0.4]
+    table = make_obstacles(sc).at(0.0).table
+    np.testing.assert_array_equal(table[:, Col.SHAPE],
+                                  [Shape.ELLIPSE, Shape.ELLIPSE, Shape.DISC, Shape.DISC])
+    np.testing.assert_array_equal(table[:, Col.SIZE_A], [1.5, 0.3, 0.6, 0.4])
+    np.testing.assert_array_equal(table[:2, Col.SIZE_B], [0.4, 0.9])
+    np.testing.assert_array_equal(table[:2, Col.ANGLE], [0.7, 0.0])
+    np.testing.assert_array_equal(table[:, Col.BOUND], [1.5, 0.9, 0.6, 0.4])
+    np.testing.assert_array_equal(table[:, [Col.Y, Col.Z]], [[5, 5], [3, 7], [7, 3], [2, 5]])
+
+
+def test_an_obstacle_takes_exactly_one_of_radius_and_shape() -> None:
+    message = "obstacles.0: give exactly one of 'radius' (a disc) or 'shape'"
+    both = _refusal({"radius": 0.5, "shape": ELLIPSE, "position": [5, 5]})
+    neither = _refusal({"position": [5, 5]})
+    assert both == neither == message
+    # a disc shape and a radius together is refused the same way
+    assert _refusal({"radius": 0.5, "shape": {"kind": "disc", "radius": 0.5},
+                     "position": [5, 5]}) == message
+
+
+@pytest.mark.parametrize("axes", [[0.0, 0.5], [1.0, 0.0], [-1.0, 0.5], [1.0, -0.2]])
+def test_non_positive_semi_axes_are_refused(axes: list[float]) -> None:
+    text = _refusal({"shape": {"kind": "ellipse", "semi_axes": axes}, "position": [5, 5]})
+    bad = 0 if axes[0] <= 0 else 1
+    assert text.startswith(f"obstacles.0.shape.ellipse.semi_axes.{bad}:"), text
+    assert "greater than 0" in text and "\n" not in text
+
+
+def test_start_or_goal_inside_an_ellipse_is_refused_on_its_true_shape() -> None:
+    # a flat ellipse along y centred at the start's height: its bounding disc (radius 2 m)
+    # holds points well off its surface, which must be accepted
+    flat = {"shape": ELLIPSE}
+    text = _refusal({**flat, "position": [2.0, 1.2]})
+    assert text.startswith("start: (1, 1) is inside obstacle 0"), text
+    # 0.6 m above the ellipse's top (0.3 m), inside its bounding disc: accepted
+    ok = _scenario({**flat, "position": [1.0, 1.9]})
+    assert np.hypot(1.0 - 1.0, 1.0 - 1.9) < ok.obstacles[0].bounding_radius
+    # the vehicle's own disc counts: 0.05 m off the surface with a 0.1 m vehicle is inside
+    assert _refusal({**flat, "position": [1.0, 1.0 + 0.3 + 0.05]}).startswith("start:")
+    assert _scenario({**flat, "position": [1.0, 1.0 + 0.3 + 0.15]}).obstacles
+    # turned by 90°: the long axis is along z
+    turned = {"shape": {**ELLIPSE, "angle": np.pi / 2}}
+    assert _refusal({**turned, "position": [1.0, 2.5]}).startswith("start:")
+    assert _scenario({**turned, "position": [2.0, 2.5]}).obstacles  # 1 m to the side
+    # the goal too, and a moving ellipse is judged where it is at t = 0
+    assert _refusal({**flat, "position": [8.0, 9.0]}).startswith("goal: (9, 9) is inside")
+    moving = {**flat, "motion": {"kind": "constant_velocity", "position": [2.5, 1.0],
+                                 "velocity": [1.0, 0.0], "t0": 1.0}}  # at (1.5, 1) at t = 0
+    assert _refusal(moving).startswith("start:")
+    away = {**flat, "motion": {"kind": "constant_velocity", "position": [2.5, 1.0],
+                               "velocity": [1.0, 0.0], "t0": -3.0}}  # at (5.5, 1) at t = 0
+    assert _scenario(away).obstacles
