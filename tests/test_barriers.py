@@ -565,11 +565,6 @@ def test_ellipse_distance_of_a_circle_and_on_the_axes() -> None:
     assert distance(1.5, 0.0, 0.0, 0.0, a, b, math.pi / 2)[0] == pytest.approx(1.0, abs=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "kernels.ellipse.foot_point: an inside point exactly on the long axis (p_v == 0) within "
-    "the evolute, |p_u| < a - b²/a, gets the distance to the vertex, a - |p_u|, not the true "
-    "one; at the centre the normal is NaN (the root s is at the pole -b², removed by p_v = 0)"
-))
 def test_ellipse_distance_inside_on_the_long_axis() -> None:
     a, b = 2.0, 1.0
     for angle, centre in ((0.0, (0.0, 0.0)), (0.6, (3.0, -1.0))):

@@ -38,45 +38,49 @@ def _excess(s, a2, b2, au, bv):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def foot_point(pu, pv, a, b):  # type: ignore[no-untyped-def]
-    """``(signed distance, q_u, q_v, n_u, n_v, κ)`` of the point ``(pu, pv)`` and the
-    ellipse of semi-axes ``a, b`` centred at the origin, all in the ellipse's frame."""
+def _foot_point_major_first(pu, pv, a, b):  # type: ignore[no-untyped-def]
+    """:func:`foot_point` for ``a >= b``."""
     a2 = a * a
     b2 = b * b
     au = a * pu
     bv = b * pv
     level = (pu / a) ** 2 + (pv / b) ** 2 - 1.0
-    if level >= 0.0:
-        lo = 0.0
-        hi = math.sqrt(au * au + bv * bv)  # F(hi) <= 0
+    if level < 0.0 and abs(pv) <= 1e-12 * a and abs(pu) < (a2 - b2) / a:
+        # inside, on the medial axis: F has no root above -b²; the foot points are the pair
+        # (a² p_u / (a² - b²), ±b sqrt(1 - (q_u/a)²)), at the limit s = -b²
+        qu = a2 * pu / (a2 - b2)
+        qv = math.copysign(b * math.sqrt(max(1.0 - (qu / a) ** 2, 0.0)), pv)
     else:
-        lo = -min(a2, b2)
-        hi = 0.0
-    if hi > lo:
-        # the root: Newton from the bracket's end where F is positive, kept in the bracket
-        s = lo if level >= 0.0 else 0.5 * (lo + hi)
-        for _ in range(MAX_ITERATIONS):
-            value, slope = _excess(s, a2, b2, au, bv)
-            if value > 0.0:
-                lo = s
-            else:
-                hi = s
-            step = s - value / slope if slope < 0.0 else 0.5 * (lo + hi)
-            if not (lo < step < hi):
-                step = 0.5 * (lo + hi)
-            if abs(step - s) <= 1e-15 * (1.0 + abs(s)) or hi - lo <= 1e-15 * (1.0 + abs(s)):
-                s = step
-                break
-            s = step
-    else:
+        if level >= 0.0:
+            lo = 0.0
+            hi = math.sqrt(au * au + bv * bv)  # F(hi) <= 0
+        else:
+            lo = -b2
+            hi = 0.0
         s = lo
-    qu = a2 * pu / (s + a2) if s + a2 > 0.0 else a * math.copysign(1.0, pu)
-    qv = b2 * pv / (s + b2) if s + b2 > 0.0 else 0.0
-    # the boundary point itself, projected back onto the ellipse against round-off
-    scale = math.sqrt((qu / a) ** 2 + (qv / b) ** 2)
-    if scale > 0.0:
-        qu /= scale
-        qv /= scale
+        if hi > lo:
+            # the root: Newton from the bracket's end where F is positive, kept in the bracket
+            s = lo if level >= 0.0 else 0.5 * (lo + hi)
+            for _ in range(MAX_ITERATIONS):
+                value, slope = _excess(s, a2, b2, au, bv)
+                if value > 0.0:
+                    lo = s
+                else:
+                    hi = s
+                step = s - value / slope if slope < 0.0 else 0.5 * (lo + hi)
+                if not (lo < step < hi):
+                    step = 0.5 * (lo + hi)
+                done = abs(step - s) <= 1e-15 * (1.0 + abs(s)) or hi - lo <= 1e-15 * (1.0 + abs(s))
+                s = step
+                if done:
+                    break
+        qu = a2 * pu / (s + a2)
+        qv = b2 * pv / (s + b2) if s + b2 > 0.0 else 0.0
+        # the boundary point itself, projected back onto the ellipse against round-off
+        scale = math.sqrt((qu / a) ** 2 + (qv / b) ** 2)
+        if scale > 0.0:
+            qu /= scale
+            qv /= scale
     nu = qu / a2
     nv = qv / b2
     norm = math.hypot(nu, nv)
@@ -86,6 +90,20 @@ def foot_point(pu, pv, a, b):  # type: ignore[no-untyped-def]
     if level < 0.0:
         dist = -dist
     kappa = 1.0 / (a2 * b2 * math.pow((qu * qu) / (a2 * a2) + (qv * qv) / (b2 * b2), 1.5))
+    return dist, qu, qv, nu, nv, kappa
+
+
+@njit(cache=True, error_model="numpy")
+def foot_point(pu, pv, a, b):  # type: ignore[no-untyped-def]
+    """``(signed distance, q_u, q_v, n_u, n_v, κ)`` of the point ``(pu, pv)`` and the
+    ellipse of semi-axes ``a, b`` centred at the origin, all in the ellipse's frame.
+
+    Inside, on the medial axis (the segment of the major axis between the centres of
+    curvature of its ends), the point has two nearest boundary points; the one on its own
+    side of the major axis is returned."""
+    if a >= b:
+        return _foot_point_major_first(pu, pv, a, b)
+    dist, qv, qu, nv, nu, kappa = _foot_point_major_first(pv, pu, b, a)
     return dist, qu, qv, nu, nv, kappa
 
 
