@@ -22,7 +22,7 @@ from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.flight import fly
 from quadcbf.kernels.layout import Flag, ReferenceKind
 from quadcbf.results.log import RunLog
-from quadcbf.simulator import Outcome, SimulationResult, Simulator, hit_name
+from quadcbf.simulator import Outcome, SimulationResult, Simulator, hit_name, world_array
 
 Engine = Literal["auto", "python", "compiled"]
 ENGINES: tuple[str, ...] = ("auto", "python", "compiled")
@@ -119,41 +119,14 @@ def _fly_compiled(simulator: Simulator, x0: np.ndarray) -> SimulationResult:
     n_obstacles = len(field)
     controller.ensure_capacity(n_obstacles)
     controller.reset()
-    arena = simulator.arena
-    world = np.array(
-        [
-            arena.y_min,
-            arena.y_max,
-            arena.z_min,
-            arena.z_max,
-            simulator.radius,
-            *simulator.goal.packed,
-            1.0 if simulator.stop_at_goal else 0.0,
-            dt,
-        ]
-    )
+    world = world_array(simulator.arena, simulator.radius, simulator.goal, simulator.stop_at_goal)
     recorder = RunLog.recorder(n_ticks + 1, n_obstacles)
     x = np.array(x0, dtype=float)
     rows, outcome, k_end, hit, hit_index = fly(
-        x,
-        simulator.plant.packed,
-        controller.params,
-        controller.flags,
-        controller.memory,
-        controller.scratch_f,
-        controller.scratch_i,
-        field.law,
-        field.parameters,
-        field.wp_pts,
-        field.wp_len,
-        field.wp_cum,
-        field.base.copy(),
-        world,
-        n_ticks,
-        rates.plant_substeps,
-        bool(controller.flags[Flag.TIMING]),
-        recorder.matrix,
-        *recorder.per_obstacle,
+        x, simulator.plant.packed, controller.params, controller.flags, controller.memory,
+        controller.scratch_f, controller.scratch_i, field.law, field.parameters, field.wp_pts,
+        field.wp_len, field.wp_cum, field.base.copy(), world, n_ticks, rates.plant_substeps,
+        dt, recorder.arrays,
     )
     recorder.length = rows
     return SimulationResult(

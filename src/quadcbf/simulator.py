@@ -25,11 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.controllers.hierarchical import Command
-from quadcbf.kernels.barriers import collision
-from quadcbf.kernels.flight import finite_state, goal_reached, record
-from quadcbf.kernels.layout import Hit, Memory
+from quadcbf.kernels.flight import FLYING, finite_state, goal_reached, settle
+from quadcbf.kernels.layout import Hit
 from quadcbf.kernels.layout import Outcome as OutcomeCode
-from quadcbf.kernels.plant import integrate, saturate
+from quadcbf.kernels.plant import integrate
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.results.log import RunLog
 from quadcbf.settings import Rates
@@ -62,6 +61,14 @@ def hit_name(kind: int, index: int) -> str:
     if kind == Hit.WALL:
         return WALL_NAMES[index]
     return ""
+
+
+def world_array(arena: Arena, radius: float, goal: GoalTest, stop_at_goal: bool) -> Array:
+    """The world as :func:`quadcbf.kernels.flight.settle` takes it."""
+    return np.array([
+        arena.y_min, arena.y_max, arena.z_min, arena.z_max, radius, *goal.packed,
+        1.0 if stop_at_goal else 0.0,
+    ])
 
 
 class Controller(Protocol):
@@ -137,55 +144,31 @@ class Simulator:
         ``progress``, if given, is called with the simulated time about 100 times a flight.
         """
         dt = 1.0 / self.rates.attitude
-        sub = self.rates.plant_substeps
-        step = dt / sub
         n_ticks = round(self.duration * self.rates.attitude)
-        n_obstacles = len(self.obstacles)
-        log = RunLog.recorder(n_ticks + 1, n_obstacles)
+        log = RunLog.recorder(n_ticks + 1, len(self.obstacles))
         plant = self.plant.packed
-        arena = np.array([self.arena.y_min, self.arena.y_max, self.arena.z_min, self.arena.z_max])
-        goal = self.goal.packed
+        world = world_array(self.arena, self.radius, self.goal, self.stop_at_goal)
         self.controller.reset()
         x = np.array(x0, dtype=float)
-        outcome = OutcomeCode.TIME_LIMIT
-        hit, hit_index = Hit.NONE, -1
-        k = 0
         every = max(n_ticks // 100, 1)
+        k = 0
         while True:
             if progress is not None and k % every == 0:
                 progress(k * dt)
             t = k * dt
             snap = self.obstacles.at(t)
             if not finite_state(x):
-                outcome = OutcomeCode.NON_FINITE
+                outcome, hit, hit_index = OutcomeCode.NON_FINITE, Hit.NONE, -1
                 break
             cmd = self.controller.step(t, x, snap)
-            u1, u2, saturated = saturate(cmd.memory[Memory.U1], cmd.memory[Memory.U2], plant)
-            record(
-                k,
-                t,
-                x,
-                u1,
-                u2,
-                saturated,
-                cmd.memory,
-                cmd.step_time,
-                log.matrix,
-                snap.table,
-                cmd.values,
-                *log.per_obstacle,
+            u1, u2, outcome, hit, hit_index = settle(
+                k, n_ticks, t, x, cmd.memory, cmd.step_time, plant, snap.table, cmd.values,
+                world, log.arrays,
             )
             log.length = k + 1
-            hit, hit_index = collision(x, snap.table, self.radius, arena)
-            if hit != Hit.NONE:
-                outcome = OutcomeCode.COLLISION
+            if outcome != FLYING:
                 break
-            if self.stop_at_goal and goal_reached(x, goal):
-                outcome = OutcomeCode.GOAL_REACHED
-                break
-            if k >= n_ticks:
-                break
-            integrate(x, u1, u2, step, sub, plant)
+            integrate(x, u1, u2, dt / self.rates.plant_substeps, self.rates.plant_substeps, plant)
             k += 1
         return SimulationResult(
             log=log.finish(),

@@ -169,9 +169,7 @@ class HierarchicalController:
         self.scratch_f = np.zeros(floats)
         self.scratch_i = np.zeros(ints, dtype=np.int64)
         self.scratch_i[0] = capacity
-        self._views = views(self.scratch_f, self.scratch_i)
-        self._values = self._views[3]
-        self._active_kind, self._active_index = self._views[17], self._views[18]
+        self.regions = views(self.scratch_f, self.scratch_i)
         self.capacity = capacity
 
     def ensure_capacity(self, n_obstacles: int) -> None:
@@ -233,8 +231,11 @@ class HierarchicalController:
         memory = self.memory.copy()
         if memory[Memory.POSITION_UPDATED]:
             count = int(memory[Memory.POS_N_ACTIVE])
-            self._active = (self._active_kind[:count].copy(), self._active_index[:count].copy())
-        values = self._values[: n + 4].copy()
+            self._active = (
+                self.regions.active_kind[:count].copy(),
+                self.regions.active_index[:count].copy(),
+            )
+        values = self.regions.values[: n + 4].copy()
         return Command(memory, values, n, self._active, time.perf_counter() - started)
 
     def _write_reference(self, t: float) -> None:
@@ -244,46 +245,26 @@ class HierarchicalController:
         self.memory[Memory.REF_AY : Memory.REF_AZ + 1] = a
 
     def _drive(self, t: float, state: Array, table: Array) -> int:
-        """The control step's state machine with a Python QP backend."""
-        (
-            _G,
-            _c,
-            _h,
-            _v,
-            hess,
-            cost,
-            A,
-            lower,
-            upper,
-            lb,
-            ub,
-            qp_x,
-            duals,
-            _sf,
-            _keep,
-            _rk,
-            _ri,
-            _ak,
-            _ai,
-            _si,
-        ) = self._views
+        """The control step's state machine (:mod:`quadcbf.kernels.step`) with a Python
+        QP backend solving each QP it leaves in the buffers."""
+        r = self.regions
         assert self._solve is not None
-        args = (state, table, self.params, self.flags, self.memory, self.scratch_f, self.scratch_i)
-        phase = kernel.begin(t, *args)
+        arrays = (table, self.params, self.flags, self.memory, self.scratch_f, self.scratch_i)
+        phase = kernel.begin(t, state, *arrays)
         while phase != Phase.DONE:
-            n = int(self.memory[Memory.QP_N])
-            m = int(self.memory[Memory.QP_M])
-            started = time.perf_counter()
-            x, status, multipliers = self._solve(hess, cost, A, lower, upper, lb, ub, n, m)
-            spent = time.perf_counter() - started
-            slot = Memory.POS_SOLVE_TIME if phase == Phase.POSITION_QP else Memory.ATT_SOLVE_TIME
-            self.memory[slot] += spent
-            qp_x[:n] = x
-            if multipliers is None:
-                duals[: n + m] = tight_rows(A, lower, upper, lb, ub, x, n, m)
-            else:
-                duals[: n + m] = multipliers
-            phase = kernel.advance(int(status), t, *args)
+            n, m = int(self.memory[Memory.QP_N]), int(self.memory[Memory.QP_M])
+            solve_started = time.perf_counter()
+            answer, status, lam = self._solve(
+                r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, n, m
+            )
+            timer = Memory.ATT_SOLVE_TIME if phase == Phase.ATTITUDE_QP else Memory.POS_SOLVE_TIME
+            self.memory[timer] += time.perf_counter() - solve_started
+            r.qp_x[:n] = answer
+            r.qp_duals[: n + m] = (
+                lam if lam is not None
+                else tight_rows(r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, answer, n, m)
+            )
+            phase = kernel.advance(int(status), state, *arrays)
         return int(self.memory[Memory.ERROR])
 
 

@@ -54,13 +54,13 @@ def obstacle_row(x, obstacle, params, time_varying):  # type: ignore[no-untyped-
 
     ``gap`` is the distance left to the safety boundary and ``closing`` the speed at which
     it shrinks (for constraint selection)."""
-    dy = x[State.Y] - obstacle[Obstacle.Y]
-    dz = x[State.Z] - obstacle[Obstacle.Z]
+    dy = x[State.Y] - obstacle[Obstacle.CENTRE_Y]
+    dz = x[State.Z] - obstacle[Obstacle.CENTRE_Z]
     if time_varying:
-        wy = x[State.VY] - obstacle[Obstacle.VY]
-        wz = x[State.VZ] - obstacle[Obstacle.VZ]
-        ay = obstacle[Obstacle.AY]
-        az = obstacle[Obstacle.AZ]
+        wy = x[State.VY] - obstacle[Obstacle.VELOCITY_Y]
+        wz = x[State.VZ] - obstacle[Obstacle.VELOCITY_Z]
+        ay = obstacle[Obstacle.ACCEL_Y]
+        az = obstacle[Obstacle.ACCEL_Z]
     else:
         wy = x[State.VY]
         wz = x[State.VZ]
@@ -74,8 +74,8 @@ def obstacle_row(x, obstacle, params, time_varying):  # type: ignore[no-untyped-
         dist, ny, nz, kappa = ellipse.distance(
             x[State.Y],
             x[State.Z],
-            obstacle[Obstacle.Y],
-            obstacle[Obstacle.Z],
+            obstacle[Obstacle.CENTRE_Y],
+            obstacle[Obstacle.CENTRE_Z],
             obstacle[Obstacle.SIZE_A],
             obstacle[Obstacle.SIZE_B],
             obstacle[Obstacle.ANGLE],
@@ -177,15 +177,15 @@ def shape_gap(py, pz, obstacle, radius):  # type: ignore[no-untyped-def]
         dist = ellipse.distance(
             py,
             pz,
-            obstacle[Obstacle.Y],
-            obstacle[Obstacle.Z],
+            obstacle[Obstacle.CENTRE_Y],
+            obstacle[Obstacle.CENTRE_Z],
             obstacle[Obstacle.SIZE_A],
             obstacle[Obstacle.SIZE_B],
             obstacle[Obstacle.ANGLE],
         )[0]
         return dist - radius
-    oy = obstacle[Obstacle.Y] - py
-    oz = obstacle[Obstacle.Z] - pz
+    oy = obstacle[Obstacle.CENTRE_Y] - py
+    oz = obstacle[Obstacle.CENTRE_Z] - pz
     return math.sqrt(oy * oy + oz * oz) - obstacle[Obstacle.SIZE_A] - radius
 
 
@@ -230,6 +230,6 @@ def shape_gaps(py, pz, centre_y, centre_z, shapes, radius, out):  # type: ignore
     for j in range(shapes.shape[0]):
         row[:] = shapes[j]
         for k in range(py.shape[0]):
-            row[Obstacle.Y] = centre_y[k, j]
-            row[Obstacle.Z] = centre_z[k, j]
+            row[Obstacle.CENTRE_Y] = centre_y[k, j]
+            row[Obstacle.CENTRE_Z] = centre_z[k, j]
             out[k, j] = shape_gap(py[k], pz[k], row, radius)

@@ -1,11 +1,11 @@
 """The flight: the log row, the stop conditions, and the whole flight in one compiled loop.
 
 Per attitude tick ``t_k = k dt``: sample the obstacles, stop on a non-finite state, run the
-control step (:func:`~quadcbf.kernels.step.control_step`), saturate the rotors, log the row,
-stop on a collision (true geometry) or at the goal, stop at the time limit, else integrate
-the plant with ``substeps`` RK4 steps, ``u`` held. ``quadcbf.simulator.Simulator`` runs the
-same sequence in Python (for any backend and any Python motion, reference or controller),
-calling these same kernels.
+control step (:func:`~quadcbf.kernels.step.control_step`), then :func:`settle` (saturate
+the rotors, log the row, stop on a collision on the true geometry, at the goal or at the
+time limit), else integrate the plant with ``substeps`` RK4 steps, ``u`` held.
+``quadcbf.simulator.Simulator`` runs the same sequence in Python (for any backend and any
+Python motion, reference or controller), calling these same kernels.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from quadcbf.kernels.barriers import collision
 from quadcbf.kernels.clock import cycles
 from quadcbf.kernels.layout import (
     STATE_SIZE,
+    Flag,
     Hit,
     LogColumn,
     Memory,
@@ -88,8 +89,8 @@ def record(
     row[LogColumn.h_tilt] = memory[Memory.ATT_TILT_H]
     n = obstacles.shape[0]
     for j in range(n):
-        obs_y[k, j] = obstacles[j, Obstacle.Y]
-        obs_z[k, j] = obstacles[j, Obstacle.Z]
+        obs_y[k, j] = obstacles[j, Obstacle.CENTRE_Y]
+        obs_z[k, j] = obstacles[j, Obstacle.CENTRE_Z]
         h_obstacle[k, j] = values[j]
     for side in range(4):
         h_wall[k, side] = values[n + side]
@@ -114,87 +115,54 @@ def finite_state(x):  # type: ignore[no-untyped-def]
     return True
 
 
+#: :func:`settle`'s outcome while the flight goes on.
+FLYING = -1
+
+
 @njit(cache=True, error_model="numpy")
-def fly(
-    x,
-    plant,
-    params,
-    flags,
-    memory,
-    scratch_f,
-    scratch_i,
-    motion_kind,
-    motion_par,
-    wp_pts,
-    wp_len,
-    wp_cum,
-    obstacles,
-    world,
-    n_ticks,
-    substeps,
-    timing,
-    log,
-    obs_y,
-    obs_z,
-    h_obstacle,
-    h_wall,
-):  # type: ignore[no-untyped-def]
-    """Fly from ``x`` (updated in place) until a stop condition holds.
+def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world, recorder):  # type: ignore[no-untyped-def]
+    """Everything after the control step of tick ``k``: saturate the rotors, log the row,
+    test the stop conditions on the true geometry. Returns ``(u1, u2, outcome, Hit, hit
+    index)`` with the applied input and :data:`FLYING` or the :class:`Outcome` code.
 
     ``world = (y_min, y_max, z_min, z_max, vehicle radius, goal y, goal z, tolerance²,
-    speed², stop at goal, dt)``; ``obstacles`` holds the shape columns, the motion laws
+    speed², stop at goal)``; ``recorder = (log, obs_y, obs_z, h_obstacle, h_wall)``."""
+    u1, u2, saturated = saturate(memory[Memory.U1], memory[Memory.U2], plant)
+    log, obs_y, obs_z, h_obstacle, h_wall = recorder
+    record(k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y,
+           obs_z, h_obstacle, h_wall)
+    hit, hit_index = collision(x, obstacles, world[4], world[0:4])
+    if hit != Hit.NONE.value:
+        return u1, u2, Outcome.COLLISION.value, hit, hit_index
+    if world[9] != 0.0 and goal_reached(x, world[5:9]):
+        return u1, u2, Outcome.GOAL_REACHED.value, hit, hit_index
+    if k >= n_ticks:
+        return u1, u2, Outcome.TIME_LIMIT.value, hit, hit_index
+    return u1, u2, FLYING, hit, hit_index
+
+
+@njit(cache=True, error_model="numpy")
+def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder):  # type: ignore[no-untyped-def]  # noqa: E501
+    """Fly from ``x`` (updated in place) until a stop condition holds, ``dt`` s a tick.
+
+    ``world`` is :func:`settle`'s; ``obstacles`` holds the shape columns, the motion laws
     fill the rest each tick. Returns ``(rows, Outcome, k_end, Hit, hit index)``.
     """
-    dt = world[10]
-    step = dt / substeps
-    arena = world[0:4]
-    radius = world[4]
-    goal = world[5:9]
-    stop_at_goal = world[9] != 0.0
     regions = views(scratch_f, scratch_i)
-    values = regions[3]
-    outcome = Outcome.TIME_LIMIT.value
-    hit = Hit.NONE.value
-    hit_index = -1
+    timing = flags[Flag.TIMING] != 0
     k = 0
-    rows = 0
     while True:
         t = k * dt
         obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
         if not finite_state(x):
-            outcome = Outcome.NON_FINITE.value
-            break
+            return k, Outcome.NON_FINITE.value, k, Hit.NONE.value, -1
         started = cycles() if timing else 0
         step_in(t, x, obstacles, params, flags, memory, regions)
-        step_time = (cycles() - started) * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
-        u1, u2, saturated = saturate(memory[Memory.U1], memory[Memory.U2], plant)
-        record(
-            k,
-            t,
-            x,
-            u1,
-            u2,
-            saturated,
-            memory,
-            step_time,
-            log,
-            obstacles,
-            values,
-            obs_y,
-            obs_z,
-            h_obstacle,
-            h_wall,
+        seconds = (cycles() - started) * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
+        u1, u2, outcome, hit, hit_index = settle(
+            k, n_ticks, t, x, memory, seconds, plant, obstacles, regions.values, world, recorder
         )
-        rows = k + 1
-        hit, hit_index = collision(x, obstacles, radius, arena)
-        if hit != Hit.NONE.value:
-            outcome = Outcome.COLLISION.value
-            break
-        if stop_at_goal and goal_reached(x, goal):
-            outcome = Outcome.GOAL_REACHED.value
-            break
-        if k >= n_ticks:
-            break
-        integrate(x, u1, u2, step, substeps, plant)
+        if outcome != FLYING:
+            return k + 1, outcome, k, hit, hit_index
+        integrate(x, u1, u2, dt / substeps, substeps, plant)
         k += 1
-    return rows, outcome, k, hit, hit_index

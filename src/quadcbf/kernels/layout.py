@@ -184,12 +184,12 @@ class Obstacle(Ordered):
     radius of a disc around the centre that holds the shape (constraint selection's bound).
     """
 
-    Y = auto()
-    Z = auto()
-    VY = auto()
-    VZ = auto()
-    AY = auto()
-    AZ = auto()
+    CENTRE_Y = auto()
+    CENTRE_Z = auto()
+    VELOCITY_Y = auto()
+    VELOCITY_Z = auto()
+    ACCEL_Y = auto()
+    ACCEL_Z = auto()
     SHAPE = auto()
     SIZE_A = auto()
     SIZE_B = auto()

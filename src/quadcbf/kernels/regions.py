@@ -17,9 +17,21 @@ buffers) and the solver's int workspace.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 from numba import njit
 
 from quadcbf.qp.compiled import N_MAX, float_workspace_size, int_workspace_size
+
+#: The named regions of a controller's scratch arrays (module docstring).
+Regions = namedtuple(
+    "Regions",
+    [
+        "rows_G", "rows_c", "rows_h", "values", "qp_hess", "qp_cost", "qp_A", "qp_lower",
+        "qp_upper", "qp_lb", "qp_ub", "qp_x", "qp_duals", "solver_f", "rows_keep",
+        "qp_row_kind", "qp_row_index", "active_kind", "active_index", "solver_i",
+    ],
+)
 
 #: QP rows beyond the barrier rows: the CLF row, two tilt rows (position) or the tilt barrier
 #: and two rotor rows (attitude).
@@ -43,8 +55,8 @@ def scratch_sizes(capacity):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
-    """The named regions (module docstring) of scratch arrays made by :func:`scratch_sizes`;
-    ``scratch_i[0]`` holds the capacity."""
+    """The :class:`Regions` (module docstring) of scratch arrays made by
+    :func:`scratch_sizes`; ``scratch_i[0]`` holds the capacity."""
     capacity = scratch_i[0]
     m = qp_rows_max(capacity)
     at = 0
@@ -87,7 +99,7 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     active_index = scratch_i[at_i : at_i + m]
     at_i += m
     solver_i = scratch_i[at_i:]
-    return (
+    return Regions(
         rows_G,
         rows_c,
         rows_h,

@@ -59,58 +59,27 @@ def _refuse(t, x, memory):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def _assemble(
-    x, memory, params, flags, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind, row_index
-):  # type: ignore[no-untyped-def]
-    """Assemble the QP of the current phase into the buffers."""
+def _assemble(x, memory, params, flags, r):  # type: ignore[no-untyped-def]
+    """Assemble the QP of the current phase into the buffers of regions ``r``."""
     n_rows = int(memory[Memory.ROW_COUNT])
+    buffers = (r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub)
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
-        n, m, V = position.assemble(
-            x,
-            memory,
-            params,
-            flags,
-            n_rows,
-            G,
-            c,
-            keep,
-            hess,
-            cost,
-            A,
-            lower,
-            upper,
-            lb,
-            ub,
-            row_kind,
-            row_index,
+        n, m, lyapunov = position.assemble(
+            x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, *buffers,
+            r.qp_row_kind, r.qp_row_index,
         )
         memory[Memory.QP_N] = n
         memory[Memory.QP_M] = m
-        memory[Memory.POS_V] = V
+        memory[Memory.POS_V] = lyapunov
         return
-    m, V, h_tilt = attitude.assemble(
-        x,
-        memory,
-        params,
-        flags,
-        n_rows,
-        G,
-        c,
-        keep,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        row_kind,
-        row_index,
+    m, lyapunov, tilt_h = attitude.assemble(
+        x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, *buffers,
+        r.qp_row_kind, r.qp_row_index,
     )
     memory[Memory.QP_N] = 4
     memory[Memory.QP_M] = m
-    memory[Memory.ATT_V] = V
-    memory[Memory.ATT_TILT_H] = h_tilt
+    memory[Memory.ATT_V] = lyapunov
+    memory[Memory.ATT_TILT_H] = tilt_h
 
 
 @njit(cache=True, error_model="numpy")
@@ -122,28 +91,16 @@ def _start_attitude(x, memory, params, flags):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def _begin(
-    t,
-    x,
-    obstacles,
-    params,
-    flags,
-    memory,
-    G,
-    c,
-    rows_h,
-    keep,
-    hess,
-    cost,
-    A,
-    lower,
-    upper,
-    lb,
-    ub,
-    row_kind,
-    row_index,
-):  # type: ignore[no-untyped-def]
-    """:func:`begin` on the named regions of :func:`~quadcbf.kernels.regions.views`."""
+def _finish(x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """The barrier values of this step; the step is done."""
+    barrier_values(x, obstacles, params, flags, int(memory[Memory.ROW_COUNT]), r.rows_h, r.values)
+    memory[Memory.PHASE] = Phase.DONE.value
+    return Phase.DONE.value
+
+
+@njit(cache=True, error_model="numpy")
+def begin_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """:func:`begin` on the :class:`~quadcbf.kernels.regions.Regions` ``r``."""
     error = _refuse(t, x, memory)
     memory[Memory.ERROR] = error
     if error != StepError.NONE.value:
@@ -151,7 +108,8 @@ def _begin(
         return Phase.DONE.value
     memory[Memory.LAST_TIME] = t
     memory[Memory.ROW_COUNT] = barrier_rows(
-        x, obstacles, params, flags, memory[Memory.ACCEL_GUESS], G, c, rows_h, keep
+        x, obstacles, params, flags, memory[Memory.ACCEL_GUESS], r.rows_G, r.rows_c, r.rows_h,
+        r.rows_keep,
     )
     period = params[Param.POSITION_PERIOD]
     part = int(memory[Memory.STEP_PART])
@@ -168,218 +126,56 @@ def _begin(
         memory[Memory.PHASE] = Phase.POSITION_QP.value
     else:
         _start_attitude(x, memory, params, flags)
-    _assemble(
-        x,
-        memory,
-        params,
-        flags,
-        G,
-        c,
-        keep,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        row_kind,
-        row_index,
-    )
+    _assemble(x, memory, params, flags, r)
     return int(memory[Memory.PHASE])
 
 
 @njit(cache=True, error_model="numpy")
-def _advance(
-    status,
-    x,
-    obstacles,
-    params,
-    flags,
-    memory,
-    G,
-    c,
-    rows_h,
-    values,
-    keep,
-    hess,
-    cost,
-    A,
-    lower,
-    upper,
-    lb,
-    ub,
-    qp_x,
-    duals,
-    row_kind,
-    row_index,
-    active_kind,
-    active_index,
-):  # type: ignore[no-untyped-def]
-    """:func:`advance` on the named regions of :func:`~quadcbf.kernels.regions.views`."""
+def advance_in(status, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """:func:`advance` on the :class:`~quadcbf.kernels.regions.Regions` ``r``."""
     n_rows = int(memory[Memory.ROW_COUNT])
-    n = int(memory[Memory.QP_N])
     m = int(memory[Memory.QP_M])
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         again = position.digest(
-            status,
-            x,
-            memory,
-            params,
-            flags,
-            n_rows,
-            G,
-            c,
-            keep,
-            qp_x,
-            duals,
-            n,
-            m,
-            row_kind,
-            row_index,
-            active_kind,
-            active_index,
+            status, x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep,
+            r.qp_x, r.qp_duals, int(memory[Memory.QP_N]), m, r.qp_row_kind, r.qp_row_index,
+            r.active_kind, r.active_index,
         )
         if not again and memory[Memory.STEP_PART] == StepPart.POSITION.value:
             attitude.mapping(params, flags, memory, x[State.PHI])
-            barrier_values(x, obstacles, params, flags, n_rows, rows_h, values)
-            memory[Memory.PHASE] = Phase.DONE.value
-            return Phase.DONE.value
+            return _finish(x, obstacles, params, flags, memory, r)
         if not again:
             _start_attitude(x, memory, params, flags)
-        _assemble(
-            x,
-            memory,
-            params,
-            flags,
-            G,
-            c,
-            keep,
-            hess,
-            cost,
-            A,
-            lower,
-            upper,
-            lb,
-            ub,
-            row_kind,
-            row_index,
-        )
-        return Phase.POSITION_QP.value if again else Phase.ATTITUDE_QP.value
-    again = attitude.digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m)
-    if again:
-        _assemble(
-            x,
-            memory,
-            params,
-            flags,
-            G,
-            c,
-            keep,
-            hess,
-            cost,
-            A,
-            lower,
-            upper,
-            lb,
-            ub,
-            row_kind,
-            row_index,
-        )
-        return Phase.ATTITUDE_QP.value
-    barrier_values(x, obstacles, params, flags, n_rows, rows_h, values)
-    memory[Memory.PHASE] = Phase.DONE.value
-    return Phase.DONE.value
+    elif not attitude.digest(
+        status, x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_x, m
+    ):
+        return _finish(x, obstacles, params, flags, memory, r)
+    _assemble(x, memory, params, flags, r)
+    return int(memory[Memory.PHASE])
 
 
 @njit(cache=True, error_model="numpy")
-def step_in(t, x, obstacles, params, flags, memory, regions):  # type: ignore[no-untyped-def]
-    """:func:`control_step` on the regions of :func:`~quadcbf.kernels.regions.views`."""
-    (
-        G,
-        c,
-        rows_h,
-        values,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        qp_x,
-        duals,
-        solver_f,
-        keep,
-        row_kind,
-        row_index,
-        active_kind,
-        active_index,
-        solver_i,
-    ) = regions
-    phase = _begin(
-        t,
-        x,
-        obstacles,
-        params,
-        flags,
-        memory,
-        G,
-        c,
-        rows_h,
-        keep,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        row_kind,
-        row_index,
-    )
+def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """:func:`control_step` on the :class:`~quadcbf.kernels.regions.Regions` ``r``: the
+    compiled solver (DAQP-compatible primal tolerance) solves every QP of the step."""
+    phase = begin_in(t, x, obstacles, params, flags, memory, r)
     timing = flags[Flag.TIMING] != 0
-    tolerance = params[Param.PRIMAL_TOL]
     while phase != Phase.DONE.value:
         n = int(memory[Memory.QP_N])
         m = int(memory[Memory.QP_M])
         started = cycles() if timing else 0
         status = solve_qp(
-            hess, cost, A, lower, upper, lb, ub, n, m, qp_x, solver_f, solver_i, tolerance
+            r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, n, m,
+            r.qp_x, r.solver_f, r.solver_i, params[Param.PRIMAL_TOL],
         )
         if timing:
-            spent = (cycles() - started) * params[Param.SECONDS_PER_CYCLE]
-            slot = (
-                Memory.POS_SOLVE_TIME if phase == Phase.POSITION_QP.value else Memory.ATT_SOLVE_TIME
-            )
-            memory[slot] += spent
-        multipliers(n, m, solver_f, solver_i, duals)
-        phase = _advance(
-            status,
-            x,
-            obstacles,
-            params,
-            flags,
-            memory,
-            G,
-            c,
-            rows_h,
-            values,
-            keep,
-            hess,
-            cost,
-            A,
-            lower,
-            upper,
-            lb,
-            ub,
-            qp_x,
-            duals,
-            row_kind,
-            row_index,
-            active_kind,
-            active_index,
-        )
+            seconds = (cycles() - started) * params[Param.SECONDS_PER_CYCLE]
+            if phase == Phase.POSITION_QP.value:
+                memory[Memory.POS_SOLVE_TIME] += seconds
+            else:
+                memory[Memory.ATT_SOLVE_TIME] += seconds
+        multipliers(n, m, r.solver_f, r.solver_i, r.qp_duals)
+        phase = advance_in(status, x, obstacles, params, flags, memory, r)
     return int(memory[Memory.ERROR])
 
 
@@ -387,103 +183,14 @@ def step_in(t, x, obstacles, params, flags, memory, regions):  # type: ignore[no
 def begin(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """Start a step (module docstring, steps 1-3); returns the phase (``DONE`` with
     ``memory[ERROR]`` set when the input is refused)."""
-    (
-        G,
-        c,
-        rows_h,
-        _values,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        _qx,
-        _duals,
-        _sf,
-        keep,
-        row_kind,
-        row_index,
-        _ak,
-        _ai,
-        _si,
-    ) = views(scratch_f, scratch_i)
-    return _begin(
-        t,
-        x,
-        obstacles,
-        params,
-        flags,
-        memory,
-        G,
-        c,
-        rows_h,
-        keep,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        row_kind,
-        row_index,
-    )
+    return begin_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
 @njit(cache=True, error_model="numpy")
-def advance(status, t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+def advance(status, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """Take the status of the solve of the QP in the buffers (its answer in ``qp_x``, its
     multipliers in ``qp_duals``) and move on; returns the next phase."""
-    (
-        G,
-        c,
-        rows_h,
-        values,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        qp_x,
-        duals,
-        _sf,
-        keep,
-        row_kind,
-        row_index,
-        active_kind,
-        active_index,
-        _si,
-    ) = views(scratch_f, scratch_i)
-    return _advance(
-        status,
-        x,
-        obstacles,
-        params,
-        flags,
-        memory,
-        G,
-        c,
-        rows_h,
-        values,
-        keep,
-        hess,
-        cost,
-        A,
-        lower,
-        upper,
-        lb,
-        ub,
-        qp_x,
-        duals,
-        row_kind,
-        row_index,
-        active_kind,
-        active_index,
-    )
+    return advance_in(status, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
 @njit(cache=True, error_model="numpy")

@@ -48,9 +48,9 @@ class Recorder:
         self.length = 0
 
     @property
-    def per_obstacle(self) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any]]:
-        """``(obs_y, obs_z, h_obstacle, h_wall)``, in the order the kernel takes them."""
-        return self.obs_y, self.obs_z, self.h_obstacle, self.h_wall
+    def arrays(self) -> tuple[NDArray[Any], ...]:
+        """``(matrix, obs_y, obs_z, h_obstacle, h_wall)``, as the kernels take them."""
+        return self.matrix, self.obs_y, self.obs_z, self.h_obstacle, self.h_wall
 
     def finish(self) -> RunLog:
         """The rows written, as a :class:`RunLog` with each column in its dtype."""

@@ -121,9 +121,9 @@ class ObstacleSnapshot:
         n = pos.shape[0] if pos.ndim == 2 else -1
         table = np.zeros((max(n, 0), OBSTACLE_COLUMNS))
         for name, value, col in (
-            ("position", pos, Column.Y),
-            ("velocity", velocity, Column.VY),
-            ("acceleration", acceleration, Column.AY),
+            ("position", pos, Column.CENTRE_Y),
+            ("velocity", velocity, Column.VELOCITY_Y),
+            ("acceleration", acceleration, Column.ACCEL_Y),
         ):
             arr = np.asarray(value, dtype=float)
             if arr.ndim != 2 or arr.shape != (n, 2):
@@ -166,17 +166,17 @@ class ObstacleSnapshot:
     @property
     def position(self) -> Array:
         """Centres ``o`` (N×2)."""
-        return self.table[:, Column.Y : Column.Y + 2]
+        return self.table[:, Column.CENTRE_Y : Column.CENTRE_Y + 2]
 
     @property
     def velocity(self) -> Array:
         """``ȯ`` (N×2)."""
-        return self.table[:, Column.VY : Column.VY + 2]
+        return self.table[:, Column.VELOCITY_Y : Column.VELOCITY_Y + 2]
 
     @property
     def acceleration(self) -> Array:
         """``ö`` (N×2)."""
-        return self.table[:, Column.AY : Column.AY + 2]
+        return self.table[:, Column.ACCEL_Y : Column.ACCEL_Y + 2]
 
     @property
     def radius(self) -> Array:
@@ -253,9 +253,9 @@ class ObstacleField:
             table[self._rows] = part
             for j in self.custom:
                 o, v, a = self.obstacles[j].motion.state(t)
-                table[j, Column.Y : Column.Y + 2] = o
-                table[j, Column.VY : Column.VY + 2] = v
-                table[j, Column.AY : Column.AY + 2] = a
+                table[j, Column.CENTRE_Y : Column.CENTRE_Y + 2] = o
+                table[j, Column.VELOCITY_Y : Column.VELOCITY_Y + 2] = v
+                table[j, Column.ACCEL_Y : Column.ACCEL_Y + 2] = a
         snap = ObstacleSnapshot.from_table(table)
         if self._static:
             self._cache = snap
