@@ -1,26 +1,30 @@
-"""The QP layer: the default backend (DAQP) against quadprog and Clarabel on thousands of
-the controllers' own QPs, infeasibility reporting, and the position layer's fallbacks."""
+"""The QP layer: the compiled solver (``goldfarb-idnani``) and quadprog against DAQP (the
+oracle) on thousands of the layers' own QPs, taken from the kernels' buffers and held row for
+row to the readable NumPy QPs of ``tests/oracle/qp.py``; infeasibility reporting, and the
+position layer's fallbacks."""
 
 from __future__ import annotations
 
 import math
 import warnings
+import zlib
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
 from scipy.optimize import linprog
 
+from kernel_buffers import assert_same_qp, attitude_qp, position_qp
+from oracle.qp import AttitudeQP, PositionQP, reference_state
 from quadcbf.controllers import (
-    AttitudeController,
     Fallback,
     HierarchicalController,
-    PositionController,
     SetPoint,
     StraightLine,
 )
+from quadcbf.controllers.reference import BuiltinReference
 from quadcbf.errors import QuadcbfError
-from quadcbf.qp import QP, QPStatus, available_backends, solve
+from quadcbf.qp import COMPILED, QP, QPStatus, available_backends, solve
 from quadcbf.settings import (
     AttitudeSettings,
     ControllerSettings,
@@ -31,6 +35,8 @@ from quadcbf.world import Arena, ObstacleSnapshot
 
 INF = math.inf
 N_INSTANCES = 2000  # feasible instances compared per setting
+ORACLE = "daqp"
+CHECKED = (COMPILED, "quadprog")  # compared with the oracle on every instance
 CLARABEL = "qpsolvers:clarabel"
 HAS_CLARABEL = CLARABEL in available_backends()
 VEHICLES = [VehicleParams(), VehicleParams(thrust_to_weight=None)]
@@ -39,7 +45,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers' con
 
 
 # ----------------------------------------------------------------------------------------
-# random instances
+# random instances: the kernels' QPs, checked against the NumPy oracle as they are drawn
 
 
 def random_state(rng: np.random.Generator) -> np.ndarray:
@@ -61,43 +67,130 @@ def random_snapshot(rng: np.random.Generator) -> ObstacleSnapshot:
     )
 
 
-def random_reference(rng: np.random.Generator):
+def random_reference(rng: np.random.Generator) -> BuiltinReference:
     if rng.random() < 0.5:
         return SetPoint(rng.uniform(1, 9, 2))
     return StraightLine(rng.uniform(1, 9, 2), rng.uniform(1, 9, 2), speed=rng.uniform(0.2, 3.0))
 
 
-def position_qps(rng: np.random.Generator, settings: PositionSettings):
-    """Endless stream of position-level QPs, from the controller's own ``build_qp``."""
-    controllers = [
-        PositionController(settings, v, SetPoint(np.zeros(2)), Arena()) for v in VEHICLES
+def oracle_reference(ref: BuiltinReference, t: float):  # type: ignore[no-untyped-def]
+    law = ref.law
+    start = None if law.start is None else np.array(law.start)
+    return reference_state(np.array(law.goal), start, law.speed, t)
+
+
+def p_v(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return np.array([x[0], x[2]]), np.array([x[1], x[3]])
+
+
+def position_pair(
+    rng: np.random.Generator, settings: PositionSettings, vehicle: VehicleParams,
+    arena: Arena | None, weight: float | None,
+) -> tuple[QP, QP]:
+    """The kernel's position QP at a random state (``weight``: the relaxed QP with a
+    separate barrier slack of that weight) and the oracle's."""
+    ref = random_reference(rng)
+    ctrl = HierarchicalController(ControllerSettings(position=settings), vehicle, ref, arena)
+    x, snap, t = random_state(rng), random_snapshot(rng), float(rng.uniform(0, 5))
+    kernel_qp = position_qp(ctrl, t, x, snap, weight)
+    layer = PositionQP(settings, vehicle, arena)
+    if weight is None and settings.cbf_slack == "separate":  # the configured separate slack
+        weight_oracle: float | None = settings.cbf_slack_weight
+    else:
+        weight_oracle = weight
+    oracle_qp, _V = layer.build_qp(oracle_reference(ref, t), x, layer.barriers(*p_v(x), snap),
+                                   weight_oracle)
+    return kernel_qp, oracle_qp
+
+
+def position_qps(rng: np.random.Generator, settings: PositionSettings) -> Iterator[QP]:
+    """Endless stream of position-level QPs from the kernels' buffers (each one checked
+    against the oracle's)."""
+    settings = settings.model_copy(update={"selection": False})  # every row in the QP
+    while True:
+        vehicle = VEHICLES[int(rng.integers(len(VEHICLES)))]
+        weight = None if rng.random() < 0.7 else float(rng.choice([1e4, 1e6]))
+        kernel_qp, oracle_qp = position_pair(rng, settings, vehicle, Arena(), weight)
+        assert_same_qp(kernel_qp, oracle_qp)
+        yield kernel_qp
+
+
+def attitude_pair(
+    rng: np.random.Generator, settings: AttitudeSettings, vehicle: VehicleParams,
+    position: PositionSettings | None = None,
+) -> tuple[QP, QP]:
+    """The kernel's attitude QP at a random state, desired thrust and roll, and the
+    oracle's."""
+    position = position if position is not None else PositionSettings(selection=False)
+    ctrl = HierarchicalController(
+        ControllerSettings(position=position, attitude=settings), vehicle,
+        SetPoint(np.zeros(2)), Arena(),
+    )
+    x, snap = random_state(rng), random_snapshot(rng)
+    u1d = float(rng.uniform(0.0, 1.2 * 2.5 * vehicle.mass * vehicle.gravity))
+    phi_d = float(rng.uniform(-1.0, 1.0))
+    kernel_qp = attitude_qp(ctrl, 0.0, x, snap, u1d, phi_d)
+    barriers = PositionQP(position, vehicle, Arena()).barriers(*p_v(x), snap)
+    oracle_qp, _V = AttitudeQP(settings, vehicle).build_qp(x, u1d, phi_d, barriers)
+    return kernel_qp, oracle_qp
+
+
+def attitude_qps(rng: np.random.Generator) -> Iterator[QP]:
+    """Endless stream of attitude-level QPs from the kernels' buffers (each one checked
+    against the oracle's); 15% without the barrier rows."""
+    layers = [
+        (v, AttitudeSettings(obstacle_barrier=bool(o), **extra))
+        for v in VEHICLES
+        for o in (True, False)
+        for extra in ({}, {"tilt_barrier": False, "max_tilt": 0.5})
     ]
     while True:
-        pc = controllers[int(rng.integers(len(controllers)))]
-        pc.reference = random_reference(rng)
-        x = random_state(rng)
-        p, v = np.array([x[0], x[2]]), np.array([x[1], x[3]])
-        barriers = pc.barriers(p, v, random_snapshot(rng))
-        weight = None if rng.random() < 0.7 else float(rng.choice([1e4, 1e6]))
-        qp, _ = pc.build_qp(float(rng.uniform(0, 5)), x, barriers, weight)
-        yield qp
+        with_rows = rng.random() < 0.85
+        pick = [k for k, (_v, s) in enumerate(layers) if s.obstacle_barrier == with_rows]
+        vehicle, settings = layers[pick[int(rng.integers(len(pick)))]]
+        kernel_qp, oracle_qp = attitude_pair(rng, settings, vehicle)
+        assert_same_qp(kernel_qp, oracle_qp)
+        yield kernel_qp
 
 
-def attitude_qps(rng: np.random.Generator):
-    """Endless stream of attitude-level QPs from ``AttitudeController.build_qp``."""
-    layers = []
-    for v in VEHICLES:
-        pc = PositionController(PositionSettings(), v, SetPoint(np.zeros(2)), Arena())
-        for s in (AttitudeSettings(), AttitudeSettings(tilt_barrier=False, max_tilt=0.5)):
-            layers.append((pc, AttitudeController(s, v)))
-    while True:
-        pc, ac = layers[int(rng.integers(len(layers)))]
-        x = random_state(rng)
-        p, v = np.array([x[0], x[2]]), np.array([x[1], x[3]])
-        barriers = pc.barriers(p, v, random_snapshot(rng)) if rng.random() < 0.85 else None
-        u1d = float(rng.uniform(0.0, 1.2 * 2.5 * ac.m * ac.g))
-        qp, _ = ac.build_qp(x, u1d, float(rng.uniform(-1.0, 1.0)), barriers)
-        yield qp
+POSITION_VARIANTS = [
+    PositionSettings(selection=False, clf_slack=clf, cbf_slack=cbf, obstacle_barrier=mode,
+                     wall_barrier=walls)
+    for clf in ("linear", "quadratic")
+    for cbf in ("none", "shared", "separate")
+    for mode in ("time_varying", "time_invariant", "none")
+    for walls in (True, False)
+]
+
+
+@pytest.mark.parametrize("settings", POSITION_VARIANTS, ids=lambda s: (
+    f"{s.clf_slack}-{s.cbf_slack}-{s.obstacle_barrier}-{'walls' if s.wall_barrier else 'open'}"
+))
+def test_kernel_position_qp_is_the_oracle_qp(settings: PositionSettings) -> None:
+    rng = np.random.default_rng(zlib.crc32(settings.model_dump_json().encode()))
+    for k in range(40):
+        vehicle = VEHICLES[k % 2]
+        arena = Arena() if k % 5 else None  # no arena: no wall rows
+        weight = None if k % 3 else settings.fallback_cbf_weight  # and the relaxed QP
+        kernel_qp, oracle_qp = position_pair(rng, settings, vehicle, arena, weight)
+        assert_same_qp(kernel_qp, oracle_qp)
+    # the oracle comparison can fail: one changed entry is seen
+    oracle_qp.upper[0] *= 1.0 + 1e-9
+    with pytest.raises(AssertionError):
+        assert_same_qp(kernel_qp, oracle_qp)
+
+
+@pytest.mark.parametrize("tilt", [True, False])
+@pytest.mark.parametrize("obstacles", [True, False])
+@pytest.mark.parametrize("mode", ["time_varying", "time_invariant"])
+def test_kernel_attitude_qp_is_the_oracle_qp(tilt: bool, obstacles: bool, mode: str) -> None:
+    rng = np.random.default_rng(11 + 2 * tilt + obstacles)
+    settings = AttitudeSettings(obstacle_barrier=obstacles, tilt_barrier=tilt,
+                                moment_weight=0.3, max_tilt=0.6)
+    position = PositionSettings(selection=False, obstacle_barrier=mode)  # type: ignore[arg-type]
+    for k in range(40):
+        kernel_qp, oracle_qp = attitude_pair(rng, settings, VEHICLES[k % 2], position)
+        assert_same_qp(kernel_qp, oracle_qp)
 
 
 def rhs_scale(qp: QP) -> float:
@@ -125,32 +218,35 @@ def certainly_infeasible(qp: QP) -> bool:
     return res.status == 2
 
 
-def compare_backends(qps, n_feasible: int) -> dict[str, int]:
-    """Solve until ``n_feasible`` instances are feasible for the oracle; check them all."""
+def compare_backends(qps: Iterator[QP], n_feasible: int) -> dict[str, int]:
+    """Solve until ``n_feasible`` instances are feasible for the oracle (DAQP); the
+    compiled solver and quadprog must agree with it on every one."""
     counts = {"feasible": 0, "infeasible": 0, "semidefinite": 0, "clarabel_compared": 0,
               "clarabel_unsolved": 0, "lp_checked": 0}
     while counts["feasible"] < n_feasible:
         qp = next(qps)
-        oracle = solve(qp, "quadprog")
-        result = solve(qp, "daqp")
+        oracle = solve(qp, ORACLE)
         assert oracle.status != QPStatus.FAILED, oracle.message
+        results = {name: solve(qp, name) for name in CHECKED}
         if oracle.status == QPStatus.INFEASIBLE:
             counts["infeasible"] += 1
-            assert result.status == QPStatus.INFEASIBLE, (result.status, result.x)
+            for name, result in results.items():
+                assert result.status == QPStatus.INFEASIBLE, (name, result.status, result.x)
             if counts["lp_checked"] < 40:  # spot-check the oracle itself
                 assert certainly_infeasible(qp)
                 counts["lp_checked"] += 1
             continue
         counts["feasible"] += 1
-        assert result.status == QPStatus.OPTIMAL, result.status
         scale = rhs_scale(qp)
-        assert qp.violation(result.x) <= 1e-7 * scale
         assert qp.violation(oracle.x) <= 1e-7 * scale
-        f_d, f_q = qp.objective(result.x), qp.objective(oracle.x)
-        assert f_d == pytest.approx(f_q, rel=1e-6, abs=1e-9)
-        # solutions, per component relative to its size (slacks can be ~1e5); quadprog's
-        # 1e-9 regulariser on zero diagonal entries moves its answer by far less than this
-        np.testing.assert_allclose(result.x, oracle.x, rtol=1e-5, atol=1e-5)
+        f_o = qp.objective(oracle.x)
+        for name, result in results.items():
+            assert result.status == QPStatus.OPTIMAL, (name, result.status)
+            assert qp.violation(result.x) <= 1e-7 * scale, name
+            assert qp.objective(result.x) == pytest.approx(f_o, rel=1e-6, abs=1e-9), name
+            # solutions, per component relative to its size (slacks can be ~1e5); quadprog's
+            # 1e-9 regulariser on zero diagonal entries moves its answer by far less than this
+            np.testing.assert_allclose(result.x, oracle.x, rtol=1e-5, atol=1e-5, err_msg=name)
         if np.min(np.diag(qp.H)) <= 0.0:
             counts["semidefinite"] += 1
             if HAS_CLARABEL:
@@ -163,7 +259,7 @@ def compare_backends(qps, n_feasible: int) -> dict[str, int]:
                 # compared: with its default tolerances Clarabel's x is off by 1e-4..1e-1 on
                 # these (flat) problems while its objective is accurate to ~1e-7
                 f_c = qp.objective(ref.x)
-                assert f_d == pytest.approx(f_c, rel=1e-6, abs=1e-8)
+                assert f_o == pytest.approx(f_c, rel=1e-6, abs=1e-8)
     return counts
 
 
@@ -176,7 +272,7 @@ def compare_backends(qps, n_feasible: int) -> dict[str, int]:
     ],
     ids=["linear", "quadratic", "linear-shared"],
 )
-def test_daqp_matches_oracles_on_position_qps(settings: PositionSettings) -> None:
+def test_backends_match_the_oracle_on_position_qps(settings: PositionSettings) -> None:
     rng = np.random.default_rng(2024)
     counts = compare_backends(position_qps(rng, settings), N_INSTANCES)
     if settings.cbf_slack == "shared":
@@ -191,7 +287,7 @@ def test_daqp_matches_oracles_on_position_qps(settings: PositionSettings) -> Non
         assert counts["clarabel_unsolved"] <= 0.1 * counts["semidefinite"], counts
 
 
-def test_daqp_matches_oracles_on_attitude_qps() -> None:
+def test_backends_match_the_oracle_on_attitude_qps() -> None:
     rng = np.random.default_rng(7)
     counts = compare_backends(attitude_qps(rng), N_INSTANCES)
     assert counts["infeasible"] == 0  # every row but the rotor limits is soft
@@ -280,6 +376,7 @@ def test_clarabel_never_calls_a_feasible_qp_infeasible() -> None:
 @pytest.mark.parametrize(
     "backend",
     [
+        COMPILED,
         "daqp",
         "quadprog",
         *([CLARABEL] if HAS_CLARABEL else []),
@@ -309,6 +406,7 @@ def _noncontiguous(a: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize(
     "backend",
     [
+        COMPILED,
         "daqp",
         "quadprog",
     ],
@@ -318,6 +416,8 @@ def test_strided_arrays_give_the_same_answer(backend: str) -> None:
     for _ in range(50):
         M = rng.normal(size=(3, 3))
         H = M @ M.T + np.eye(3)
+        if backend == COMPILED:  # it takes diagonal Hessians only
+            H = np.diag(np.diag(H))
         f, A, upper = rng.normal(size=3), rng.normal(size=(4, 3)), rng.uniform(0, 1, 4)
         dense = QP(H, f, A, np.full(4, -INF), upper, np.full(3, -INF), np.full(3, INF))
         strided = QP(
@@ -335,9 +435,11 @@ def test_unknown_backend_raises_quadcbf_error() -> None:
         with pytest.raises(QuadcbfError):
             solve(qp, name)
     assert solve(qp, "daqp").x[0] == pytest.approx(-0.5)  # min x² + x
-    # an unknown name is refused when the settings are made, naming the field
-    with pytest.raises(ValidationError, match="unknown QP backend 'no-such-solver'"):
-        ControllerSettings(solver="no-such-solver")
+    # an unknown name is refused when the controller is made (which solvers exist depends
+    # on the machine, not the data), naming the field
+    settings = ControllerSettings(solver="no-such-solver")
+    with pytest.raises(QuadcbfError, match=r"solver: unknown QP backend 'no-such-solver'"):
+        HierarchicalController(settings, VehicleParams(), SetPoint(np.zeros(2)), Arena())
 
 
 # ----------------------------------------------------------------------------------------
@@ -359,31 +461,40 @@ def test_infeasible_position_qp_falls_back_to_relaxed_barriers() -> None:
     settings, state, snap = _cornered()
     assert settings.cbf_slack == "none"
     vehicle = VehicleParams()
-    pc = PositionController(settings, vehicle, SetPoint(np.array([9.0, 5.0])), Arena())
-    p, v = np.array([state[0], state[2]]), np.array([state[1], state[3]])
-    barriers = pc.barriers(p, v, snap)
-    hard, _ = pc.build_qp(0.0, state, barriers, None)
+    goal = np.array([9.0, 5.0])
+    layer = PositionQP(settings, vehicle, Arena())
+    barriers = layer.barriers(*p_v(state), snap)
+    reference = reference_state(goal)
+    hard, _ = layer.build_qp(reference, state, barriers, None)
     assert certainly_infeasible(hard)
+    relaxed, _ = layer.build_qp(reference, state, barriers, settings.fallback_cbf_weight)
+    expected = solve(relaxed, ORACLE)
+    assert expected.status == QPStatus.OPTIMAL
 
-    a, diag = pc.solve(0.0, state, snap)
-    assert diag.status == QPStatus.INFEASIBLE
-    assert diag.fallback in (Fallback.RELAXED, Fallback.EMERGENCY)
-    assert diag.fallback == Fallback.RELAXED  # the relaxed QP is always feasible
-    assert diag.cbf_slack > 1e-3
-    # the answer meets every barrier row up to the reported slack, and the tilt bound
-    short = barriers.c - barriers.G @ a
-    assert float(short.max()) == pytest.approx(diag.cbf_slack, rel=1e-6, abs=1e-9)
-    assert abs(a[0]) <= math.tan(settings.max_tilt) * (a[1] + vehicle.gravity) + 1e-9
-    assert -vehicle.gravity - 1e-9 <= a[1] <= pc.az_max + 1e-9
-
-    # the whole controller in the same state: no exception, the fallback is reported
-    ctrl = HierarchicalController(
-        ControllerSettings(position=settings), vehicle, SetPoint(np.array([9.0, 5.0])), Arena()
-    )
-    cmd = ctrl.step(0.0, state, snap)
-    assert cmd.position.fallback == Fallback.RELAXED
-    assert cmd.position.cbf_slack > 1e-3
-    assert np.all(np.isfinite(cmd.u))
+    for solver in (COMPILED, "daqp"):
+        ctrl = HierarchicalController(
+            ControllerSettings(position=settings, solver=solver), vehicle, SetPoint(goal),
+            Arena(),
+        )
+        # the kernel's first QP is the oracle's hard QP
+        assert_same_qp(position_qp(ctrl, 0.0, state, snap), hard)
+        ctrl.reset()
+        # the whole controller in that state: no exception, the fallback is reported
+        cmd = ctrl.step(0.0, state, snap)
+        diag = cmd.position
+        assert diag.status == QPStatus.INFEASIBLE, solver
+        assert diag.fallback == Fallback.RELAXED, solver  # the relaxed QP is always feasible
+        assert diag.cbf_slack > 1e-3
+        a = cmd.a
+        # the answer is the oracle's relaxed QP's answer
+        np.testing.assert_allclose(a, expected.x[:2], rtol=1e-6, atol=1e-6, err_msg=solver)
+        assert diag.cbf_slack == pytest.approx(expected.x[3], rel=1e-6, abs=1e-9)
+        # it meets every barrier row up to the reported slack, and the tilt bound
+        short = barriers.c - barriers.G @ a
+        assert float(short.max()) == pytest.approx(diag.cbf_slack, rel=1e-6, abs=1e-9)
+        assert abs(a[0]) <= math.tan(settings.max_tilt) * (a[1] + vehicle.gravity) + 1e-9
+        assert -vehicle.gravity - 1e-9 <= a[1] <= layer.az_max + 1e-9
+        assert np.all(np.isfinite(cmd.u))
 
 
 def test_failed_solves_fall_back_to_the_emergency_brake() -> None:
@@ -393,22 +504,26 @@ def test_failed_solves_fall_back_to_the_emergency_brake() -> None:
         pytest.skip("qpsolvers' quadprog interface is not installed")
     settings = PositionSettings(clf_slack="linear")
     vehicle = VehicleParams()
-    pc = PositionController(
-        settings, vehicle, SetPoint(np.array([9.0, 5.0])), Arena(), solver="qpsolvers:quadprog"
+    az_max = PositionQP(settings, vehicle).az_max
+    ctrl = HierarchicalController(
+        ControllerSettings(position=settings, solver="qpsolvers:quadprog"), vehicle,
+        SetPoint(np.array([9.0, 5.0])), Arena(),
     )
     rng = np.random.default_rng(12)
     for _ in range(20):
         state = random_state(rng)
         state[0], state[2] = rng.uniform(3, 7, 2)
         v = np.array([state[1], state[3]])
+        ctrl.reset()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            a, diag = pc.solve(0.0, state, random_snapshot(rng))
+            cmd = ctrl.step(0.0, state, random_snapshot(rng), part="position")
+        diag, a = cmd.position, cmd.a
         assert diag.status == QPStatus.FAILED
         assert diag.fallback == Fallback.EMERGENCY
         assert np.all(np.isfinite(a))
         # a brake: within the tilt and thrust bounds, never speeding up
-        assert -vehicle.gravity - 1e-12 <= a[1] <= pc.az_max + 1e-12
+        assert -vehicle.gravity - 1e-12 <= a[1] <= az_max + 1e-12
         assert abs(a[0]) <= math.tan(settings.max_tilt) * (a[1] + vehicle.gravity) + 1e-12
         assert float(a @ v) <= 1e-12
         if np.all(np.abs(v) < 2.0):  # unclipped: a = -k v with k > 0
