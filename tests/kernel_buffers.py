@@ -205,3 +205,14 @@ def assert_same_qp(kernel_qp: QP, oracle_qp: QP, tol: float = 1e-12) -> None:
             getattr(kernel_qp, name), getattr(oracle_qp, name), rtol=tol, atol=tol,
             err_msg=name,
         )
+
+
+def mapped_attitude_qp(
+    ctrl: HierarchicalController, t: float, x: Array, snap: ObstacleSnapshot, accel: Array
+) -> QP:
+    """The attitude QP at ``x`` with the held virtual acceleration ``accel``, mapped to
+    ``(u1d, φ_d)`` by the kernel's own mapping (as in a flight)."""
+    ctrl.reset()
+    ctrl.memory[Memory.ACCEL_Y], ctrl.memory[Memory.ACCEL_Z] = accel
+    assert begin(ctrl, t, x, snap, StepPart.ATTITUDE) == Phase.ATTITUDE_QP
+    return held_qp(ctrl)

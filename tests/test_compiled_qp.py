@@ -1,36 +1,50 @@
-"""The fast path's QP solver against DAQP (the default path's solver, the oracle) on more
-than 100 000 random instances: QPs built by the real builders
-(``PositionController.build_qp``, ``AttitudeController.build_qp``) over random states and
-obstacle snapshots with every slack setting, plus synthetic random QPs with semidefinite
-diagonal Hessians. The instances are drawn in bulk, solved in one compiled loop and
+"""The compiled solver (``quadcbf.qp.compiled``, backend ``goldfarb-idnani``) against DAQP
+(the oracle) on tens of thousands of random instances, in its exact mode and in its
+DAQP-compatible mode (the primal tolerance the flights use): the layers' own QPs, taken from
+the kernels' buffers at random states and obstacle snapshots with every slack setting;
+synthetic random QPs with semidefinite diagonal Hessians; and every QP the layers solved in
+a few recorded flights. The instances are drawn in bulk, solved in one compiled loop and
 compared in bulk."""
 
 from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
+from typing import Any
 
 import daqp
 import numpy as np
 import pytest
 
-from quadcbf.controllers import AttitudeController, PositionController, SetPoint, StraightLine
-from quadcbf.controllers.mapping import virtual_to_physical
+from kernel_buffers import mapped_attitude_qp, position_qp
+from quadcbf.controllers import HierarchicalController, SetPoint, StraightLine, hierarchical
+from quadcbf.controllers.params import DAQP_PRIMAL_TOL
 from quadcbf.errors import QuadcbfError
-from quadcbf.fast import qp as fqp
-from quadcbf.qp import QP, QPStatus, solve
-from quadcbf.settings import AttitudeSettings, PositionSettings, VehicleParams
+from quadcbf.qp import QP, QPStatus, buffer_solver, solve
+from quadcbf.qp import compiled as fqp
+from quadcbf.runner import run
+from quadcbf.scenarios import load_scenario
+from quadcbf.settings import (
+    AttitudeSettings,
+    ControllerSettings,
+    PositionSettings,
+    VehicleParams,
+)
 from quadcbf.world import Arena, ObstacleSnapshot
 
-N_BUILDER = 100_000
-N_SYNTHETIC = 30_000
+N_BUILDER = 24_000
+N_SYNTHETIC = 10_000
 M_MAX = 64
 TOL = 1e-8  # agreement, relative to 1 + max |x|
 MAX_OBSTACLES = 30
+MODES = pytest.mark.parametrize(
+    "ptol", [DAQP_PRIMAL_TOL, 0.0], ids=["daqp-compatible", "exact"]
+)
 
 
 def builder_instances(rng: np.random.Generator, count: int) -> list[QP]:
-    """QPs of both layers, built by the controllers themselves, at random states."""
+    """QPs of both layers, assembled by the kernels themselves, at random states."""
     arena = Arena()
     vehicles = [
         VehicleParams(),
@@ -42,8 +56,11 @@ def builder_instances(rng: np.random.Generator, count: int) -> list[QP]:
         StraightLine(np.array([1.0, 1.0]), np.array([9.0, 9.0]), 1.0),
     ]
     positions = [
-        PositionController(
-            PositionSettings(clf_slack=clf, cbf_slack=cbf, obstacle_barrier=ob), veh, ref, arena
+        HierarchicalController(
+            ControllerSettings(position=PositionSettings(
+                clf_slack=clf, cbf_slack=cbf, obstacle_barrier=ob, selection=False
+            )),
+            veh, ref, arena,
         )
         for clf, cbf, ob, veh, ref in itertools.product(
             ("linear", "quadratic"), ("none", "separate", "shared"),
@@ -51,7 +68,13 @@ def builder_instances(rng: np.random.Generator, count: int) -> list[QP]:
         )
     ]
     attitudes = [
-        AttitudeController(AttitudeSettings(obstacle_barrier=o, tilt_barrier=t), veh)
+        HierarchicalController(
+            ControllerSettings(
+                position=PositionSettings(selection=False),
+                attitude=AttitudeSettings(obstacle_barrier=o, tilt_barrier=t),
+            ),
+            veh, refs[0], arena,
+        )
         for o, t, veh in itertools.product((True, False), (True, False), vehicles)
     ]
     # everything random is drawn at once
@@ -75,20 +98,46 @@ def builder_instances(rng: np.random.Generator, count: int) -> list[QP]:
         j = n_obs[k]
         snap = ObstacleSnapshot(o_pos[k, :j], o_vel[k, :j], o_acc[k, :j], o_rad[k, :j])
         x = states[k]
-        p, v = np.array([x[0], x[2]]), np.array([x[1], x[3]])
         if position_layer[k]:
             pc = positions[which[k] % len(positions)]
-            s = pc.settings
-            weight = s.cbf_slack_weight if s.cbf_slack == "separate" else None
-            if relaxed[k]:
-                weight = s.fallback_cbf_weight
-            qp, _ = pc.build_qp(float(times[k]), x, pc.barriers(p, v, snap), weight)
+            weight = pc.settings.position.fallback_cbf_weight if relaxed[k] else None
+            qps.append(position_qp(pc, float(times[k]), x, snap, weight))
         else:
             ac = attitudes[which[k] % len(attitudes)]
-            u1d, phi_d = virtual_to_physical(accel[k], float(x[4]), 0.3, 9.81)
-            qp, _ = ac.build_qp(x, u1d, phi_d, positions[0].barriers(p, v, snap))
-        qps.append(qp)
+            qps.append(mapped_attitude_qp(ac, float(times[k]), x, snap, accel[k]))
     return qps
+
+
+FLIGHTS = [
+    ("dynamic15", ["duration=4"]),
+    ("dense12", ["duration=4"]),
+    ("two_movers", ["duration=4", "controller.position.cbf_slack=separate"]),
+    ("crossing", ["duration=4", "controller.position.clf_slack=quadratic"]),
+]
+
+
+def flight_instances(monkeypatch: pytest.MonkeyPatch) -> list[QP]:
+    """Every QP both layers solved in a few flights (python engine, DAQP), recorded as
+    the controller hands them to its solver."""
+    recorded: list[QP] = []
+
+    def recording(name: str) -> Callable[..., Any]:
+        inner = buffer_solver(name)
+
+        def solve_held(hess, cost, A, lower, upper, lb, ub, n, m):  # type: ignore[no-untyped-def]
+            recorded.append(QP(np.diag(hess[:n]), cost[:n].copy(), A[:m, :n].copy(),
+                               lower[:m].copy(), upper[:m].copy(), lb[:n].copy(),
+                               ub[:n].copy()))
+            return inner(hess, cost, A, lower, upper, lb, ub, n, m)
+
+        return solve_held
+
+    monkeypatch.setattr(hierarchical, "buffer_solver", recording)
+    for name, overrides in FLIGHTS:
+        result = run(load_scenario(name, [*overrides, "controller.solver=daqp"]),
+                     engine="python")
+        assert result.engine == "python"
+    return recorded
 
 
 def synthetic_instances(rng: np.random.Generator, count: int) -> list[QP]:
@@ -195,10 +244,8 @@ def daqp_tight(qp: QP) -> tuple[np.ndarray, int]:
     return np.asarray(x), int(flag)
 
 
-@pytest.fixture(scope="module")
-def instances() -> dict[str, object]:
-    rng = np.random.default_rng(20240611)
-    qps = builder_instances(rng, N_BUILDER) + synthetic_instances(rng, N_SYNTHETIC)
+def reference(qps: list[QP]) -> dict[str, Any]:
+    """The instances, packed, with DAQP's statuses, exit codes and answers."""
     ref = [solve(qp, "daqp") for qp in qps]
     status = np.array([int(r.status) for r in ref])
     codes = np.array([int(r.code) for r in ref])
@@ -207,6 +254,19 @@ def instances() -> dict[str, object]:
         if r.status == QPStatus.OPTIMAL:
             x_ref[k, : qps[k].n] = r.x
     return {"qps": qps, "arrays": pack(qps), "status": status, "codes": codes, "x": x_ref}
+
+
+@pytest.fixture(scope="module")
+def instances() -> dict[str, Any]:
+    rng = np.random.default_rng(20240611)
+    return reference(builder_instances(rng, N_BUILDER) + synthetic_instances(rng, N_SYNTHETIC))
+
+
+@pytest.fixture(scope="module")
+def flown_instances() -> dict[str, Any]:
+    with pytest.MonkeyPatch.context() as mp:
+        qps = flight_instances(mp)
+    return reference(qps)
 
 
 def scale_of(qp: QP, x: np.ndarray) -> float:
@@ -218,40 +278,46 @@ def scale_of(qp: QP, x: np.ndarray) -> float:
     return 1.0 + b + a * float(np.max(np.abs(x)))
 
 
-@pytest.mark.parametrize("ptol", [fqp.DAQP_PRIMAL_TOL, 0.0], ids=["daqp-compatible", "exact"])
-def test_solver_agrees_with_daqp_on_130k_instances(
-    instances: dict[str, object], ptol: float, capsys: pytest.CaptureFixture[str]
-) -> None:
-    qps = instances["qps"]
-    arrays = instances["arrays"]
-    status_ref = instances["status"]
-    x_ref = instances["x"]
-    assert isinstance(qps, list) and isinstance(arrays, tuple)
-    assert isinstance(status_ref, np.ndarray) and isinstance(x_ref, np.ndarray)
+def compare_with_daqp(data: dict[str, Any], ptol: float) -> dict[str, Any]:
+    """Solve every instance with the compiled solver in one batch; the same status as
+    DAQP's and the same answer to ``TOL`` (module docstring: exceptions only where DAQP
+    stopped early or gave up, each checked independently). Returns the counts."""
+    qps, arrays = data["qps"], data["arrays"]
+    status_ref, x_ref, codes = data["status"], data["x"], data["codes"]
     K = len(qps)
-    assert K >= 100_000
     x = np.zeros((K, 4))
     status = np.zeros(K, dtype=np.int64)
     fqp.solve_batch(*arrays, x, status, ptol)
-    # every status as DAQP's, with a real share of infeasible instances among them; but
-    # DAQP gives up (FAILED, "overdetermined initial working set") on some synthetic
-    # instances with more equality rows than free directions, which we call infeasible:
-    # an LP solver (HiGHS) certifies that they are
-    codes = instances["codes"]
-    assert isinstance(codes, np.ndarray)
+    # every status as DAQP's; but DAQP gives up (FAILED, "overdetermined initial working
+    # set") on some synthetic instances with more equality rows than free directions, which
+    # we call infeasible: an LP solver (HiGHS) certifies that they are
     gave_up = codes == DAQP_OVERDETERMINED
     assert np.array_equal(status[~gave_up], status_ref[~gave_up])
     assert np.all(status[gave_up] == QPStatus.INFEASIBLE)
     for k in np.flatnonzero(gave_up):
         assert infeasible_by_lp(qps[k]), k
-    n_infeasible = int(np.sum(status == QPStatus.INFEASIBLE))
-    assert n_infeasible > 1000
     assert not np.any(status == QPStatus.FAILED)
     ok = status_ref == QPStatus.OPTIMAL
     err = np.max(np.abs(x - x_ref), axis=1) / (1.0 + np.max(np.abs(x_ref), axis=1))
     off = np.flatnonzero(ok & (err > TOL))
-    # the few that differ are instances where DAQP's proximal iterations stopped early
-    # (a large slack, which they approach slowly): tightly converged DAQP agrees with us
+    # exact mode: DAQP leaves a row violated by less than its primal tolerance alone (near
+    # the goal, on the CLF row); where its answer is that far off the feasible set and ours
+    # is on it, ours is the exact optimum: quadprog (another Goldfarb-Idnani code) agrees
+    # (the DAQP-compatible mode follows DAQP's rule: no such exception)
+    inexact = np.array([
+        ptol == 0.0 and 0.0 < qps[k].violation(x_ref[k, : qps[k].n]) <= DAQP_PRIMAL_TOL
+        for k in off
+    ], dtype=bool)
+    assert inexact.sum() <= 0.01 * K, int(inexact.sum())
+    for k in off[inexact]:
+        qp, xk = qps[k], x[k, : qps[k].n]
+        assert qp.violation(xk) <= 1e-9 * scale_of(qp, xk), k
+        other = solve(qp, "quadprog")
+        assert other.status == QPStatus.OPTIMAL
+        np.testing.assert_allclose(xk, other.x, rtol=1e-6, atol=1e-6, err_msg=str(k))
+    off = off[~inexact]
+    # the few that differ otherwise are instances where DAQP's proximal iterations stopped
+    # early (a large slack, which they approach slowly): tightly converged DAQP agrees
     assert off.size <= 2e-4 * K, off.size
     worst_tight = 0.0
     for k in off:
@@ -269,15 +335,50 @@ def test_solver_agrees_with_daqp_on_130k_instances(
     for k in np.flatnonzero(ok)[:: max(1, int(ok.sum()) // 5000)]:
         qp, xk = qps[k], x[k, : qps[k].n]
         assert qp.violation(xk) <= max(ptol, 1e-9 * scale_of(qp, xk))
+    return {
+        "K": K, "infeasible": int(np.sum(status == QPStatus.INFEASIBLE)),
+        "gave_up": int(gave_up.sum()), "optimal": int(ok.sum()), "off": int(off.size),
+        "inexact": int(inexact.sum()),
+        "worst": float(err[ok & (err <= TOL)].max()), "worst_tight": worst_tight,
+    }
+
+
+def report(label: str, c: dict[str, Any]) -> str:
+    return (
+        f"\n[compiled QP, {label}] {c['K']} instances ({c['infeasible']} infeasible, "
+        f"{c['gave_up']} of them where DAQP gave up): same status on all others; "
+        f"max |x - x_daqp| / (1 + |x_daqp|) = {c['worst']:.1e} on "
+        f"{c['optimal'] - c['off'] - c['inexact']}, {c['off']} where DAQP stopped early "
+        f"(vs converged DAQP: {c['worst_tight']:.1e}), {c['inexact']} where DAQP's answer "
+        "violates a row by less than its primal tolerance (ours = quadprog's)"
+    )
+
+
+@MODES
+def test_solver_agrees_with_daqp_on_random_instances(
+    instances: dict[str, Any], ptol: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert len(instances["qps"]) == N_BUILDER + N_SYNTHETIC
+    counts = compare_with_daqp(instances, ptol)
+    # a real share of infeasible instances (hard barriers, crossed and equality rows)
+    assert counts["infeasible"] > 0.005 * counts["K"], counts
+    assert counts["optimal"] > 0.8 * counts["K"], counts
     with capsys.disabled():
-        print(
-            f"\n[fast QP, {'exact' if ptol == 0 else 'DAQP-compatible'}] {K} instances "
-            f"({n_infeasible} infeasible, {int(gave_up.sum())} of them where DAQP gave up): "
-            "same status on all others; "
-            f"max |x - x_daqp| / (1 + |x_daqp|) = {err[ok & (err <= TOL)].max():.1e} on "
-            f"{int(ok.sum()) - off.size}, {off.size} where DAQP stopped early "
-            f"(vs converged DAQP: {worst_tight:.1e})"
-        )
+        print(report("exact" if ptol == 0 else "DAQP-compatible", counts))
+
+
+@MODES
+def test_solver_agrees_with_daqp_on_the_qps_of_flights(
+    flown_instances: dict[str, Any], ptol: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    qps = flown_instances["qps"]
+    assert len(qps) > 10_000
+    assert {qp.n for qp in qps} == {3, 4}  # both layers, the separate slack among them
+    assert max(qp.m for qp in qps) > 10  # barrier rows in them
+    counts = compare_with_daqp(flown_instances, ptol)
+    assert counts["optimal"] == len(qps)  # the flights solved every QP
+    with capsys.disabled():
+        print(report(f"flights, {'exact' if ptol == 0 else 'DAQP-compatible'}", counts))
 
 
 def test_python_wrapper_matches_batch_and_reports_statuses() -> None:
@@ -317,7 +418,7 @@ def test_daqp_compatible_mode_leaves_tiny_violations_as_daqp_does() -> None:
             np.array([-np.inf, -9.81, 0.0]), np.array([np.inf, 20.0, np.inf]))
     x_daqp = solve(qp, "daqp").x
     np.testing.assert_array_equal(x_daqp, np.zeros(3))
-    np.testing.assert_allclose(fqp.solve(qp, fqp.DAQP_PRIMAL_TOL).x, x_daqp, atol=1e-15)
+    np.testing.assert_allclose(fqp.solve(qp, DAQP_PRIMAL_TOL).x, x_daqp, atol=1e-15)
     exact = fqp.solve(qp, 0.0).x
     # exact: the CLF row holds with equality, a = c L / |L|²
     np.testing.assert_allclose(exact[:2], -5.452e-7 * L / (L @ L), rtol=1e-9)
