@@ -1,18 +1,25 @@
 """Constraint selection (paper §IV's pruning) never changes the answer: the rows it leaves
 out are inactive at the full QP's answer, a left-out row that would be violated is put
-back, and flights with and without selection are the same."""
+back, flights with and without selection are the same, and the kernel's rows are the NumPy
+certificates' rows (``tests/oracle``)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from quadcbf.controllers import assembly as kernels
-from quadcbf.controllers.position import PositionController
+from kernel_buffers import backend_solve, compiled_solve, drive, regions
+from oracle.qp import PositionQP
+from quadcbf.controllers import HierarchicalController
+from quadcbf.kernels.barriers import barrier_rows
+from quadcbf.kernels.layout import Memory, StepPart
+from quadcbf.qp import COMPILED
 from quadcbf.runner import run
-from quadcbf.scenarios import build, load_scenario, resolve
+from quadcbf.scenarios import Scenario, build, load_scenario, resolve
+from quadcbf.scenarios.build import make_arena, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
+SOLVERS = [COMPILED, "daqp"]
 FLIGHTS = [
     ("dense12", []),
     ("dynamic15", []),
@@ -30,87 +37,126 @@ FLIGHTS = [
 ]
 
 
+def controller(scenario: Scenario, solver: str, selection: bool) -> HierarchicalController:
+    settings = scenario.controller.model_copy(update={
+        "solver": solver,
+        "position": scenario.controller.position.model_copy(update={"selection": selection}),
+    })
+    return HierarchicalController(settings, scenario.vehicle, make_reference(scenario),
+                                  make_arena(scenario), scenario.rates)
+
+
+def kernel_rows(
+    ctrl: HierarchicalController, x: np.ndarray, snap: ObstacleSnapshot
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(G, c, h, keep)`` of the kernel at ``x`` with the controller's present guess of
+    the answer's size (what its next step will select)."""
+    n = snap.count + 4
+    G, c, h = np.zeros((n, 2)), np.zeros(n), np.zeros(n)
+    keep = np.zeros(n, dtype=np.int64)
+    k = barrier_rows(x, snap.table, ctrl.params, ctrl.flags, ctrl.memory[Memory.ACCEL_GUESS],
+                     G, c, h, keep)
+    return G[:k], c[:k], h[:k], keep[:k].astype(bool)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize(("name", "overrides"), FLIGHTS)
 def test_selection_never_leaves_out_a_row_the_full_qp_needs(
-    name: str, overrides: list[str]
+    name: str, overrides: list[str], solver: str
 ) -> None:
     scenario = resolve(load_scenario(name, overrides))
-    setup = build(scenario)
-    pos = setup.controller.position
-    assert pos.settings.selection
-    full = PositionController(
-        pos.settings.model_copy(update={"selection": False}),
-        pos.vehicle,
-        pos.reference,
-        pos.arena,
-        pos.solver,
-    )
-    stats = {"steps": 0, "left_out": 0, "resolves": 0, "worst": np.inf}
-    original = pos.solve
-
-    def checked(t: float, state: np.ndarray, obstacles: ObstacleSnapshot, rows=None):
-        kept = rows.keep[: rows.count].copy()  # selection's choice, before verification
-        a, diag = original(t, state, obstacles, rows)
-        a_full, diag_full = full.solve(t, state, obstacles)
+    assert scenario.controller.position.selection
+    field = build(scenario).obstacles
+    log = run(scenario, engine="compiled").log  # the recorded states
+    selecting = controller(scenario, solver, True)
+    full = controller(scenario, solver, False)
+    stats = {"steps": 0, "left_out": 0, "resolves": 0}
+    columns = [log[c] for c in ("y", "vy", "z", "vz", "phi", "omega")]
+    for k in np.flatnonzero(log["position_updated"]):
+        t = float(log["t"][k])
+        x = np.array([col[k] for col in columns])
+        snap = field.at(t)
+        G, c, _h, kept = kernel_rows(selecting, x, snap)  # selection's choice, before checks
+        cmd = selecting.step(t, x, snap, part="position")
+        ref = full.step(t, x, snap, part="position")
+        diag, diag_full = cmd.position, ref.position
+        assert diag_full.rows_in_qp == diag_full.rows_total == len(c)
         # the same answer as the QP with every row
-        np.testing.assert_allclose(a, a_full, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(cmd.a, ref.a, rtol=0, atol=1e-9)
         assert diag.status == diag_full.status and diag.fallback == diag_full.fallback
         if diag.fallback == 0 and diag.resolves == 0:
             out = ~kept
             if out.any():
-                slack = rows.G[: rows.count][out] @ a_full - rows.c[: rows.count][out]
+                slack = G[out] @ ref.a - c[out]
                 # every left-out row holds strictly at the full answer: it is inactive
                 assert slack.min() > 0.0, slack.min()
-                stats["worst"] = min(stats["worst"], float(slack.min()))
+            assert diag.rows_in_qp == int(kept.sum())
             stats["left_out"] += int(out.sum())
         stats["steps"] += 1
         stats["resolves"] += diag.resolves
-        return a, diag
-
-    pos.solve = checked  # type: ignore[method-assign]
-    setup.simulator.run(scenario.start_state())
     assert stats["steps"] > 300
     assert stats["left_out"] > stats["steps"], "selection left nothing out: nothing tested"
 
 
-def test_a_left_out_row_that_the_answer_violates_is_put_back() -> None:
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_a_left_out_row_that_the_answer_violates_is_put_back(solver: str) -> None:
     """Force selection to leave out every row: the verification must find the violated
     ones, re-solve, and return the full answer."""
     scenario = resolve(load_scenario("tuned"))
-    pos = build(scenario).controller.position
     state = np.array([2.0, 1.5, 2.2, 1.5, 0.0, 0.0])  # flying at obstacle 0
     snap = build(scenario).obstacles.at(0.0)
-    full = PositionController(
-        pos.settings.model_copy(update={"selection": False}),
-        pos.vehicle,
-        pos.reference,
-        pos.arena,
-        pos.solver,
-    )
-    a_full, d_full = full.solve(0.0, state, snap)
-    assert any(n.startswith("obstacle") for n in d_full.active), d_full.active
-    rows = pos.fill_rows(state, snap)
-    rows.keep[: rows.count] = False
-    a, diag = pos.solve(0.0, state, snap, rows)
-    assert diag.resolves >= 1
-    np.testing.assert_allclose(a, a_full, atol=1e-9)
+    ref = controller(scenario, solver, False).step(0.0, state, snap, part="position")
+    assert any(n.startswith("obstacle") for n in ref.position.active), ref.position.active
+
+    def leave_out_everything(ctrl: HierarchicalController) -> None:
+        regions(ctrl).rows_keep[:] = 0
+
+    selecting = controller(scenario, solver, True)
+    solve = compiled_solve if solver == COMPILED else backend_solve(solver)
+    assert drive(selecting, 0.0, state, snap, solve, StepPart.POSITION,
+                 edit=leave_out_everything) == 0
+    memory = selecting.memory
+    assert memory[Memory.POS_RESOLVES] >= 1
+    assert memory[Memory.POS_ROWS_IN_QP] >= 1  # rows were put back
+    a = memory[Memory.ACCEL_Y : Memory.ACCEL_Z + 1]
+    np.testing.assert_allclose(a, ref.a, rtol=0, atol=1e-9)
+    # and without the check the answer would have been another one
+    blind = controller(scenario, solver, True)
+    seen: list[int] = []
+    drive(blind, 0.0, state, snap, solve, StepPart.POSITION, edit=leave_out_everything,
+          seen=lambda phase, qp: seen.append(qp.m))
+    assert seen[0] == 3  # the first QP had no barrier row at all
+    assert len(seen) >= 2  # and was solved again
 
 
+@pytest.mark.parametrize("engine", ["compiled", "python"])
 @pytest.mark.parametrize("name", ["dense12", "dynamic15", "crossing"])
-def test_flights_with_and_without_selection_are_the_same(name: str) -> None:
-    on = run(load_scenario(name)).log
-    off = run(load_scenario(name, ["controller.position.selection=false"])).log
-    assert len(on) == len(off)
+def test_flights_with_and_without_selection_are_the_same(name: str, engine: str) -> None:
+    extra = [] if engine == "compiled" else ["controller.solver=daqp"]
+    on = run(load_scenario(name, extra), engine=engine)
+    off = run(load_scenario(name, [*extra, "controller.position.selection=false"]),
+              engine=engine)
+    assert on.engine == off.engine == engine
+    assert on.simulation.outcome == off.simulation.outcome
+    assert len(on.log) == len(off.log)
     for col in ("y", "z", "phi", "u1", "u2"):
-        np.testing.assert_allclose(on[col], off[col], rtol=0, atol=1e-9, err_msg=col)
+        np.testing.assert_allclose(on.log[col], off.log[col], rtol=0, atol=1e-9, err_msg=col)
 
 
-def test_the_kernel_rows_equal_the_numpy_certificates() -> None:
+@pytest.mark.parametrize(
+    "overrides",
+    [[], ["controller.position.obstacle_barrier=time_invariant"],
+     ["controller.position.wall_barrier=false"], ["controller.position.selection=false"]],
+    ids=["time_varying", "time_invariant", "no_walls", "no_selection"],
+)
+def test_the_kernel_rows_equal_the_numpy_certificates(overrides: list[str]) -> None:
     """The compiled rows are the readable certificates' rows (the reference)."""
-    scenario = resolve(load_scenario("dynamic15"))
+    scenario = resolve(load_scenario("dynamic15", overrides))
     setup = build(scenario)
-    pos = setup.controller.position
+    ctrl = setup.controller
+    oracle = PositionQP(scenario.controller.position, scenario.vehicle, setup.arena)
     rng = np.random.default_rng(0)
+    kept = 0
     for _ in range(200):
         state = np.array(
             [
@@ -123,10 +169,14 @@ def test_the_kernel_rows_equal_the_numpy_certificates() -> None:
             ]
         )
         snap = setup.obstacles.at(float(rng.uniform(0, 20)))
-        rows = pos.fill_rows(state, snap)
-        ref = pos.barriers(np.array([state[0], state[2]]), np.array([state[1], state[3]]), snap)
-        assert rows.count == ref.count
-        np.testing.assert_allclose(rows.G[: rows.count], ref.G, rtol=1e-14, atol=1e-12)
-        np.testing.assert_allclose(rows.c[: rows.count], ref.c, rtol=1e-12, atol=1e-10)
-        np.testing.assert_allclose(rows.h[: rows.count], ref.h, rtol=1e-12, atol=1e-12)
-    _ = kernels  # the module under test
+        G, c, h, keep = kernel_rows(ctrl, state, snap)
+        ref = oracle.barriers(np.array([state[0], state[2]]), np.array([state[1], state[3]]),
+                              snap)
+        assert len(c) == ref.count
+        np.testing.assert_allclose(G, ref.G, rtol=1e-14, atol=1e-12)
+        np.testing.assert_allclose(c, ref.c, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(h, ref.h, rtol=1e-12, atol=1e-12)
+        kept += int(keep.sum())
+        if not scenario.controller.position.selection:
+            assert keep.all()
+    assert kept > 0
