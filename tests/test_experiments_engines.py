@@ -1,5 +1,7 @@
-"""The compiled fast engine and the default path give the same campaign table: the same
-outcomes, success and collision counts, and metrics to the flights' 1e-6 m agreement."""
+"""The compiled engine and the python engine give the same campaign table (both fly the
+same flight, bit for bit: the same outcomes, counts and metrics), each row says which
+engine flew it, and a trial the compiled engine cannot fly is an error row on ``compiled``
+and flies on the python engine with ``auto``."""
 
 from __future__ import annotations
 
@@ -49,43 +51,52 @@ def _table(tmp: Path, engine: str) -> pd.DataFrame:
     return df.sort_values("trial_id").reset_index(drop=True)
 
 
-def test_fast_and_default_engines_give_the_same_table(tmp_path: Path) -> None:
-    fast = _table(tmp_path, "fast")
-    default = _table(tmp_path, "default")
-    assert set(fast["engine"]) == {"fast"} and set(default["engine"]) == {"default"}
-    assert list(fast["trial_id"]) == list(default["trial_id"])
+def test_compiled_and_python_engines_give_the_same_table(tmp_path: Path) -> None:
+    compiled = _table(tmp_path, "compiled")
+    python = _table(tmp_path, "python")
+    auto = _table(tmp_path, "auto")
+    assert set(compiled["engine"]) == {"compiled"} and set(python["engine"]) == {"python"}
+    assert set(auto["engine"]) == {"compiled"}  # auto: compiled wherever it applies
+    assert list(compiled["trial_id"]) == list(python["trial_id"])
     # the counts a campaign is read for
     for col in ("outcome", "goal_reached", "collision", "collided_with",
                 "position_qp_failures", "attitude_qp_failures", "position_relaxed"):
-        assert list(fast[col]) == list(default[col]), col
-    # and every other metric, to what 1e-6 m of trajectory allows
+        assert list(compiled[col]) == list(python[col]), col
+    # and every other metric: the same flights, so the same numbers
     skip = {"engine", "wall_time_s"}
-    for col in default.columns:
+    for col in python.columns:
         if col in skip or nondeterministic(col):
             continue
-        a, b = fast[col], default[col]
+        a, b = compiled[col], python[col]
         if pd.api.types.is_float_dtype(b):
-            np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5, err_msg=col)
+            np.testing.assert_array_equal(a.to_numpy(), b.to_numpy(), err_msg=col)
         else:
             assert list(a.astype(str)) == list(b.astype(str)), col
     # the campaign exercised both outcomes the engines must agree on
-    assert default["goal_reached"].any()
-    assert default["collision"].any(), "the time-invariant baseline hits nothing here"
+    assert python["goal_reached"].any()
+    assert python["collision"].any(), "the time-invariant baseline hits nothing here"
 
 
-def test_fast_engine_refuses_what_it_cannot_fly(tmp_path: Path) -> None:
+def test_compiled_engine_refuses_what_it_cannot_fly(tmp_path: Path) -> None:
     path = tmp_path / "spec.yaml"
     path.write_text(SPEC.replace("set: {duration: 12.0}",
                                  "set: {duration: 2.0, controller.solver: quadprog}"))
     spec, folder = load_spec(str(path), "campaign")
     plan = make_plan(spec, folder)
-    one = [dataclasses.replace(plan.trials[0], engine="fast")]
+    one = [dataclasses.replace(plan.trials[0], engine="compiled")]
     plan.trials[:] = one
     run_plan(plan, tmp_path / "out", SerialExecutor(), progress=False)
     df, _meta, _ = read_results(tmp_path / "out")
-    assert df.loc[0, "status"] == "error" and "daqp" in str(df.loc[0, "message"])
-    # auto falls back to the default path for it
+    message = str(df.loc[0, "message"])
+    assert df.loc[0, "status"] == "error"
+    assert "engine" in message and "goldfarb-idnani" in message and "quadprog" in message
+    # auto falls back to the python engine for it
     plan.trials[:] = [dataclasses.replace(one[0], engine="auto")]
     run_plan(plan, tmp_path / "auto", SerialExecutor(), progress=False)
     df, _meta, _ = read_results(tmp_path / "auto")
-    assert df.loc[0, "status"] == "ok" and df.loc[0, "engine"] == "default"
+    assert df.loc[0, "status"] == "ok" and df.loc[0, "engine"] == "python"
+    # the old engine names are no engines
+    plan.trials[:] = [dataclasses.replace(one[0], engine="fast")]
+    run_plan(plan, tmp_path / "fast", SerialExecutor(), progress=False)
+    df, _meta, _ = read_results(tmp_path / "fast")
+    assert df.loc[0, "status"] == "error" and "unknown engine" in str(df.loc[0, "message"])
