@@ -71,16 +71,21 @@ def position_gap(a: SimulationResult, b: SimulationResult) -> float:
                      np.max(np.abs(a.log["z"] - b.log["z"]))))
 
 
-def test_every_builtin_scenario_has_a_fixture() -> None:
-    names = builtin_names()
-    assert len(names) >= 9
-    assert sorted(p.stem for p in FIXTURES.glob("*.npz")) == sorted(names)
+V0_1_0 = sorted(p.stem for p in FIXTURES.glob("*.npz"))  # the built-ins of v0.1.0
+
+
+def test_every_v0_1_0_scenario_is_still_built_in() -> None:
+    assert len(V0_1_0) == 9
+    assert set(V0_1_0) <= set(builtin_names())
 
 
 @pytest.mark.parametrize("name", builtin_names())
 def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
-    old = fixture(name)
     python, compiled = flight(name, "python"), flight(name, "compiled")
+    assert_identical(python.simulation, compiled.simulation)
+    if name not in V0_1_0:  # a built-in added since (no v0.1.0 log to hold it to)
+        return
+    old = fixture(name)
     for result in (python, compiled):
         log = result.log
         assert str(result.simulation.outcome) == str(old["outcome"])
@@ -91,10 +96,9 @@ def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
         for col in ("vy", "vz", "phi", "omega", "u1", "u2"):
             np.testing.assert_allclose(log[col], old[col], rtol=0, atol=1e-7,
                                        err_msg=f"{result.engine} {col}")
-    assert_identical(python.simulation, compiled.simulation)
 
 
-@pytest.mark.parametrize("name", builtin_names())
+@pytest.mark.parametrize("name", V0_1_0)
 def test_daqp_on_the_python_engine_is_v0_1_0(name: str) -> None:
     old = fixture(name)
     result = flight(name, "python", "controller.solver=daqp")
