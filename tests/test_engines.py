@@ -280,8 +280,6 @@ def test_cli_engine_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert not (tmp_path / "bogus").exists()
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: argparse's choices error for --engine prints "
-                   "the usage lines too (4 lines), not the CLI's one-line error")
 def test_cli_unknown_engine_is_one_line(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "quadcbf.cli", "run", "tuned", "--engine", "bogus",
@@ -332,8 +330,6 @@ def test_untimed_flight_is_the_same_flight() -> None:
     assert_identical(untimed, timed.simulation)
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: with timing off the compiled flight logs "
-                   "solve_time_p/solve_time_o as 0.0 s (unmeasured), v0.1 logged NaN")
 def test_untimed_flight_logs_no_solve_times() -> None:
     untimed, _timed = untimed_flight("dynamic10", ["duration=2"])
     log = untimed.log

@@ -9,7 +9,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from pydantic import ValidationError
 
@@ -178,13 +178,24 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose every error is one line naming the argument, exit code 2
+    (argparse's own prints the whole usage first)."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"quadcbf: error: {message}", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadcbf`` command."""
+    from quadcbf import __version__
     from quadcbf.engine import add_engine_argument
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="quadcbf", description="Hierarchical CLF-CBF-QP control of a planar quadrotor."
     )
+    parser.add_argument("--version", action="version", version=f"quadcbf {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("run", help="fly a scenario (a built-in name or a YAML file)")

@@ -176,6 +176,10 @@ def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyp
                 memory[Memory.ATT_SOLVE_TIME] += seconds
         multipliers(n, m, r.solver_f, r.solver_i, r.qp_duals)
         phase = advance_in(status, x, obstacles, params, flags, memory, r)
+    if not timing:  # not measured: no number (an unmeasured solve is not a 0 s solve)
+        memory[Memory.ATT_SOLVE_TIME] = math.nan
+        if memory[Memory.POSITION_UPDATED] != 0.0:
+            memory[Memory.POS_SOLVE_TIME] = math.nan
     return int(memory[Memory.ERROR])
 
 

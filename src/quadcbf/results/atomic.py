@@ -5,7 +5,7 @@ file and a writer killed at any moment leaves either the old file or the new one
 Temporary names start with a dot and carry the writer's process id, ``.NAME.tmp-PID`` (or
 ``.STEM.tmp-PID.SUFFIX`` where the writer needs the suffix, e.g. matplotlib choosing the
 format): readers skip dot files, and :func:`clean_temporaries` removes what dead writers
-left.
+left (also the ``.NAME.PID.tmp`` files of v0.1's writers).
 """
 
 from __future__ import annotations
@@ -67,11 +67,16 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 
 def _writer_pid(name: str) -> int | None:
-    """The process id in a temporary file's name, or None if it is not one."""
-    if not name.startswith(".") or TMP_MARK not in name:
+    """The process id in a temporary file's name (``.NAME.tmp-PID[.SUFFIX]``, or the
+    v0.1 store's ``.NAME.PID.tmp``), or None if it is not one."""
+    if not name.startswith("."):
         return None
-    tail = name.rsplit(TMP_MARK, 1)[1]
-    digits = tail.split(".", 1)[0]
+    if TMP_MARK in name:
+        digits = name.rsplit(TMP_MARK, 1)[1].split(".", 1)[0]
+    elif name.endswith(".tmp"):
+        digits = name[: -len(".tmp")].rsplit(".", 1)[-1]
+    else:
+        return None
     return int(digits) if digits.isdigit() else None
 
 
