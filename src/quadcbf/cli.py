@@ -119,8 +119,11 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scene(data: dict[str, Any]) -> Any:
-    """The figures' view of a resolved scenario (figures read no scenario themselves)."""
+def _scene(data: dict[str, Any], metrics: dict[str, Any] | None = None) -> Any:
+    """The figures' view of a resolved scenario (figures read no scenario themselves), with
+    the run's outcome from its ``metrics`` when given."""
+    import math
+
     import numpy as np
 
     from quadcbf.figures import Scene
@@ -130,11 +133,16 @@ def _scene(data: dict[str, Any]) -> Any:
     scenario = validate(data)
     a = scenario.arena
     r_v = scenario.vehicle.collision_radius
-    margin = scenario.controller.position.safety_margin
-    path = None
+    position = scenario.controller.position
+    margin = position.safety_margin
+    path = times = None
     if scenario.reference.kind == "line":
         ref = make_reference(scenario)
-        path = np.array([ref.state(t)[0] for t in np.linspace(0.0, scenario.duration, 50)])
+        times = np.linspace(0.0, scenario.duration, 400)
+        path = np.array([ref.state(t)[0] for t in times])
+    attitude = scenario.controller.attitude
+    f_max = scenario.vehicle.max_rotor_force
+    metrics = metrics or {}
     return Scene(
         arena=(a.y_min, a.y_max, a.z_min, a.z_max),
         start=scenario.start,
@@ -144,24 +152,61 @@ def _scene(data: dict[str, Any]) -> Any:
         obstacle_shapes=tuple(o.geometry() for o in scenario.obstacles),
         vehicle_radius=r_v,
         reference_path=path,
+        reference_times=times,
         title=f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name,
         obstacle_names=tuple(o.name or f"obs {j}" for j, o in enumerate(scenario.obstacles)),
+        cbf_alpha=position.cbf.alpha,
+        cbf_beta=position.cbf.beta,
+        barrier=position.obstacle_barrier,
+        max_thrust=2.0 * f_max if math.isfinite(f_max) else None,
+        max_tilt=attitude.max_tilt if attitude.tilt_barrier else None,
+        position_max_tilt=position.max_tilt,
+        outcome=str(metrics.get("outcome") or ""),
+        collided_with=str(metrics.get("collided_with") or ""),
     )
 
 
-def _plot(run_dir: Path) -> list[Path]:
+def _plot(run_dir: Path, out: Path | None = None) -> list[Path]:
     from quadcbf.figures import save_all
     from quadcbf.results.run_dir import read_run
 
-    log, _metrics, scenario = read_run(run_dir)
-    paths = save_all(log, _scene(scenario), run_dir)
+    log, metrics, scenario = read_run(run_dir)
+    paths = save_all(log, _scene(scenario, metrics), out or run_dir)
     for p in paths:
         print(f"  figure {p}")
     return paths
 
 
+def _run_label(run_dir: Path, scenario: dict[str, Any]) -> str:
+    barrier = scenario.get("controller", {}).get("position", {}).get("obstacle_barrier", "")
+    names = {"time_varying": "TV CBF", "time_invariant": "TI CBF", "none": "no CBF"}
+    return f"{run_dir.name} ({names.get(barrier, barrier)})" if barrier else run_dir.name
+
+
 def cmd_plot(args: argparse.Namespace) -> int:
-    _plot(Path(args.run_dir))
+    runs = [Path(r) for r in args.run_dir]
+    out = Path(args.out) if args.out else None
+    if len(runs) == 1:
+        _plot(runs[0], out)
+        return 0
+    if len(runs) != 2:
+        raise QuadcbfError("plot: give one run folder (its figures) or two (an overlay)")
+    from quadcbf.figures import save_overlay
+    from quadcbf.results.run_dir import read_run
+
+    (log_a, m_a, s_a), (log_b, m_b, s_b) = read_run(runs[0]), read_run(runs[1])
+    scene_a, scene_b = _scene(s_a, m_a), _scene(s_b, m_b)
+    if scene_a.n_obstacles != scene_b.n_obstacles:
+        raise QuadcbfError("plot: the two runs have different obstacles; overlay needs one scene")
+    labels = tuple(args.labels) if args.labels else (
+        _run_label(runs[0], s_a), _run_label(runs[1], s_b)
+    )
+    if len(labels) != 2:
+        raise QuadcbfError("--labels: give two labels")
+    target = out or runs[0]
+    path = save_overlay(log_a, log_b, scene_a, target / f"overlay-{runs[1].name}.png",
+                        (labels[0], labels[1]), scene_b)
+    print(f"  figure {path}")
     return 0
 
 
@@ -170,12 +215,42 @@ def cmd_animate(args: argparse.Namespace) -> int:
     from quadcbf.results.run_dir import read_run
 
     run_dir = Path(args.run_dir)
-    log, _metrics, scenario = read_run(run_dir)
     if args.fps <= 0:
         raise QuadcbfError("--fps: must be positive")
-    path = animate(log, _scene(scenario), run_dir / "animation.gif", fps=args.fps)
+    if args.speed <= 0:
+        raise QuadcbfError("--speed: must be positive")
+    if args.dpi <= 0 or args.width <= 0 or args.height <= 0:
+        raise QuadcbfError("--dpi, --width, --height: must be positive")
+    log, metrics, scenario = read_run(run_dir)
+    fmt = args.format
+    target = Path(args.out) if args.out else run_dir / f"animation.{fmt or 'gif'}"
+    update, close = _frames_progress()
+    try:
+        path = animate(log, _scene(scenario, metrics), target, fps=args.fps,
+                       max_frames=args.max_frames, speed=args.speed, dpi=args.dpi,
+                       size=(args.width, args.height), fmt=fmt, progress=update)
+    finally:
+        close()
     print(f"  animation {path}")
     return 0
+
+
+def _frames_progress() -> tuple[Callable[[int, int], None], Callable[[], None]]:
+    from tqdm import tqdm
+
+    bar: list[Any] = []
+
+    def update(done: int, total: int) -> None:
+        if not bar:
+            bar.append(tqdm(total=total, unit="frame", desc="animate", leave=False,
+                            file=sys.stderr, disable=None))
+        bar[0].update(done - bar[0].n)
+
+    def close() -> None:
+        if bar:
+            bar[0].close()
+
+    return update, close
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -205,13 +280,29 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=cmd_scenarios)
 
-    p = sub.add_parser("plot", help="write the figures of a run folder")
-    p.add_argument("run_dir")
+    p = sub.add_parser(
+        "plot", help="write the figures of a run folder, or overlay two runs (RUN_A RUN_B)"
+    )
+    p.add_argument("run_dir", nargs="+", metavar="RUN", help="one run folder, or two to overlay")
+    p.add_argument("--out", help="folder to write into (default: the (first) run folder)")
+    p.add_argument("--labels", nargs=2, metavar=("A", "B"), help="legend labels of an overlay")
     p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser("animate", help="write an animated GIF of a run folder")
+    p = sub.add_parser("animate", help="write an animation (GIF, or MP4 with ffmpeg) of a run")
     p.add_argument("run_dir")
-    p.add_argument("--fps", type=float, default=20.0)
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
+    p.add_argument(
+        "--speed", type=float, default=1.0,
+        help="seconds of flight per second of video (default 1: real time)",
+    )
+    p.add_argument("--dpi", type=int, default=100, help="pixels per inch (default 100)")
+    p.add_argument("--width", type=float, default=8.0, help="width in inches (default 8)")
+    p.add_argument("--height", type=float, default=10.0, help="height in inches (default 10)")
+    p.add_argument("--max-frames", type=int, default=900,
+                   help="most frames; a longer flight plays faster (default 900)")
+    p.add_argument("--format", choices=("gif", "mp4"), default=None,
+                   help="gif (pillow) or mp4 (needs ffmpeg); default: from --out, else gif")
+    p.add_argument("--out", help="file to write (default: RUN/animation.gif or .mp4)")
     p.set_defaults(func=cmd_animate)
 
     from quadcbf.bench.cli import add_commands as add_bench

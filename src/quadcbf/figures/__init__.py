@@ -1,32 +1,55 @@
-"""Figures of a flight, drawn from its step log: static panels (paper Figs. 4-9) and a GIF."""
+"""Figures of a flight, drawn from its step log: static panels (paper Figs. 4-9), the
+safety diagnostics, an overlay of two runs, and an animation (GIF or MP4)."""
 
-from quadcbf.figures.animation import animate, frame_indices
+from quadcbf.figures.animation import animate, ffmpeg_executable, frame_indices, playback
 from quadcbf.figures.plots import (
+    OBSTACLE_COLORS,
+    Collision,
     Scene,
     certificates_figure,
+    clearances,
+    collision_of,
     controls_figure,
     draw_certificates,
     draw_controls,
     draw_positions,
+    draw_safety,
     draw_trajectory,
+    hocbf_condition,
+    overlay_figure,
     paper_figure,
+    safety_figure,
+    safety_outline,
     save_all,
+    save_overlay,
     states_figure,
     trajectory_figure,
 )
 
 __all__ = [
+    "OBSTACLE_COLORS",
+    "Collision",
     "Scene",
     "animate",
     "certificates_figure",
+    "clearances",
+    "collision_of",
     "controls_figure",
     "draw_certificates",
     "draw_controls",
     "draw_positions",
+    "draw_safety",
     "draw_trajectory",
+    "ffmpeg_executable",
     "frame_indices",
+    "hocbf_condition",
+    "overlay_figure",
     "paper_figure",
+    "playback",
+    "safety_figure",
+    "safety_outline",
     "save_all",
+    "save_overlay",
     "states_figure",
     "trajectory_figure",
 ]
