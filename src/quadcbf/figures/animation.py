@@ -142,29 +142,53 @@ def ffmpeg_executable() -> str | None:
 
 
 class _GifSink:
-    """GIF frames quantised to one palette as they come (a frame in ``P`` mode is a
-    quarter of its RGBA size), saved with Pillow at the end."""
+    """GIF frames mapped to one palette as they come (a frame in ``P`` mode is a quarter
+    of its RGBA size), saved with Pillow at the end. Each pixel takes its exactly nearest
+    palette colour (through a lookup table filled as new colours appear)."""
 
     def __init__(self, path: Path, fps: float) -> None:
         self.path = path
         self.duration_ms = max(20, round(1000.0 / fps / 10.0) * 10)  # GIF ticks are 10 ms
-        self.palette: Image.Image | None = None
+        self.colours = np.zeros((0, 3), dtype=np.int64)
+        self.palette: list[int] = []
+        self.lut = np.full(1 << 24, -1, dtype=np.int16)
         self.frames: list[Image.Image] = []
 
     def set_palette(self, samples: list[NDArray[np.uint8]]) -> None:
-        """A 255-colour palette from sample frames (RGBA arrays)."""
-        stack = np.concatenate([s[:, :, :3] for s in samples], axis=0)
-        self.palette = Image.fromarray(stack).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        """A 256-colour palette from sample frames (RGBA arrays): pure white and black,
+        and 254 colours from a median cut over the distinct colours of the samples (each
+        weighing the same, so that small marks such as the goal's gold or a rotor keep
+        their colour instead of being outvoted by the large areas)."""
+        stack = np.concatenate([s[:, :, :3].reshape(-1, 3) for s in samples], axis=0)
+        unique = np.unique(stack, axis=0)
+        cut = Image.fromarray(unique[None, :, :]).quantize(
+            colors=254, method=Image.Quantize.MEDIANCUT
+        )
+        found = np.array(cut.getpalette() or [], dtype=np.int64).reshape(-1, 3)[:254]
+        self.colours = np.vstack([[[255, 255, 255], [0, 0, 0]], found])
+        self.palette = [int(v) for v in self.colours.ravel()]
+        self.lut[:] = -1
+
+    def _indices(self, rgb: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        keys = (rgb[:, :, 0].astype(np.int32) << 16) | (rgb[:, :, 1].astype(np.int32) << 8) \
+            | rgb[:, :, 2].astype(np.int32)
+        missing = np.unique(keys[self.lut[keys] < 0])
+        if missing.size:
+            new = np.column_stack([(missing >> 16) & 255, (missing >> 8) & 255, missing & 255])
+            d = ((new[:, None, :] - self.colours[None, :, :]) ** 2).sum(axis=2)
+            self.lut[missing] = np.argmin(d, axis=1).astype(np.int16)
+        return np.asarray(self.lut[keys], dtype=np.uint8)
 
     def add(self, rgba: NDArray[np.uint8]) -> None:
-        """Quantise and keep one frame."""
-        img = Image.fromarray(rgba[:, :, :3])
-        if self.palette is None:
+        """Map one frame to the palette and keep it."""
+        if not self.palette:
             self.set_palette([rgba])
-        self.frames.append(img.quantize(palette=self.palette, dither=Image.Dither.NONE))
+        img = Image.fromarray(self._indices(rgba[:, :, :3]), mode="P")
+        img.putpalette(self.palette)
+        self.frames.append(img)
 
     def close(self) -> None:
-        """Write the GIF (played once through, then held on the last frame)."""
+        """Write the GIF (looping)."""
         first, rest = self.frames[0], self.frames[1:]
         first.save(self.path, format="GIF", save_all=True, append_images=rest,
                    duration=self.duration_ms, loop=0, optimize=False, disposal=1)
@@ -281,6 +305,22 @@ def animate(
     return out
 
 
+class _Layout:
+    """Where the panels of an animation go (figure fractions), laid out in inches."""
+
+    def __init__(self, w: float, h: float, header: float = 0.8) -> None:
+        def box(x0: float, y0: float, x1: float, y1: float) -> tuple[float, float, float, float]:
+            return (x0 / w, y0 / h, (x1 - x0) / w, (y1 - y0) / h)
+
+        left, right = 0.8, w - 0.3
+        split = left + 0.70 * (right - left)
+        self.main = box(left, 3.25, right, h - header)
+        self.strip = box(left, 1.15, split - 0.15, 2.6)
+        self.bar = box(left, 0.5, split - 0.15, 0.72)
+        side = right - (split + 0.15)
+        self.zoom = box(split + 0.15, 0.3, right, 0.3 + side)  # square: equal scales
+
+
 class _FlightFrames:
     """The figure of an animation and its moving artists; ``render(k)`` is frame ``k`` as
     an RGBA array."""
@@ -300,9 +340,11 @@ class _FlightFrames:
         self.canvas = FigureCanvasAgg(fig)
         self.fig = fig
         w, h = size
-        top = 0.62 / h  # header: title, time, speed
-        strip, bar = 1.35 / h, 0.22 / h
-        ax = fig.add_axes((0.10, strip + bar + 0.75 / h, 0.86, 1.0 - top - strip - bar - 0.8 / h))
+        title = wrap_title(scene.title, int(w * 72.0 / (0.6 * 9.0))) if scene.title else ""
+        lines = title.count("\n") + 1 if title else 0
+        header = 0.5 + 0.2 * lines
+        lay = _Layout(w, h, header + 0.1)
+        ax = fig.add_axes(lay.main)
         self.ax = ax
         draw_arena(ax, scene)
         draw_markers(ax, scene)
@@ -335,17 +377,16 @@ class _FlightFrames:
         ax.set_xlabel("y [m]")
         ax.set_ylabel("z [m]")
         ax.grid(True, alpha=0.25)
-        if scene.title:
-            fig.text(0.5, 1.0 - 0.12 / h, wrap_title(scene.title, int(w * 72 / 6.6)), ha="center",
-                     va="top", fontsize=10)
-        self.clock = fig.text(0.10, 1.0 - 0.5 / h, "", ha="left", va="center", fontsize=12,
-                              family="monospace", gid="time-label")
-        fig.text(0.96, 1.0 - 0.5 / h, f"playback {play.speed:.2f}× real time "
+        if title:
+            fig.text(0.5, 1.0 - 0.1 / h, title, ha="center", va="top", fontsize=9)
+        self.clock = fig.text(0.10, 1.0 - (header - 0.2) / h, "", ha="left", va="center",
+                              fontsize=12, family="monospace", gid="time-label")
+        fig.text(0.96, 1.0 - (header - 0.2) / h, f"playback {play.speed:.2f}× real time "
                  f"({play.describe().split(': ')[0]})", ha="right", va="center", fontsize=9,
                  gid="speed-label")
 
         # clearance strip with a cursor, and the progress bar under it
-        ax_c = fig.add_axes((0.10, bar + 0.55 / h, 0.86, strip - 0.1 / h))
+        ax_c = fig.add_axes(lay.strip)
         gap = clearances(log, scene)
         walls = wall_clearance(log, scene)
         for col in range(gap.shape[1]):
@@ -359,7 +400,7 @@ class _FlightFrames:
         ax_c.tick_params(labelsize=7, labelbottom=False)
         ax_c.grid(True, alpha=0.3)
         self.cursor = ax_c.axvline(self.t[0], color="black", linewidth=1.2)
-        ax_p = fig.add_axes((0.10, 0.25 / h, 0.86, bar))
+        ax_p = fig.add_axes(lay.bar)
         ax_p.set_xlim(self.t[0], ax_c.get_xlim()[1])
         ax_p.set_ylim(0, 1)
         ax_p.set_yticks([])
@@ -369,9 +410,41 @@ class _FlightFrames:
                              gid="progress-bar")
         ax_p.add_patch(self.bar)
         self.ax_p = ax_p
+
+        # a magnified view around the vehicle (the same artists, to scale, zoomed in)
+        ax_z = fig.add_axes(lay.zoom)
+        self.zoom_half = max(3.0 * r, 0.3)
+        draw_arena(ax_z, scene)
+        self.z_bodies, self.z_rings, _ = draw_obstacles_at(
+            ax_z, scene, [None] * scene.n_obstacles, labels=False
+        )
+        (self.z_trail,) = ax_z.plot([], [], color=VEHICLE_COLOR, linewidth=1.5, alpha=0.8,
+                                    zorder=5)
+        self.z_disc = Circle((0, 0), r, fill=False, edgecolor="0.3", linestyle="--",
+                             linewidth=0.8, zorder=6)
+        ax_z.add_patch(self.z_disc)
+        self.z_body = Polygon(np.zeros((4, 2)), closed=True, facecolor="black",
+                              edgecolor="black", zorder=7)
+        self.z_rotors = [Polygon(np.zeros((4, 2)), closed=True, facecolor=ROTOR_COLOR,
+                                 edgecolor="darkred", zorder=8) for _ in range(2)]
+        for p in (self.z_body, *self.z_rotors):
+            ax_z.add_patch(p)
+        (self.z_thrust,) = ax_z.plot([], [], color=ROTOR_COLOR, linewidth=1.5, zorder=7)
+        self.z_arena = list(ax_z.patches[:1]) if scene.arena is not None else []
+        ax_z.set_xlim(-self.zoom_half, self.zoom_half)
+        ax_z.set_ylim(-self.zoom_half, self.zoom_half)
+        ax_z.set_xticks([])
+        ax_z.set_yticks([])
+        ax.apply_aspect()
+        per_m_main = ax.get_position().width / (ax.get_xlim()[1] - ax.get_xlim()[0])
+        zoom = (lay.zoom[2] / (2.0 * self.zoom_half)) / per_m_main
+        ax_z.set_title(f"around the vehicle (×{zoom:.0f}, to scale)", fontsize=8, pad=3)
+        self.ax_z = ax_z
         self.dynamic: list[Artist] = [
             *self.bodies, *self.rings, *self.labels, self.trail_line, self.disc, self.body,
             *self.rotors, self.thrust, self.crash, self.cursor, self.bar, self.clock,
+            *self.z_bodies, *self.z_rings, self.z_trail, self.z_disc, self.z_body,
+            *self.z_rotors, self.z_thrust, *self.z_arena,
         ]
         for a in self.dynamic:
             a.set_animated(True)
@@ -394,7 +467,8 @@ class _FlightFrames:
             ok = bool(np.isfinite(self.oy[i, j]) and np.isfinite(self.oz[i, j]))
             c = (float(self.oy[i, j]), float(self.oz[i, j])) if ok else (0.0, 0.0)
             shape = scene.obstacle_shapes[j]
-            for patch, infl in ((self.bodies[j], None), (self.rings[j], scene.inflation(j))):
+            for patch, infl in ((self.bodies[j], None), (self.rings[j], scene.inflation(j)),
+                                (self.z_bodies[j], None), (self.z_rings[j], scene.inflation(j))):
                 patch.set_visible(ok)
                 if ok:
                     move_patch(patch, shape, c, infl)
@@ -411,6 +485,15 @@ class _FlightFrames:
         self.disc.set_center((float(y[i]), float(z[i])))
         cos, sin = math.cos(self.phi[i]), math.sin(self.phi[i])
         self.thrust.set_data([y[i], y[i] - 1.6 * r * sin], [z[i], z[i] + 1.6 * r * cos])
+        self.z_trail.set_data(y[first : i + 1], z[first : i + 1])
+        self.z_body.set_xy(body)
+        self.z_rotors[0].set_xy(left)
+        self.z_rotors[1].set_xy(right)
+        self.z_disc.set_center((float(y[i]), float(z[i])))
+        self.z_thrust.set_data(self.thrust.get_xdata(), self.thrust.get_ydata())
+        hz = self.zoom_half
+        self.ax_z.set_xlim(float(y[i]) - hz, float(y[i]) + hz)
+        self.ax_z.set_ylim(float(z[i]) - hz, float(z[i]) + hz)
         last = k == len(self.play.frames) - 1
         if self.collision is not None and last:
             self.crash.set_data([self.collision.y], [self.collision.z])

@@ -319,7 +319,9 @@ def _collision_text(c: Collision, scene: Scene) -> str:
     what = c.what or "?"
     if what.startswith("obstacle[") and what.endswith("]"):
         with contextlib.suppress(ValueError, IndexError):
-            what = f"obstacle {scene.obstacle_label(int(what[9:-1]))}"
+            j = int(what[9:-1])
+            name = scene.obstacle_name(j)
+            what = f"obstacle {j}" + ("" if name == f"obs {j}" else f" ({name})")
     return f"collision with {what} at t = {c.t:.2f} s"
 
 
@@ -864,8 +866,7 @@ def trajectory_figure(log: RunLog, scene: Scene, *, color_by_time: bool = True) 
     artist = draw_trajectory(ax, log, scene, color_by_time=color_by_time)
     if isinstance(artist, LineCollection):
         fig.colorbar(artist, ax=ax, label="time [s]", shrink=0.8, pad=0.02)
-    if scene.title:
-        fit_axes_title(ax, scene.title)
+    fit_suptitle(fig, scene.title, fontsize=11)
     return fig
 
 
