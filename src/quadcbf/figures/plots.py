@@ -770,7 +770,7 @@ def draw_trajectory(
     for jj in np.flatnonzero(moving):
         j = int(jj)
         color = obstacle_color(j)
-        draw_obstacle_motion(ax, log, j, step, color)
+        draw_obstacle_motion(ax, log, j, step, color, tick_labels=len(closest) <= 4)
         end = _last_finite(oy[:, j], oz[:, j])
         if end is not None:
             patch = shape_patch(scene.obstacle_shapes[j], end, facecolor=color, edgecolor=color,
@@ -827,13 +827,17 @@ def trajectory_legend(
     movers = [int(j) for j in np.flatnonzero(moving)]
     for j in range(scene.n_obstacles):
         color = obstacle_color(j)
-        where = " (at closest approach)" if j in movers else ""
         handles.append(Patch(facecolor=color, edgecolor=color, alpha=OBSTACLE_ALPHA,
-                             label=f"{scene.obstacle_label(j)}{where}"))
+                             label=scene.obstacle_label(j)))
+    if movers:
+        c0 = obstacle_color(movers[0])
+        handles.append(Line2D([], [], marker="o", markersize=6, color=c0,
+                              markeredgecolor="black", linestyle="none",
+                              label="moving: drawn at closest approach, ● the vehicle then"))
     if scene.n_obstacles:
         c0 = obstacle_color(movers[0] if movers else 0)
         handles.append(Line2D([], [], color=c0, linestyle="--", linewidth=1.0,
-                              label="safety outline (vehicle radius + margin)"))
+                              label="safety outline (+ vehicle radius + margin)"))
     if movers:
         c0 = obstacle_color(movers[0])
         handles.append(Line2D([], [], color=c0, linestyle=":", linewidth=1.5, marker="o",
@@ -852,7 +856,7 @@ def trajectory_legend(
                               label=_collision_text(collision, scene)))
     return ax.legend(handles=handles, handler_map=handler_map, loc="upper center",
                      bbox_to_anchor=(0.5, -0.1), ncol=3 if len(handles) < 16 else 4,
-                     fontsize=7, frameon=False)
+                     fontsize=7, frameon=False, columnspacing=1.0, handlelength=1.8)
 
 
 def trajectory_figure(log: RunLog, scene: Scene, *, color_by_time: bool = True) -> Figure:
@@ -1174,6 +1178,10 @@ def draw_safety(axes: tuple[Axes, Axes, Axes, Axes], log: RunLog, scene: Scene) 
                   label=f"nearest arena side (min {np.min(walls):.3g} m)")
     ax_c.axhline(0.0, color=COLLISION_COLOR, linewidth=1.0, label="contact")
     ax_c.set_yscale("symlog", linthresh=0.1)
+    low = [float(np.nanmin(gap))] if np.any(np.isfinite(gap)) else []
+    low += [float(np.min(walls))] if walls is not None else []
+    if low:
+        ax_c.set_ylim(bottom=min(min(low), 0.0) - 0.02)
     ax_c.set_ylabel("clearance [m]")
     ax_c.set_title("True-geometry clearance (vehicle disc to shape)")
     _mark_collision_time(ax_c, collision, label=True)
