@@ -547,6 +547,10 @@ def test_animation_frames_draw_the_vehicle_to_scale(log: RunLog, scene: Scene) -
         renderer = frames.canvas.get_renderer()
         label_box = frames.clock.get_window_extent(renderer)
         assert label_box.y0 > frames.ax.get_window_extent(renderer).y1
+        (speed,) = [t for t in frames.fig.texts if t.get_gid() == "speed-label"]
+        assert "real time" in speed.get_text()
+        frames.render(len(play.frames) - 1)
+        assert frames.clock.get_window_extent(renderer).x1 < speed.get_window_extent(renderer).x0
 
 
 def test_playback_speed_is_stated() -> None:

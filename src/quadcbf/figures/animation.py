@@ -380,10 +380,9 @@ class _FlightFrames:
         if title:
             fig.text(0.5, 1.0 - 0.1 / h, title, ha="center", va="top", fontsize=9)
         self.clock = fig.text(0.10, 1.0 - (header - 0.2) / h, "", ha="left", va="center",
-                              fontsize=12, family="monospace", gid="time-label")
-        fig.text(0.96, 1.0 - (header - 0.2) / h, f"playback {play.speed:.2f}× real time "
-                 f"({play.describe().split(': ')[0]})", ha="right", va="center", fontsize=9,
-                 gid="speed-label")
+                              fontsize=11, family="monospace", gid="time-label")
+        fig.text(0.96, 1.0 - (header - 0.2) / h, f"playback: {play.describe()}", ha="right",
+                 va="center", fontsize=8, gid="speed-label")
 
         # clearance strip with a cursor, and the progress bar under it
         ax_c = fig.add_axes(lay.strip)
@@ -503,7 +502,7 @@ class _FlightFrames:
         self.bar.set_width(float(t[i] - t[0]))
         text = f"t = {t[i]:6.2f} s / {t[-1]:.2f} s"
         if self.collision is not None and last:
-            text += "   COLLISION"
+            text += "  collision"
         self.clock.set_text(text)
         self.clock.set_color(COLLISION_COLOR if self.collision is not None and last else "black")
 
