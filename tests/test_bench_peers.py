@@ -1,10 +1,11 @@
 """The peer benchmark's problem is our position layer's, and cbfpy solves it.
 
-The first tests need no cbfpy: the safety-filter QP's rows are the time-varying HOCBF
-``ḧ + βḣ + αh >= 0`` (checked by finite differences of ``h`` along the exact motion of
-vehicle and obstacles), the exact solver is exact, and the layer's compiled rows give the
-same answer. The rest need cbfpy (``pip install 'quadcbf[peers]'``) and are skipped
-without it. No timing is asserted: these machines are shared.
+The first tests need no cbfpy: the safety-filter QP's rows (built by NumPy) are the
+time-varying HOCBF ``ḧ + βḣ + αh >= 0`` (checked by finite differences of ``h`` along the
+exact motion of vehicle and obstacles), the exact solver is exact, and the kernel rows
+(:func:`quadcbf.kernels.barriers.barrier_rows`) give the same rows and answer. The rest
+need cbfpy (``pip install 'quadcbf[peers]'``) and are skipped without it. No timing is
+asserted: these machines are shared.
 """
 
 from __future__ import annotations
@@ -138,6 +139,34 @@ def test_exact_solver_agrees_with_quadprog_and_the_layer() -> None:
         assert fast(x, snap, u) == pytest.approx(a, abs=1e-12)
 
 
+def test_kernel_rows_are_the_numpy_rows() -> None:
+    from quadcbf.controllers.params import ArenaBox, controller_params
+    from quadcbf.kernels.barriers import barrier_rows
+    from quadcbf.settings import ControllerSettings, Rates
+
+    states, snaps = accelerating_cases(12, 4, seed=9)
+    settings = ControllerSettings(position=SETTINGS.model_copy(update={"selection": False}))
+    params, flags = controller_params(settings, VEHICLE, ArenaBox(), Rates(), None, True, False)
+    for x, snap in zip(states, snaps, strict=True):
+        pr = peers.filter_problem(x, snap, SETTINGS, VEHICLE, ARENA, np.zeros(2))
+        G, c, h = np.zeros((16, 2)), np.zeros(16), np.zeros(16)
+        keep = np.zeros(16, dtype=np.int64)
+        assert barrier_rows(x, snap.table, params, flags, np.inf, G, c, h, keep) == 16
+        np.testing.assert_allclose(G, pr.G, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(c, pr.c, rtol=1e-12, atol=1e-10)
+        assert np.all(keep == 1)
+
+
+def test_position_layer_runs_the_position_layer() -> None:
+    states, snaps = accelerating_cases(5, 3, seed=4)
+    layer = peers.position_layer(SETTINGS, VEHICLE, ARENA, SetPoint(GOAL))
+    for x, snap in zip(states, snaps, strict=True):
+        a = layer(0.0, x, snap)
+        assert a.shape == (2,) and np.all(np.isfinite(a))
+    # going back in time is allowed: each call forgets the last time
+    assert np.all(np.isfinite(layer(0.0, states[0], snaps[0])))
+
+
 def test_random_cases_are_feasible_and_clear() -> None:
     states, snaps = peers.random_cases(30, 10, 1, SETTINGS, VEHICLE, ARENA, GOAL)
     assert len(states) == len(snaps) == 10
@@ -203,6 +232,7 @@ def test_cbfpy_answers_are_the_exact_answers(backend: str) -> None:
     nominal = np.array([peers.nominal_input(x, SETTINGS, SetPoint(GOAL)) for x in states])
     assert np.max(np.abs(res.exact - nominal)) > 0.1
     assert res.times_us.shape == res.ours_us.shape == res.ours_numpy_us.shape == (12,)
+    assert res.filter_us.shape == (12,)
     assert np.all(res.times_us > 0)
 
 
@@ -213,8 +243,21 @@ def test_run_peer_bench_rows() -> None:
     row = rows[0]
     assert row["name"] == "cbfpy safety_filter (position rows)"
     assert row["obstacles"] == 2
-    for key in ("median_us", "p90_us", "ours_median_us", "ratio", "max_answer_error"):
+    for key in ("median_us", "p90_us", "ours_median_us", "ratio", "filter_median_us",
+                "ratio_filter", "max_answer_error"):
         assert np.isfinite(row[key])
     assert row["ratio"] == pytest.approx(row["median_us"] / row["ours_median_us"])
+    assert row["ratio_filter"] == pytest.approx(row["median_us"] / row["filter_median_us"])
     assert row["max_answer_error"] < ANSWER_TOL
     assert "backend" in peers.format_rows(rows)
+
+
+def test_bench_rows_on_the_recorded_states() -> None:
+    pytest.importorskip("cbfpy")
+    from quadcbf.bench import suite
+
+    rec = suite.record(suite.bench_scenario(3), 4)
+    row = peers.bench_rows(rec, backend="qpax", rounds=1)
+    assert row["obstacles"] == 3 and row["calls"] == 4
+    assert row["max_answer_error"] < ANSWER_TOL
+    assert row["layer_error"] < 1e-12

@@ -2,9 +2,9 @@
 
 What is compared
 ----------------
-The position layer (:mod:`quadcbf.controllers.position`) treats the vehicle as a double
+The position layer (:mod:`quadcbf.kernels.position`) treats the vehicle as a double
 integrator, position ``p = (y, z)``, velocity ``v``, control ``a = (a_y, a_z)``, and imposes
-for every barrier ``h`` the high-order condition (:mod:`quadcbf.certificates.cbf`)
+for every barrier ``h`` the high-order condition (:mod:`quadcbf.kernels.barriers`)
 
     ḧ + β ḣ + α h >= 0                                        (α, β = settings.cbf)
 
@@ -34,18 +34,22 @@ are the total time derivatives above. Its relative-degree-2 condition is
 ``ḧ + (k₁ + k₂)ḣ + k₁k₂h >= 0``; choosing ``k₁,₂ = (β ∓ √(β² - 4α))/2`` (real since the
 settings demand ``β² >= 4α``) gives ``k₁ + k₂ = β`` and ``k₁k₂ = α``: our rows exactly.
 
-Answers are checked against an exact active-set solve (DAQP) of the same QP; cbfpy's
-solvers are iterative (``qpax``: a primal-dual interior point method, hard constraints;
-``elastiqp``: an L1-elastic QP, exact when every multiplier is below its penalty), so they
-agree to about their tolerance ``solver_tol``. Timings are wall-clock ``perf_counter`` per
-call around a ``block_until_ready``'d result, after a warm-up that includes JIT compilation;
-every call does the full work (cbfpy: Lie derivatives by autodiff, QP data and solve; ours:
-the NumPy certificate rows, the QP and DAQP).
+Answers are checked against an exact active-set solve (DAQP) of the same QP, its rows
+built by the NumPy code of :mod:`quadcbf.bench.cvxpy_baseline`; cbfpy's solvers are
+iterative (``qpax``: a primal-dual interior point method, hard constraints; ``elastiqp``: an
+L1-elastic QP, exact when every multiplier is below its penalty), so they agree to about
+their tolerance ``solver_tol``. Timings are wall-clock ``perf_counter`` per call around a
+``block_until_ready``'d result, after a warm-up that includes JIT compilation; every call
+does the full work (cbfpy: Lie derivatives by autodiff, QP data and solve). Our side is
+timed three ways on the same states: the position layer as shipped
+(``HierarchicalController.step(..., part="position")``: kernel rows, position QP, mapping;
+the denominator of ``ratio``), the same safety-filter QP with the kernel rows
+(:func:`quadcbf.kernels.barriers.barrier_rows`) and DAQP (:func:`layer_filter`), and the
+NumPy rows with DAQP.
 """
 
 from __future__ import annotations
 
-import gc
 import importlib.util
 import math
 import os
@@ -58,10 +62,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.certificates import obstacle_barriers, stack_barriers, wall_barriers
-from quadcbf.controllers.position import PositionController
+from quadcbf.bench.cvxpy_baseline import barrier_rows as numpy_rows
+from quadcbf.bench.harness import time_calls
+from quadcbf.controllers.hierarchical import HierarchicalController
+from quadcbf.controllers.params import ArenaBox, controller_params
 from quadcbf.controllers.reference import Reference, SetPoint
-from quadcbf.settings import PositionSettings, VehicleParams
+from quadcbf.kernels.barriers import barrier_rows as kernel_rows
+from quadcbf.kernels.layout import Memory
+from quadcbf.settings import ControllerSettings, PositionSettings, Rates, VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 
@@ -146,21 +154,18 @@ def filter_problem(
     u_nom: Array,
     box: tuple[Array, Array] | None = None,
 ) -> FilterProblem:
-    """Our rows at ``state``: the time-varying obstacle barriers and (when the settings
-    impose them) the wall barriers, from :mod:`quadcbf.certificates`, with the box of
-    :func:`actuator_box` unless ``box`` is given."""
-    p = np.array([state[0], state[2]])
-    v = np.array([state[1], state[3]])
-    r = inflation(settings, vehicle)
-    a, b = settings.cbf.alpha, settings.cbf.beta
-    parts = [obstacle_barriers(p, v, snapshot, r, a, b, time_varying=True)]
-    if settings.wall_barrier and arena is not None:
-        parts.append(wall_barriers(p, v, arena, r, a, b))
-    rows = stack_barriers(*parts)
+    """The rows at ``state``, built by NumPy (:func:`quadcbf.bench.cvxpy_baseline.barrier_rows`):
+    the time-varying disc barriers and (when the settings impose them) the wall barriers,
+    with the box of :func:`actuator_box` unless ``box`` is given."""
+    walls = arena if settings.wall_barrier else None
+    G, c = numpy_rows(
+        state, snapshot, walls, inflation(settings, vehicle), settings.cbf.alpha,
+        settings.cbf.beta,
+    )
     if box is None:
         box = actuator_box(settings, vehicle)
     lb, ub = box if box is not None else (np.full(2, -math.inf), np.full(2, math.inf))
-    return FilterProblem(rows.G, rows.c, lb, ub, np.asarray(u_nom, dtype=float))
+    return FilterProblem(G, c, lb, ub, np.asarray(u_nom, dtype=float))
 
 
 def layer_filter(
@@ -170,32 +175,64 @@ def layer_filter(
     reference: Reference,
     box: tuple[Array, Array] | None,
 ) -> Callable[[Array, ObstacleSnapshot, Array], Array]:
-    """Our fast side: ``(state, snapshot, u_nom) -> a`` with the rows filled by the
-    position layer's own compiled kernels (:meth:`PositionController.fill_rows`, constraint
-    selection off so that every row is in) and the safety-filter QP solved by DAQP."""
+    """Our side of the same safety-filter QP: ``(state, snapshot, u_nom) -> a`` with the
+    rows filled by the position layer's own kernel
+    (:func:`quadcbf.kernels.barriers.barrier_rows`, constraint selection off so that every
+    row is in) and the QP solved by DAQP. ``reference`` is not used (``u_nom`` is given);
+    it is kept for symmetry with the position layer."""
     import daqp
 
-    layer = PositionController(
-        settings.model_copy(update={"selection": False}), vehicle, reference, arena
-    )
+    del reference
+    walls = None
+    if arena is not None:
+        walls = ArenaBox(arena.y_min, arena.y_max, arena.z_min, arena.z_max)
+    full = ControllerSettings(position=settings.model_copy(update={"selection": False}))
+    params, flags = controller_params(full, vehicle, walls, Rates(), None, True, False)
     lb, ub = box if box is not None else (np.full(2, -math.inf), np.full(2, math.inf))
     lb = np.maximum(lb, -_BIG)
     ub = np.minimum(ub, _BIG)
     H = 2.0 * np.eye(2)
+    buffers: dict[int, tuple[Array, Array, Array, NDArray[np.int64]]] = {}
 
     def solve(state: Array, snapshot: ObstacleSnapshot, u_nom: Array) -> Array:
-        rows = layer.fill_rows(state, snapshot)
-        m = rows.count
+        table = snapshot.table
+        cap = table.shape[0] + 4
+        if cap not in buffers:
+            buffers[cap] = (
+                np.zeros((cap, 2)), np.zeros(cap), np.zeros(cap), np.zeros(cap, dtype=np.int64)
+            )
+        G, c, h, keep = buffers[cap]
+        m = kernel_rows(state, table, params, flags, math.inf, G, c, h, keep)
         upper = np.full(2 + m, _BIG)
         upper[:2] = ub
         lower = np.empty(2 + m)
         lower[:2] = lb
-        lower[2:] = rows.c[:m]
+        lower[2:] = c[:m]
         sense = np.zeros(2 + m, dtype=np.int32)
-        x, _fval, flag, _info = daqp.solve(H, -2.0 * u_nom, rows.G[:m], upper, lower, sense)
+        x, _fval, flag, _info = daqp.solve(H, -2.0 * u_nom, G[:m], upper, lower, sense)
         if flag not in (1, 2):
             raise ValueError(f"the safety-filter QP was not solved (DAQP exit flag {flag})")
         return np.asarray(x)
+
+    return solve
+
+
+def position_layer(
+    settings: PositionSettings,
+    vehicle: VehicleParams,
+    arena: Arena | None,
+    reference: Reference,
+) -> Callable[[float, Array, ObstacleSnapshot], Array]:
+    """Our position layer as shipped: ``(t, state, snapshot) -> a`` by
+    ``HierarchicalController.step(t, state, snapshot, part="position")`` (kernel rows,
+    constraint selection, position QP on the compiled solver, mapping). Each call may go
+    back in time (the controller's last time is forgotten first)."""
+    ctrl = HierarchicalController(ControllerSettings(position=settings), vehicle, reference, arena)
+    memory = ctrl.memory
+
+    def solve(t: float, state: Array, snapshot: ObstacleSnapshot) -> Array:
+        memory[Memory.LAST_TIME] = -math.inf
+        return ctrl.step(t, state, snapshot, "position").a
 
     return solve
 
@@ -350,7 +387,9 @@ def cbfpy_rows(cbf: Any, z: Array, acc: Array) -> tuple[Array, Array]:
 @dataclass(frozen=True)
 class PeerResult:
     """cbfpy's answers and timings on a set of states, beside the exact answers and our
-    timings on the same calls (microseconds per call)."""
+    timings on the same states (microseconds per call): ``ours_us`` our position layer as
+    shipped (:func:`position_layer`), ``filter_us`` the same safety-filter QP with the
+    kernel rows and DAQP (:func:`layer_filter`), ``ours_numpy_us`` with the NumPy rows."""
 
     backend: str
     solver_tol: float
@@ -359,6 +398,7 @@ class PeerResult:
     exact: Array
     times_us: Array
     ours_us: Array
+    filter_us: Array
     ours_numpy_us: Array
     compile_s: float
     max_multiplier: float
@@ -376,27 +416,37 @@ class PeerResult:
 
     @property
     def ours_median_us(self) -> float:
-        """Median of our calls (the layer's compiled rows + QP + DAQP)."""
+        """Median of our position layer's calls (rows + position QP + mapping)."""
         return float(np.median(self.ours_us))
 
     @property
     def ours_p90_us(self) -> float:
-        """90th percentile of our calls."""
+        """90th percentile of our position layer's calls."""
         return float(np.percentile(self.ours_us, 90))
 
     @property
+    def filter_median_us(self) -> float:
+        """Median of our safety-filter calls (kernel rows + DAQP)."""
+        return float(np.median(self.filter_us))
+
+    @property
     def ours_numpy_median_us(self) -> float:
-        """Median of our calls through the NumPy certificates (rows + QP + DAQP)."""
+        """Median of our safety-filter calls through the NumPy rows (rows + DAQP)."""
         return float(np.median(self.ours_numpy_us))
 
     @property
     def ratio(self) -> float:
-        """cbfpy's median over ours (the layer's compiled rows + DAQP)."""
+        """cbfpy's median over our position layer's."""
         return self.median_us / self.ours_median_us
 
     @property
+    def ratio_filter(self) -> float:
+        """cbfpy's median over our kernel-rows safety filter's."""
+        return self.median_us / self.filter_median_us
+
+    @property
     def ratio_numpy(self) -> float:
-        """cbfpy's median over our NumPy-certificate path."""
+        """cbfpy's median over our NumPy-rows safety filter's."""
         return self.median_us / self.ours_numpy_median_us
 
     @property
@@ -414,9 +464,12 @@ class PeerResult:
             "calls": int(self.times_us.shape[0]),
             "median_us": self.median_us,
             "p90_us": self.p90_us,
+            "ours": "position layer (HierarchicalController.step, part='position')",
             "ours_median_us": self.ours_median_us,
             "ours_p90_us": self.ours_p90_us,
             "ratio": self.ratio,
+            "filter_median_us": self.filter_median_us,
+            "ratio_filter": self.ratio_filter,
             "ours_numpy_median_us": self.ours_numpy_median_us,
             "ratio_numpy": self.ratio_numpy,
             "max_answer_error": self.max_answer_error,
@@ -426,25 +479,9 @@ class PeerResult:
         }
 
 
-def _timed(fn: Callable[[int], object], count: int, rounds: int) -> Array:
-    """Per-call wall time in µs of ``fn(i)`` for ``i < count``, ``rounds`` passes, with the
-    garbage collector paused."""
-    clock = time.perf_counter
-    out = np.empty(rounds * count)
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        k = 0
-        for _ in range(rounds):
-            for i in range(count):
-                start = clock()
-                fn(i)
-                out[k] = clock() - start
-                k += 1
-    finally:
-        if enabled:
-            gc.enable()
-    return out * 1e6
+def cbfpy_available() -> bool:
+    """Whether cbfpy can be imported here (without importing it or JAX)."""
+    return importlib.util.find_spec("cbfpy") is not None
 
 
 def cbfpy_position_filter(
@@ -461,15 +498,14 @@ def cbfpy_position_filter(
     times: Sequence[float] | None = None,
 ) -> PeerResult:
     """cbfpy's ``safety_filter`` on the position rows of every ``(state, snapshot)``,
-    timed per call, beside the exact answer (NumPy certificates + DAQP) and two timings of
-    our side on the same calls: the layer's compiled rows + DAQP (:func:`layer_filter`,
-    the ratio's denominator) and the NumPy certificates + DAQP.
+    timed per call, beside the exact answer (NumPy rows + DAQP) and three timings of our
+    side on the same states (:class:`PeerResult`).
 
     All snapshots must have the same obstacle radii (cbfpy compiles for one state size and
-    its barrier holds the radii). Only the hard time-varying obstacle barrier is covered
-    (the default settings); ``times`` (default 0) are passed to ``reference`` for ``u_nom``.
-    The ``rounds`` timed passes over the states alternate between the three sides, so
-    that machine load falls on all alike.
+    its barrier holds the radii). Only the hard time-varying disc barrier is covered (the
+    default settings); ``times`` (default 0) are passed to ``reference`` for ``u_nom`` and
+    to our position layer. The ``rounds`` timed passes over the states alternate between
+    the sides, so that machine load falls on all alike.
     """
     if not states or len(states) != len(snapshots):
         raise ValueError("need as many snapshots as states, and at least one")
@@ -483,7 +519,7 @@ def cbfpy_position_filter(
     import jax.numpy as jnp
 
     box = actuator_box(settings, vehicle)
-    ts = list(times) if times is not None else [0.0] * len(states)
+    ts = [float(t) for t in times] if times is not None else [0.0] * len(states)
     u_nom = [nominal_input(x, settings, reference, t) for x, t in zip(states, ts, strict=True)]
     solved = [
         solve_exact(filter_problem(x, s, settings, vehicle, arena, u, box))
@@ -493,6 +529,7 @@ def cbfpy_position_filter(
     max_lam = max(float(np.max(np.abs(lam), initial=0.0)) for _, lam in solved)
     fast = layer_filter(settings, vehicle, arena, reference, box)
     layer = np.array([fast(x, s, u) for x, s, u in zip(states, snapshots, u_nom, strict=True)])
+    shipped = position_layer(settings, vehicle, arena, reference)
     # inputs on the device before timing (a host-to-device copy is not cbfpy's work)
     zs, accs, us = [], [], []
     for x, s, u in zip(states, snapshots, u_nom, strict=True):
@@ -512,20 +549,23 @@ def cbfpy_position_filter(
         return filt(zs[i], us[i], accs[i]).block_until_ready()
 
     def ours(i: int) -> object:
+        return shipped(ts[i], states[i], snapshots[i])
+
+    def ours_filter(i: int) -> object:
         return fast(states[i], snapshots[i], u_nom[i])
 
     def ours_numpy(i: int) -> object:
         pr = filter_problem(states[i], snapshots[i], settings, vehicle, arena, u_nom[i], box)
         return solve_exact(pr)
 
-    count = len(states)
-    sides = (theirs, ours, ours_numpy)
+    index = list(range(len(states)))
+    sides = (theirs, ours, ours_filter, ours_numpy)
     for fn in sides:  # warm-up (cbfpy's compile ran above)
-        _timed(fn, count, 1)
-    timed: list[list[Array]] = [[], [], []]
+        time_calls(fn, index, warmup=1, repeats=0)
+    timed: list[list[Array]] = [[] for _ in sides]
     for _ in range(rounds):
         for k, fn in enumerate(sides):
-            timed[k].append(_timed(fn, count, 1))
+            timed[k].append(time_calls(fn, index, warmup=0, repeats=1))
     return PeerResult(
         backend=backend,
         solver_tol=solver_tol,
@@ -534,11 +574,37 @@ def cbfpy_position_filter(
         exact=exact,
         times_us=np.concatenate(timed[0]),
         ours_us=np.concatenate(timed[1]),
-        ours_numpy_us=np.concatenate(timed[2]),
+        filter_us=np.concatenate(timed[2]),
+        ours_numpy_us=np.concatenate(timed[3]),
         compile_s=compile_s,
         max_multiplier=max_lam,
         layer_error=float(np.max(np.abs(layer - exact))),
     )
+
+
+def bench_rows(
+    recording: Any, backend: str = "elastiqp", rounds: int = 3, solver_tol: float = DEFAULT_TOL
+) -> dict[str, Any]:
+    """The peer row of ``quadcbf bench``: cbfpy on the first tick of every recorded period
+    of a :class:`quadcbf.bench.suite.Recording` (the states the bench times ours on), with
+    the recording's settings, arena and reference."""
+    from quadcbf.scenarios.build import make_arena, make_reference
+
+    sc = recording.scenario
+    periods = recording.periods
+    res = cbfpy_position_filter(
+        [p.states[0] for p in periods],
+        [p.snapshots[0] for p in periods],
+        sc.controller.position,
+        sc.vehicle,
+        make_arena(sc),
+        make_reference(sc),
+        backend=backend,
+        solver_tol=solver_tol,
+        rounds=rounds,
+        times=[float(p.times[0]) for p in periods],
+    )
+    return res.row()
 
 
 # -- seeded cases and the entry point -------------------------------------------------
@@ -629,17 +695,19 @@ def run_peer_bench(
 
 
 def format_rows(rows: Sequence[dict[str, Any]]) -> str:
-    """A plain table of :func:`run_peer_bench`'s rows."""
+    """A plain table of peer rows: cbfpy's median and p90 µs, our position layer's median
+    and the ratio, our kernel-rows safety filter's median and the ratio, cbfpy's largest
+    answer error against the exact solver."""
     head = (
-        f"{'backend':<9} {'N':>4} {'median µs':>10} {'p90 µs':>9} {'ours µs':>8} "
-        f"{'ratio':>6} {'max |Δa|':>9} {'numpy µs':>9} {'ratio':>6}"
+        f"{'backend':<9} {'N':>4} {'cbfpy µs':>9} {'p90 µs':>8} {'layer µs':>9} "
+        f"{'ratio':>6} {'filter µs':>10} {'ratio':>6} {'max |Δa|':>9}"
     )
     lines = [head]
     for r in rows:
         lines.append(
-            f"{r['backend']:<9} {r['obstacles']:>4} {r['median_us']:>10.1f} {r['p90_us']:>9.1f} "
-            f"{r['ours_median_us']:>8.1f} {r['ratio']:>6.1f} {r['max_answer_error']:>9.1e} "
-            f"{r['ours_numpy_median_us']:>9.1f} {r['ratio_numpy']:>6.1f}"
+            f"{r['backend']:<9} {r['obstacles']:>4} {r['median_us']:>9.1f} {r['p90_us']:>8.1f} "
+            f"{r['ours_median_us']:>9.1f} {r['ratio']:>6.1f} {r['filter_median_us']:>10.1f} "
+            f"{r['ratio_filter']:>6.1f} {r['max_answer_error']:>9.1e}"
         )
     return "\n".join(lines)
 

@@ -1,96 +1,68 @@
-"""Where the time of one default-path control step goes (``quadcbf bench --profile``).
+"""Where the time of one control step goes (``quadcbf bench --profile``).
 
-Each piece of a full hierarchical step is timed on its own over the same recorded states
-as the latency benchmark, and set beside the compiled fast path's step (the same step with
-no interpreter in the way).
+On the bench's recorded states (15 moving obstacles by default), each kind of call is timed
+Python-facing and compiled (the difference is what the call from Python costs: argument
+checks, the dispatch into compiled code, the :class:`~quadcbf.controllers.Command`), beside
+the barrier rows alone (the kernel called from Python) and the step's own measure of its QP
+solves (the cycle counter inside the compiled solver).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import math
 
 import numpy as np
 
-from quadcbf.bench.harness import time_calls
-from quadcbf.bench.suite import bench_scenario, full_step_controller, record
-from quadcbf.controllers import assembly as kernels
-from quadcbf.controllers.mapping import virtual_to_physical
-from quadcbf.qp.backends import solve_daqp_buffers
-from quadcbf.scenarios import resolve
+from quadcbf.bench.harness import summarize, time_calls
+from quadcbf.bench.suite import (
+    Period,
+    bench_scenario,
+    call_kinds,
+    default_controller,
+    prepare_memory,
+    record,
+    time_compiled_kind,
+    time_python,
+)
+from quadcbf.kernels.barriers import barrier_rows
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.regions import views
 
 
-def profile(obstacles: int = 15, samples: int = 200) -> list[tuple[str, float]]:
-    """``(piece, median µs)`` of a full step with ``obstacles`` moving obstacles."""
-    sc = resolve(bench_scenario(obstacles))
-    inputs = record(sc, 3.0, max(3000 // samples, 1))[:samples]
-    ctrl = full_step_controller(sc)
-    pos, att = ctrl.position, ctrl.attitude
+def profile(obstacles: int = 15, samples: int = 100) -> list[tuple[str, float]]:
+    """``(piece, median µs)`` of the pieces of a control step with ``obstacles`` moving
+    obstacles (module docstring)."""
+    rec = record(bench_scenario(obstacles), samples)
+    ctrl = default_controller(rec.scenario)
     out: list[tuple[str, float]] = []
+    for kind in call_kinds(rec.ticks)[:3]:
+        py, _ = time_python(ctrl, kind, rec.periods)
+        co, _ = time_compiled_kind(ctrl, kind, rec)
+        out.append((f"{kind.name}, python-facing ({kind.does})", py.median_us))
+        out.append((f"{kind.name}, compiled", co.median_us))
+        out.append((f"{kind.name}, the call from Python", py.median_us - co.median_us))
+    ctrl.ensure_capacity(rec.obstacles)
+    G, c, h = views(ctrl.scratch_f, ctrl.scratch_i)[:3]
+    keep = views(ctrl.scratch_f, ctrl.scratch_i)[14]
 
-    def timed(label: str, fn: Any, data: Any = inputs) -> None:
-        out.append((label, time_calls(fn, data).median_us))
-
-    timed("full step (HierarchicalController.step)", lambda s: ctrl.step(*s))
-    timed("barrier rows + selection (numba)", lambda s: pos.fill_rows(s[1], s[2]))
-
-    def position_layer(s: Any) -> object:
-        return pos.solve(s[0], s[1], s[2], pos.fill_rows(s[1], s[2]))
-
-    timed("position layer (rows + assembly + DAQP + diagnostics)", position_layer)
-
-    def attitude_layer(s: Any) -> object:
-        return att.solve(s[1], 3.0, 0.05, pos.fill_rows(s[1], s[2]))
-
-    timed("attitude layer (rows + assembly + DAQP + diagnostics)", attitude_layer)
-    timed(
-        "mapping",
-        lambda s: virtual_to_physical(np.array([0.1, 0.2]), float(s[1][4]), 0.3, 9.81),
-    )
-    buffers = []
-    for t, x, snap in inputs:
-        rows = pos.fill_rows(x, snap)
-        q = pos._qp3
-        p_ref, v_ref, a_ref = pos.reference.state(t)
-        m, _ = kernels.position_qp(
-            x,
-            p_ref,
-            v_ref,
-            a_ref,
-            pos._qp_params,
-            True,
-            0,
-            1.0,
-            rows.count,
-            rows.G,
-            rows.c,
-            rows.keep,
-            q.H,
-            q.f,
-            q.A,
-            q.bu,
-            q.bl,
-            q.rows,
+    def rows(p: Period) -> object:
+        return barrier_rows(
+            p.states[0], p.snapshots[0].table, ctrl.params, ctrl.flags, math.inf, G, c, h, keep
         )
-        buffers.append(
-            (
-                q.H.copy(),
-                q.f.copy(),
-                q.A[:m].copy(),
-                q.bu[: 3 + m].copy(),
-                q.bl[: 3 + m].copy(),
-                np.zeros(3 + m, dtype=np.int32),
-            )
-        )
-    timed("DAQP on the position QP, called from Python", lambda b: solve_daqp_buffers(*b), buffers)
-    try:
-        from quadcbf.fast import fly_fast
 
-        log = fly_fast(sc.model_copy(update={"duration": 3.0})).log
-        out.append(
-            ("fast path: the whole step compiled", float(np.nanmedian(log["step_time"]) * 1e6))
-        )
-    except Exception as exc:  # pragma: no cover - the fast path is optional here
-        out.append((f"fast path unavailable: {exc}", float("nan")))
+    out.append(("barrier rows alone (kernel called from Python)",
+                summarize(time_calls(rows, rec.periods, warmup=1, repeats=3)).median_us))
+    pos: list[float] = []
+    att: list[float] = []
+    for p in rec.periods:
+        prepare_memory(ctrl.memory, p.accel)
+        command = ctrl.step(p.times[0], p.states[0], p.snapshots[0], "full")
+        pos.append(float(command.memory[Memory.POS_SOLVE_TIME]))
+        att.append(float(command.memory[Memory.ATT_SOLVE_TIME]))
+    out.append(("position QP solves inside the full step (cycle counter)",
+                float(np.nanmedian(pos) * 1e6)))
+    out.append(("attitude QP solves inside the full step (cycle counter)",
+                float(np.nanmedian(att) * 1e6)))
     return out
 
 
