@@ -38,6 +38,7 @@ import math
 import multiprocessing
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -61,6 +62,9 @@ Array = NDArray[np.float64]
 DEFAULT_COUNTS = (1, 5, 10, 15, 30, 100, 300)
 # solvers that qpsolvers reaches only through sparse conversions: milliseconds a solve
 SLOW_BACKENDS = ("qpsolvers:osqp", "qpsolvers:scs", "qpsolvers:highs", "qpsolvers:clarabel")
+# left out unless asked for: qpax through qpsolvers traces a JAX function on every call
+# (seconds a solve); it is installed only with the peers extra
+UNTIMED_BACKENDS = ("qpsolvers:qpax",)
 PYTHON = "python-facing"
 COMPILED_PATH = "compiled"
 CVXPY = "cvxpy baseline (Clarabel)"
@@ -516,7 +520,9 @@ def latency(
     """Every row at every obstacle count (module docstring), into ``result``."""
     result = result if result is not None else BenchResult()
     if backends is None:
-        backends = [b for b in available_backends() if b != COMPILED]
+        backends = [
+            b for b in available_backends() if b != COMPILED and b not in UNTIMED_BACKENDS
+        ]
 
     def say(msg: str) -> None:
         if progress is not None:
@@ -597,11 +603,11 @@ def throughput(
     """Trials per second and control steps per second over ``trials`` seeded trials of the
     ``obstacles``-obstacle, 10 s scenario on ``engine``, on a process pool of ``workers``
     (all cores) whose workers load the kernels before the clock starts (spawned, not
-    forked)."""
+    forked, once JAX is loaded)."""
     workers = workers or os.cpu_count() or 1
     jobs = [(seed, obstacles, engine) for seed in range(trials)]
-    # spawned workers: forking a process that has loaded JAX (the peers) is unsafe
-    context = multiprocessing.get_context("spawn")
+    # forking a process that has loaded JAX (the peers) is unsafe: spawn workers then
+    context = multiprocessing.get_context("spawn" if "jax" in sys.modules else None)
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=context, initializer=_warm_worker
     ) as pool:
