@@ -56,8 +56,6 @@ def test_run_writes_its_files(
     assert again.duration == 4.0 and len(again.obstacles) == 2
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError, reason="src bug: cli._scene passes "
-                   "obstacle_shapes= to figures.Scene, which has no such field (TypeError)")
 def test_plot_animate_write_their_files(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -59,9 +59,9 @@ def disc_rows(
     p: Array, v: Array, table: Array, inflation: float, alpha: float, beta: float
 ) -> tuple[Array, Array, Array]:
     """``(G, c, h)`` of the time-varying disc barriers of an obstacle table (N rows)."""
-    o = table[:, Obstacle.Y : Obstacle.Y + 2]
-    od = table[:, Obstacle.VY : Obstacle.VY + 2]
-    odd = table[:, Obstacle.AY : Obstacle.AY + 2]
+    o = table[:, Obstacle.CENTRE_Y : Obstacle.CENTRE_Y + 2]
+    od = table[:, Obstacle.VELOCITY_Y : Obstacle.VELOCITY_Y + 2]
+    odd = table[:, Obstacle.ACCEL_Y : Obstacle.ACCEL_Y + 2]
     R = table[:, Obstacle.SIZE_A] + inflation
     d = p - o
     w = v - od

@@ -132,7 +132,9 @@ class HierarchicalController:
     :class:`~quadcbf.controllers.reference.StraightLine` (evaluated in the kernels) or any
     object with ``state(t)``; ``arena``: the walls, ground and ceiling as barriers (``None``:
     none). The QP backend is ``settings.solver`` (checked here: an unknown or uninstalled
-    one raises :class:`~quadcbf.errors.QuadcbfError`).
+    one raises :class:`~quadcbf.errors.QuadcbfError`). ``objective="nominal"`` makes the
+    position layer a safety filter: it returns the acceleration nearest to the one given to
+    :meth:`set_nominal` that every barrier admits.
     """
 
     def __init__(
@@ -143,6 +145,7 @@ class HierarchicalController:
         arena: Arena | None = None,
         rates: Rates | None = None,
         timing: bool = True,
+        objective: str = "clf",
     ) -> None:
         ensure_fresh()
         self.settings = settings
@@ -158,7 +161,7 @@ class HierarchicalController:
         law = reference.law if isinstance(reference, BuiltinReference) else None
         self._external_reference = law is None
         self.params, self.flags = controller_params(
-            settings, vehicle, box, self.rates, law, self.compiled, timing
+            settings, vehicle, box, self.rates, law, self.compiled, timing, objective
         )
         self.memory = np.zeros(MEMORY_SIZE)
         self._allocate(16)
@@ -171,6 +174,14 @@ class HierarchicalController:
         self.scratch_i[0] = capacity
         self.regions = views(self.scratch_f, self.scratch_i)
         self.capacity = capacity
+
+    def set_nominal(self, accel: Array) -> None:
+        """The nominal virtual acceleration ``a_nom`` the position layer filters (with
+        ``objective="nominal"``: it then minimises ``|a - a_nom|²`` under the barriers)."""
+        a = np.asarray(accel, dtype=float)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise QuadcbfError(f"a_nominal: expected 2 finite numbers, got {accel!r}")
+        self.memory[Memory.NOMINAL_AY], self.memory[Memory.NOMINAL_AZ] = a
 
     def ensure_capacity(self, n_obstacles: int) -> None:
         """Make room in the scratch buffers for ``n_obstacles`` obstacles."""

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.certificates.riccati import care_double_integrator
+from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import clock
 from quadcbf.kernels.layout import (
     FLAG_SIZE,
@@ -29,6 +30,7 @@ from quadcbf.kernels.layout import (
     BarrierMode,
     Flag,
     Mapping,
+    Objective,
     Param,
     PlantParam,
     ReferenceKind,
@@ -49,6 +51,7 @@ _BARRIER_MODES = {
 }
 _SLACK_MODES = {"none": SlackMode.NONE, "shared": SlackMode.SHARED, "separate": SlackMode.SEPARATE}
 _MAPPINGS = {"projection": Mapping.PROJECTION, "norm": Mapping.NORM}
+_OBJECTIVES = {"clf": Objective.CLF, "nominal": Objective.NOMINAL}
 
 
 @dataclass(frozen=True)
@@ -98,9 +101,12 @@ def controller_params(
     reference: ReferenceLaw | None,
     compiled_solver: bool,
     timing: bool = True,
+    objective: str = "clf",
 ) -> tuple[Array, NDArray[np.int64]]:
     """``(params, flags)`` of a controller. ``arena`` None: no wall barriers;
-    ``reference`` None: the caller supplies the reference each step."""
+    ``reference`` None: the caller supplies the reference each step; ``objective``:
+    ``clf`` (the paper's controller) or ``nominal`` (the position layer filters a nominal
+    acceleration the caller supplies)."""
     ps, at = settings.position, settings.attitude
     params = np.zeros(PARAM_SIZE)
     f_max = vehicle.max_rotor_force
@@ -169,5 +175,8 @@ def controller_params(
     flags[Flag.SELECTION] = 1 if ps.selection else 0
     flags[Flag.TIMING] = 1 if (timing and clock.AVAILABLE) else 0
     flags[Flag.SOLVER_COMPILED] = 1 if compiled_solver else 0
+    if objective not in _OBJECTIVES:
+        raise QuadcbfError(f"objective: unknown objective '{objective}' (use clf or nominal)")
+    flags[Flag.OBJECTIVE] = _OBJECTIVES[objective]
     params[Param.SECONDS_PER_CYCLE] = clock.seconds_per_cycle() if flags[Flag.TIMING] else 0.0
     return params, flags

@@ -65,7 +65,7 @@ def wrap_angle(angle):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def assemble(
+def assemble(  # type: ignore[no-untyped-def]
     x,
     memory,
     params,
@@ -83,7 +83,7 @@ def assemble(
     ub,
     row_kind,
     row_index,
-):  # type: ignore[no-untyped-def]
+):
     """The QP of the module docstring (barrier rows only if the attitude layer imposes them);
     writes the row-layout descriptor and returns ``(m, V_o, h_tilt)``."""
     phi = x[State.PHI]

@@ -34,7 +34,7 @@ from quadcbf.kernels.step import step_in
 
 
 @njit(cache=True, error_model="numpy")
-def record(
+def record(  # type: ignore[no-untyped-def]
     k,
     t,
     x,
@@ -50,7 +50,7 @@ def record(
     obs_z,
     h_obstacle,
     h_wall,
-):  # type: ignore[no-untyped-def]
+):
     """Write row ``k`` of the log (:class:`~quadcbf.kernels.layout.LogColumn`) and of the
     per-obstacle and per-wall columns."""
     row = log[k]

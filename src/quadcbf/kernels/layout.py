@@ -79,6 +79,13 @@ class Mapping(Ordered):
     NORM = auto()  # u1d = m |f|
 
 
+class Objective(Ordered):
+    """What the position QP minimises (``Flag.OBJECTIVE``)."""
+
+    CLF = auto()  # |a|² + p δ with the CLF row: the paper's controller tracking its reference
+    NOMINAL = auto()  # |a - a_nom|², no CLF row: a safety filter of a nominal acceleration
+
+
 class ReferenceKind(Ordered):
     """What the position CLF tracks (the reference law of :mod:`quadcbf.kernels.motion`)."""
 
@@ -285,6 +292,7 @@ class Flag(Ordered):
     SELECTION = auto()  # constraint selection of the position layer
     TIMING = auto()  # measure solve times with the cycle counter
     SOLVER_COMPILED = auto()  # 1: the compiled solver runs inside the step
+    OBJECTIVE = auto()  # Objective of the position QP
 
 
 FLAG_SIZE = len(Flag)
@@ -341,6 +349,8 @@ class Memory(Ordered):
     QP_SLACK_WEIGHT = auto()
     QP_FIRST = auto()  # 1 until the layer's first solve is done
     ERROR = auto()  # StepError
+    NOMINAL_AY = auto()  # the nominal acceleration a safety filter is given (Objective.NOMINAL)
+    NOMINAL_AZ = auto()
 
 
 MEMORY_SIZE = len(Memory)

@@ -1,6 +1,8 @@
 """The position-level CLF-CBF-QP (paper eqs. 4-6 and 18-19): assembly and its layer logic.
 
-Decision ``x = (a_y, a_z, δ[, δ_cbf])``, the virtual acceleration and the slacks:
+Decision ``x = (a_y, a_z, δ[, δ_cbf])``, the virtual acceleration and the slacks (with
+``Objective.NOMINAL`` the objective is ``|a - a_nom|²`` and there is no CLF row: the layer is
+a safety filter of a nominal acceleration ``a_nom``):
 
     minimise   |a|² + p δ            (or p δ² with a quadratic slack)  [+ λ δ_cbf]
     subject to Lᵀa - δ <= c_V + Lᵀa_ref               CLF  V̇_p + γV_p <= δ
@@ -36,6 +38,7 @@ from quadcbf.kernels.layout import (
     Fallback,
     Flag,
     Memory,
+    Objective,
     Param,
     QPStatus,
     RowKind,
@@ -45,7 +48,7 @@ from quadcbf.kernels.layout import (
 
 
 @njit(cache=True, error_model="numpy")
-def assemble(
+def assemble(  # type: ignore[no-untyped-def]
     x,
     memory,
     params,
@@ -63,7 +66,7 @@ def assemble(
     ub,
     row_kind,
     row_index,
-):  # type: ignore[no-untyped-def]
+):
     """The QP of the module docstring over the kept barrier rows, with the slack mode and
     weight of ``memory[QP_SLACK_MODE]``, ``memory[QP_SLACK_WEIGHT]``; writes the row-layout
     descriptor and returns ``(n, m, V_p)``."""
@@ -108,15 +111,22 @@ def assemble(
     cV = -gamma * V - 2.0 * (
         edy * (p_pos * ey + p_cross * edy) + edz * (p_pos * ez + p_cross * edz)
     )
-    A[0, 0] = Ly
-    A[0, 1] = Lz
-    A[0, 2] = -1.0
-    A[0, 3] = 0.0
-    lower[0] = -math.inf
-    upper[0] = cV + (Ly * memory[Memory.REF_AY] + Lz * memory[Memory.REF_AZ])
-    row_kind[0] = RowKind.CLF.value
-    row_index[0] = 0
-    m = 1
+    m = 0
+    if flags[Flag.OBJECTIVE] == Objective.NOMINAL.value:
+        # |a - a_nom|² = |a|² - 2 a_nomᵀa + const: no CLF row, no reference
+        cost[0] = -2.0 * memory[Memory.NOMINAL_AY]
+        cost[1] = -2.0 * memory[Memory.NOMINAL_AZ]
+        V = math.nan
+    else:
+        A[0, 0] = Ly
+        A[0, 1] = Lz
+        A[0, 2] = -1.0
+        A[0, 3] = 0.0
+        lower[0] = -math.inf
+        upper[0] = cV + (Ly * memory[Memory.REF_AY] + Lz * memory[Memory.REF_AZ])
+        row_kind[0] = RowKind.CLF.value
+        row_index[0] = 0
+        m = 1
     shared = 1.0 if slack_mode == SlackMode.SHARED.value else 0.0
     n_obstacle_rows = n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
     for j in range(n_rows):
@@ -147,6 +157,13 @@ def assemble(
         row_index[m] = side
         m += 1
     return n, m, V
+
+
+@njit(cache=True, error_model="numpy")
+def barrier_rows_in_qp(m, flags):  # type: ignore[no-untyped-def]
+    """How many of the position QP's ``m`` rows are barrier rows (the rest: the CLF row,
+    unless the objective is a nominal acceleration, and the two tilt-cone rows)."""
+    return m - 2 - (0 if flags[Flag.OBJECTIVE] == Objective.NOMINAL.value else 1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -208,7 +225,7 @@ def brake(x, params, memory):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def digest(
+def digest(  # type: ignore[no-untyped-def]
     status,
     x,
     memory,
@@ -226,7 +243,7 @@ def digest(
     row_index,
     active_kind,
     active_index,
-):  # type: ignore[no-untyped-def]
+):
     """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
     again (a re-solve or the relaxed retry), ``False`` when the layer's answer is written
     (``memory[ACCEL_*]`` and the layer's diagnostics)."""
@@ -246,7 +263,7 @@ def digest(
         memory[Memory.POS_CLF_SLACK] = 0.0
         memory[Memory.POS_CBF_SLACK] = 0.0
         memory[Memory.POS_N_ACTIVE] = 0.0
-        memory[Memory.POS_ROWS_IN_QP] = m - 3
+        memory[Memory.POS_ROWS_IN_QP] = barrier_rows_in_qp(m, flags)
         brake(x, params, memory)
         return False
     else:
@@ -279,7 +296,7 @@ def digest(
     memory[Memory.POS_N_ACTIVE] = record_active(
         n, m, duals, row_kind, row_index, active_kind, active_index
     )
-    memory[Memory.POS_ROWS_IN_QP] = m - 3
+    memory[Memory.POS_ROWS_IN_QP] = barrier_rows_in_qp(m, flags)
     memory[Memory.ACCEL_Y] = qp_x[0]
     memory[Memory.ACCEL_Z] = qp_x[1]
     return False
