@@ -402,7 +402,7 @@ def test_disc_barrier_row_matches_finite_differences(kind: str) -> None:
             G, c, h = kernel_rows(traj.state(t), table, params, flags)
             assert G.shape == (n, 2)
             p, a = traj.x(t), traj.a(t)
-            d = p - table[:, Col.Y : Col.Y + 2]
+            d = p - table[:, Col.CENTRE_Y : Col.CENTRE_Y + 2]
             R = radii + inflation
             h_def = np.sum(d * d, axis=1) - R**2
             scale = float(np.max(np.abs(h_def)))
@@ -430,7 +430,7 @@ def test_time_invariant_rows_are_those_of_the_frozen_obstacle(kind: str) -> None
         tv = kernel_rows(x, table, params, tv_flags)
         ti = kernel_rows(x, table, params, ti_flags)
         frozen = table.copy()
-        frozen[:, Col.VY : Col.AZ + 1] = 0.0
+        frozen[:, Col.VELOCITY_Y : Col.ACCEL_Z + 1] = 0.0
         for got, want in zip(ti, kernel_rows(x, frozen, params, tv_flags), strict=True):
             np.testing.assert_array_equal(got, want)
         np.testing.assert_array_equal(ti[2], tv[2])
@@ -612,10 +612,10 @@ def test_ellipse_barrier_row_matches_finite_differences(kind: str, mode: Barrier
             table = shapes.copy()
             for j, m in enumerate(motions):
                 o, od, odd = m.state(t0 if frozen else s)
-                table[j, Col.Y : Col.Y + 2] = o
+                table[j, Col.CENTRE_Y : Col.CENTRE_Y + 2] = o
                 if not frozen:
-                    table[j, Col.VY : Col.VY + 2] = od
-                    table[j, Col.AY : Col.AY + 2] = odd
+                    table[j, Col.VELOCITY_Y : Col.VELOCITY_Y + 2] = od
+                    table[j, Col.ACCEL_Y : Col.ACCEL_Y + 2] = odd
             return table
 
         def h_of(s: float, table_at=table_at, traj=traj, params=params) -> Array:
@@ -627,8 +627,8 @@ def test_ellipse_barrier_row_matches_finite_differences(kind: str, mode: Barrier
                 moving = table.copy()
                 for j, m in enumerate(motions):
                     _, od, odd = m.state(t)
-                    moving[j, Col.VY : Col.VY + 2] = od
-                    moving[j, Col.AY : Col.AY + 2] = odd
+                    moving[j, Col.VELOCITY_Y : Col.VELOCITY_Y + 2] = od
+                    moving[j, Col.ACCEL_Y : Col.ACCEL_Y + 2] = odd
                 table = moving
             G, c, h = kernel_rows(traj.state(t), table, params, flags)
             p = traj.x(t)
@@ -651,13 +651,13 @@ def test_ellipse_rows_of_a_moving_ellipse_differ_from_its_frozen_rows() -> None:
     shapes = ellipse_table(3, rng)
     for _ in range(10):
         table = shapes.copy()
-        table[:, Col.Y : Col.Y + 2] = rng.uniform(3, 7, (3, 2))
-        table[:, Col.VY : Col.AZ + 1] = rng.normal(0, 1, (3, 4))
+        table[:, Col.CENTRE_Y : Col.CENTRE_Y + 2] = rng.uniform(3, 7, (3, 2))
+        table[:, Col.VELOCITY_Y : Col.ACCEL_Z + 1] = rng.normal(0, 1, (3, 4))
         x = Smooth(rng, 2, 5.0, 3.0).state(0.0)
         tv = kernel_rows(x, table, params, barrier_flags())
         ti = kernel_rows(x, table, params, barrier_flags(BarrierMode.TIME_INVARIANT))
         frozen = table.copy()
-        frozen[:, Col.VY : Col.AZ + 1] = 0.0
+        frozen[:, Col.VELOCITY_Y : Col.ACCEL_Z + 1] = 0.0
         for got, want in zip(ti, kernel_rows(x, frozen, params, barrier_flags()), strict=True):
             np.testing.assert_array_equal(got, want)
         np.testing.assert_array_equal(ti[2], tv[2])
@@ -672,7 +672,7 @@ def mixed_table(rng: np.random.Generator, n: int) -> Array:
     table[discs, Col.SIZE_B] = table[discs, Col.SIZE_A]
     table[discs, Col.ANGLE] = 0.0
     table[discs, Col.BOUND] = table[discs, Col.SIZE_A]
-    table[:, Col.Y : Col.Y + 2] = rng.uniform(1, 9, (n, 2))
+    table[:, Col.CENTRE_Y : Col.CENTRE_Y + 2] = rng.uniform(1, 9, (n, 2))
     return table
 
 
@@ -696,7 +696,7 @@ def test_shape_gap_and_collision_match_brute_force() -> None:
             p = table[0, :2] + rng.uniform(-1.5, 1.5, 2)
         x = np.array([p[0], 0.1, p[1], -0.2, 0.0, 0.0])
         want = np.array([brute_gap(p, row, radius) for row in table])
-        got = np.array([shape_gap(p[0], p[1], row, radius) for row in table])
+        got = np.array([shape_gap(p[0], p[1], table, j, radius) for j in range(len(table))])
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
         sides = np.array([p[0] - arena[0], arena[1] - p[0], p[1] - arena[2], arena[3] - p[1]])
         sides = sides - radius
@@ -716,7 +716,7 @@ def test_shape_gap_and_collision_match_brute_force() -> None:
 def test_collision_sees_the_true_ellipse_not_its_bounding_disc() -> None:
     # inside the bounding disc of a flat ellipse, well off its surface: no collision
     table = np.zeros((1, OBSTACLE_COLUMNS))
-    table[0, [Col.Y, Col.Z]] = 5.0, 5.0
+    table[0, [Col.CENTRE_Y, Col.CENTRE_Z]] = 5.0, 5.0
     table[0, Col.SHAPE] = Shape.ELLIPSE
     table[0, [Col.SIZE_A, Col.SIZE_B, Col.ANGLE, Col.BOUND]] = 2.0, 0.3, math.pi / 4, 2.0
     arena = np.array([0.0, 10.0, 0.0, 10.0])
@@ -739,7 +739,7 @@ def test_geometry_gaps_match_brute_force() -> None:
     for k in range(T):
         for j, s in enumerate(shapes):
             row = np.zeros(OBSTACLE_COLUMNS)
-            row[[Col.Y, Col.Z]] = cy[k, j], cz[k, j]
+            row[[Col.CENTRE_Y, Col.CENTRE_Z]] = cy[k, j], cz[k, j]
             if isinstance(s, Ellipse):
                 row[Col.SHAPE] = Shape.ELLIPSE
                 row[[Col.SIZE_A, Col.SIZE_B, Col.ANGLE]] = *s.semi_axes, s.angle

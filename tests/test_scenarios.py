@@ -166,7 +166,7 @@ def test_ellipse_obstacles_are_accepted_and_built() -> None:
     np.testing.assert_array_equal(table[:2, Col.SIZE_B], [0.4, 0.9])
     np.testing.assert_array_equal(table[:2, Col.ANGLE], [0.7, 0.0])
     np.testing.assert_array_equal(table[:, Col.BOUND], [1.5, 0.9, 0.6, 0.4])
-    np.testing.assert_array_equal(table[:, [Col.Y, Col.Z]], [[5, 5], [3, 7], [7, 3], [2, 5]])
+    np.testing.assert_array_equal(table[:, [Col.CENTRE_Y, Col.CENTRE_Z]], [[5, 5], [3, 7], [7, 3], [2, 5]])
 
 
 def test_an_obstacle_takes_exactly_one_of_radius_and_shape() -> None:
@@ -198,7 +198,9 @@ def test_start_or_goal_inside_an_ellipse_is_refused_on_its_true_shape() -> None:
     assert np.hypot(1.0 - 1.0, 1.0 - 1.9) < ok.obstacles[0].bounding_radius
     # the vehicle's own disc counts: 0.05 m off the surface with a 0.1 m vehicle is inside
     assert _refusal({**flat, "position": [1.0, 1.0 + 0.3 + 0.05]}).startswith("start:")
-    assert _scenario({**flat, "position": [1.0, 1.0 + 0.3 + 0.15]}).obstacles
+    # and so does the barriers' 0.05 m safety margin beyond it
+    assert "safety margin" in _refusal({**flat, "position": [1.0, 1.0 + 0.3 + 0.13]})
+    assert _scenario({**flat, "position": [1.0, 1.0 + 0.3 + 0.2]}).obstacles
     # turned by 90°: the long axis is along z
     turned = {"shape": {**ELLIPSE, "angle": np.pi / 2}}
     assert _refusal({**turned, "position": [1.0, 2.5]}).startswith("start:")

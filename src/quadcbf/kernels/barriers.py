@@ -49,18 +49,19 @@ def wall_geometry(side, params):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def obstacle_row(x, obstacle, params, time_varying):  # type: ignore[no-untyped-def]
-    """``(h, G_y, G_z, c, gap, closing, |ö|, |G|)`` of one obstacle's row at state ``x``.
+def obstacle_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
+    """``(h, G_y, G_z, c, gap, closing, |ö|, |G|)`` of obstacle ``j``'s row at state ``x``
+    (the table and an index, not a row view: a view costs a reference count in the loop).
 
     ``gap`` is the distance left to the safety boundary and ``closing`` the speed at which
     it shrinks (for constraint selection)."""
-    dy = x[State.Y] - obstacle[Obstacle.CENTRE_Y]
-    dz = x[State.Z] - obstacle[Obstacle.CENTRE_Z]
+    dy = x[State.Y] - obstacles[j, Obstacle.CENTRE_Y]
+    dz = x[State.Z] - obstacles[j, Obstacle.CENTRE_Z]
     if time_varying:
-        wy = x[State.VY] - obstacle[Obstacle.VELOCITY_Y]
-        wz = x[State.VZ] - obstacle[Obstacle.VELOCITY_Z]
-        ay = obstacle[Obstacle.ACCEL_Y]
-        az = obstacle[Obstacle.ACCEL_Z]
+        wy = x[State.VY] - obstacles[j, Obstacle.VELOCITY_Y]
+        wz = x[State.VZ] - obstacles[j, Obstacle.VELOCITY_Z]
+        ay = obstacles[j, Obstacle.ACCEL_Y]
+        az = obstacles[j, Obstacle.ACCEL_Z]
     else:
         wy = x[State.VY]
         wz = x[State.VZ]
@@ -70,15 +71,15 @@ def obstacle_row(x, obstacle, params, time_varying):  # type: ignore[no-untyped-
     beta = params[Param.CBF_BETA]
     inflation = params[Param.INFLATION]
     obstacle_accel = math.sqrt(ay * ay + az * az)
-    if obstacle[Obstacle.SHAPE] == Shape.ELLIPSE.value:
+    if obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value:
         dist, ny, nz, kappa = ellipse.distance(
             x[State.Y],
             x[State.Z],
-            obstacle[Obstacle.CENTRE_Y],
-            obstacle[Obstacle.CENTRE_Z],
-            obstacle[Obstacle.SIZE_A],
-            obstacle[Obstacle.SIZE_B],
-            obstacle[Obstacle.ANGLE],
+            obstacles[j, Obstacle.CENTRE_Y],
+            obstacles[j, Obstacle.CENTRE_Z],
+            obstacles[j, Obstacle.SIZE_A],
+            obstacles[j, Obstacle.SIZE_B],
+            obstacles[j, Obstacle.ANGLE],
         )
         h = dist - inflation
         hdot = ny * wy + nz * wz
@@ -87,7 +88,7 @@ def obstacle_row(x, obstacle, params, time_varying):  # type: ignore[no-untyped-
         bend = kappa / spread if spread > 0.0 else 0.0
         c = (ny * ay + nz * az) - bend * tangential * tangential - beta * hdot - alpha * h
         return h, ny, nz, c, h, -hdot, obstacle_accel, 1.0
-    R = obstacle[Obstacle.SIZE_A] + inflation
+    R = obstacles[j, Obstacle.SIZE_A] + inflation
     dd = dy * dy + dz * dz
     h = dd - R * R
     hdot = 2.0 * (dy * wy + dz * wz)
@@ -118,7 +119,7 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
         time_varying = mode == BarrierMode.TIME_VARYING.value
         for j in range(obstacles.shape[0]):
             hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = obstacle_row(
-                x, obstacles[j], params, time_varying
+                x, obstacles, j, params, time_varying
             )
             G[k, 0] = gy
             G[k, 1] = gz
@@ -162,7 +163,7 @@ def barrier_values(x, obstacles, params, flags, n_rows, rows_h, values):  # type
             values[k] = rows_h[k]
         return
     for j in range(n):
-        values[j] = obstacle_row(x, obstacles[j], params, True)[0]
+        values[j] = obstacle_row(x, obstacles, j, params, True)[0]
     inflation = params[Param.INFLATION]
     for side in range(4):
         ny, nz, offset = wall_geometry(side, params)
@@ -170,23 +171,23 @@ def barrier_values(x, obstacles, params, flags, n_rows, rows_h, values):  # type
 
 
 @njit(cache=True, error_model="numpy")
-def shape_gap(py, pz, obstacle, radius):  # type: ignore[no-untyped-def]
-    """The gap between a disc of ``radius`` at ``(py, pz)`` and the obstacle's true shape
+def shape_gap(py, pz, obstacles, j, radius):  # type: ignore[no-untyped-def]
+    """The gap between a disc of ``radius`` at ``(py, pz)`` and obstacle ``j``'s true shape
     (negative: they overlap)."""
-    if obstacle[Obstacle.SHAPE] == Shape.ELLIPSE.value:
+    if obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value:
         dist = ellipse.distance(
             py,
             pz,
-            obstacle[Obstacle.CENTRE_Y],
-            obstacle[Obstacle.CENTRE_Z],
-            obstacle[Obstacle.SIZE_A],
-            obstacle[Obstacle.SIZE_B],
-            obstacle[Obstacle.ANGLE],
+            obstacles[j, Obstacle.CENTRE_Y],
+            obstacles[j, Obstacle.CENTRE_Z],
+            obstacles[j, Obstacle.SIZE_A],
+            obstacles[j, Obstacle.SIZE_B],
+            obstacles[j, Obstacle.ANGLE],
         )[0]
         return dist - radius
-    oy = obstacle[Obstacle.CENTRE_Y] - py
-    oz = obstacle[Obstacle.CENTRE_Z] - pz
-    return math.sqrt(oy * oy + oz * oz) - obstacle[Obstacle.SIZE_A] - radius
+    oy = obstacles[j, Obstacle.CENTRE_Y] - py
+    oz = obstacles[j, Obstacle.CENTRE_Z] - pz
+    return math.sqrt(oy * oy + oz * oz) - obstacles[j, Obstacle.SIZE_A] - radius
 
 
 @njit(cache=True, error_model="numpy")
@@ -201,7 +202,7 @@ def collision(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
         j_min = 0
         gap_min = math.inf
         for j in range(n):
-            gap = shape_gap(py, pz, obstacles[j], radius)
+            gap = shape_gap(py, pz, obstacles, j, radius)
             if j == 0 or gap < gap_min:
                 gap_min = gap
                 j_min = j
@@ -226,10 +227,9 @@ def collision(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
 def shape_gaps(py, pz, centre_y, centre_z, shapes, radius, out):  # type: ignore[no-untyped-def]
     """``out[k, j]``: the gap between the vehicle's disc at ``(py[k], pz[k])`` and obstacle
     ``j`` (shape row ``shapes[j]``) centred at ``(centre_y[k, j], centre_z[k, j])``."""
-    row = np.zeros(shapes.shape[1])
+    table = shapes.copy()
     for j in range(shapes.shape[0]):
-        row[:] = shapes[j]
         for k in range(py.shape[0]):
-            row[Obstacle.CENTRE_Y] = centre_y[k, j]
-            row[Obstacle.CENTRE_Z] = centre_z[k, j]
-            out[k, j] = shape_gap(py[k], pz[k], row, radius)
+            table[j, Obstacle.CENTRE_Y] = centre_y[k, j]
+            table[j, Obstacle.CENTRE_Z] = centre_z[k, j]
+            out[k, j] = shape_gap(py[k], pz[k], table, j, radius)
