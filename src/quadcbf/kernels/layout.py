@@ -407,3 +407,34 @@ ACCEL_MARGIN = 2.0
 VIOLATION_TOL = 1e-9
 #: Position periods fall due at ``t >= k T - PERIOD_TOL``.
 PERIOD_TOL = 1e-9
+
+
+# ------------------------------------------------------------------- true plant (issue 9)
+class TrueState(Ordered):
+    """The true plant's state (:mod:`quadcbf.kernels.true_plant`): :class:`State`, then the
+    two rotor forces (plant state when the rotors lag)."""
+
+    Y = auto()
+    VY = auto()
+    Z = auto()
+    VZ = auto()
+    PHI = auto()
+    OMEGA = auto()
+    F_LEFT = auto()
+    F_RIGHT = auto()
+
+
+TRUE_STATE_SIZE = len(TrueState)
+
+
+class Mismatch(Ordered):
+    """The true plant's parameters beyond :class:`PlantParam` (which holds its true mass and
+    inertia): rotor time constant (s, 0: no lag), linear drag (N·s/m), air velocity (m/s)."""
+
+    MOTOR_TIME_CONSTANT = auto()
+    DRAG = auto()
+    WIND_Y = auto()
+    WIND_Z = auto()
+
+
+MISMATCH_SIZE = len(Mismatch)

@@ -202,6 +202,99 @@ class ReferenceSpec(Strict):
     speed: PositiveFloat = 1.0
 
 
+class SensingSpec(Strict):
+    """How the controller sees the world (docs/sensing.md). Every key defaults to today's
+    perfect sensing: an empty ``sensing:`` block flies the same flight bit for bit.
+
+    Noise keys are standard deviations of zero-mean Gaussian noise (seeded from the
+    scenario's seed). ``obstacle_rate_hz``: obstacle detections arrive at this rate
+    (``None``: every attitude tick). ``latency_s``: the state measurement and the
+    detections reach the controller this late; ``actuation_latency_s``: a command reaches
+    the rotors this late (both rounded to whole attitude ticks). ``dropout``: the
+    probability that a detection is missed.
+
+    ``estimator``: the vehicle's state estimate, ``kalman`` (an extended Kalman filter on
+    the nominal plant with the applied commands), ``none`` (the raw, delayed measurement),
+    or ``auto`` (``kalman`` if any vehicle noise is set, else ``none``). ``tracker``: the
+    obstacles' estimate, ``cv`` / ``ca`` (a constant-velocity / constant-acceleration
+    Kalman filter per obstacle on the position detections: velocity and acceleration are
+    estimated, not measured), ``none`` (the delayed detections with their true velocity and
+    acceleration) or ``auto`` (``cv`` if obstacle noise, a detection rate or dropouts are
+    set, else ``none``). ``compensate_latency``: predict the estimates forward by the known
+    sensing + actuation latency before the controller sees them. ``process_noise_accel`` /
+    ``process_noise_roll``: the filters' white-noise intensities (m/s², rad/s²);
+    ``obstacle_process_noise``: the tracker's (m/s² for ``cv``, m/s³ for ``ca``).
+    """
+
+    position_noise_m: NonNegFloat = 0.0
+    velocity_noise_mps: NonNegFloat = 0.0
+    roll_noise_rad: NonNegFloat = 0.0
+    roll_rate_noise_radps: NonNegFloat = 0.0
+    obstacle_position_noise_m: NonNegFloat = 0.0
+    obstacle_rate_hz: PositiveFloat | None = None
+    latency_s: Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)] = 0.0
+    actuation_latency_s: Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)] = 0.0
+    dropout: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = 0.0
+    estimator: Literal["auto", "kalman", "none"] = "auto"
+    tracker: Literal["auto", "cv", "ca", "none"] = "auto"
+    compensate_latency: bool = True
+    process_noise_accel: PositiveFloat = 2.0
+    process_noise_roll: PositiveFloat = 200.0
+    obstacle_process_noise: PositiveFloat = 2.0
+
+    @property
+    def vehicle_noisy(self) -> bool:
+        """Whether any vehicle measurement is noisy."""
+        return (self.position_noise_m, self.velocity_noise_mps, self.roll_noise_rad,
+                self.roll_rate_noise_radps) != (0.0, 0.0, 0.0, 0.0)
+
+    def resolved_estimator(self) -> str:
+        """``kalman`` or ``none``."""
+        if self.estimator == "auto":
+            return "kalman" if self.vehicle_noisy else "none"
+        return self.estimator
+
+    def resolved_tracker(self) -> str:
+        """``cv``, ``ca`` or ``none``."""
+        if self.tracker == "auto":
+            degraded = (self.obstacle_position_noise_m > 0 or self.obstacle_rate_hz is not None
+                        or self.dropout > 0)
+            return "cv" if degraded else "none"
+        return self.tracker
+
+
+class PlantSpec(Strict):
+    """How the true plant differs from the controller's ``vehicle`` model (docs/sensing.md).
+    Every key defaults to no mismatch.
+
+    ``motor_time_constant_s``: first-order rotor lag ``Ḟ = (F_cmd - F)/τ`` (0: none).
+    ``mass_error`` / ``inertia_error``: fractions, the true ``m = (1 + e) m_model``.
+    ``drag_coefficient``: linear drag ``-c (v - w)`` (N·s/m) against the air velocity ``w``;
+    ``wind_mps``: constant wind ``(w_y, w_z)``; ``gust_mps``: the standard deviation of a
+    seeded Ornstein-Uhlenbeck gust added to the wind, with correlation time
+    ``gust_time_s``. ``kind``: ``builtin`` (the kernel plant) or ``mujoco`` (MuJoCo, the
+    optional extra; no mismatch keys but the mass and inertia errors).
+    """
+
+    kind: Literal["builtin", "mujoco"] = "builtin"
+    motor_time_constant_s: Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)] = 0.0
+    mass_error: Annotated[float, Field(gt=-0.9, le=10.0, allow_inf_nan=False)] = 0.0
+    inertia_error: Annotated[float, Field(gt=-0.9, le=10.0, allow_inf_nan=False)] = 0.0
+    drag_coefficient: NonNegFloat = 0.0
+    wind_mps: Vec2 = (0.0, 0.0)
+    gust_mps: NonNegFloat = 0.0
+    gust_time_s: PositiveFloat = 1.0
+
+    @model_validator(mode="after")
+    def _air(self) -> PlantSpec:
+        moving_air = self.wind_mps != (0.0, 0.0) or self.gust_mps > 0
+        if moving_air and self.drag_coefficient == 0:
+            raise ValueError("wind_mps / gust_mps act through drag: set drag_coefficient > 0")
+        if self.kind == "mujoco" and (self.motor_time_constant_s or self.drag_coefficient):
+            raise ValueError("plant.kind mujoco takes mass_error and inertia_error only")
+        return self
+
+
 class Scenario(Strict):
     """One flight: world, task, vehicle, controller, rates, duration and seed."""
 
@@ -221,6 +314,14 @@ class Scenario(Strict):
     vehicle: VehicleParams = VehicleParams()
     controller: ControllerSettings = ControllerSettings()
     rates: Rates = Rates()
+    sensing: SensingSpec | None = None
+    plant: PlantSpec | None = None
+
+    @property
+    def sensed(self) -> bool:
+        """Whether the scenario has a ``sensing:`` or ``plant:`` block (flown by
+        :func:`quadcbf.sensed.run_sensed`)."""
+        return self.sensing is not None or self.plant is not None
 
     @model_validator(mode="after")
     def _geometry(self) -> Scenario:

@@ -1,0 +1,87 @@
+"""The vehicle's state estimator: an extended Kalman filter on the controller's (nominal)
+plant model, driven by the inputs actually sent to the rotors.
+
+The mean is predicted with the nominal plant kernel (:func:`quadcbf.kernels.plant.integrate`,
+one RK4 step a tick, the maths once); the covariance with the Jacobian ``A = ∂f/∂x`` of the
+same dynamics, ``F = I + A dt + A² dt²/2``, and white-acceleration process noise on
+``(y, ẏ)``, ``(z, ż)`` (σ_a) and ``(φ, φ̇)`` (σ_r). The measurement is the full noisy state,
+``H = I``. Latency: the filter runs at the measurements' time stamps; :func:`propagate`
+carries an estimate forward through the known inputs to the time the controller's command
+will act (sensing + actuation latency).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from quadcbf.estimation.kalman import predict, update, white_acceleration
+from quadcbf.kernels.layout import STATE_SIZE, PlantParam, State
+from quadcbf.kernels.plant import integrate
+
+Array = NDArray[np.float64]
+
+
+@njit(cache=True, error_model="numpy")
+def propagate(x, inputs, first, count, dt, plant):  # type: ignore[no-untyped-def]
+    """``x`` carried forward in place by ``count`` ticks of ``dt``, the applied inputs
+    ``inputs[first + j] = (u1, u2)`` held over tick ``j`` (nominal plant, RK4)."""
+    for j in range(count):
+        integrate(x, inputs[first + j, 0], inputs[first + j, 1], dt, 1, plant)
+
+
+def jacobian(x: Array, u1: float, plant: Array) -> Array:
+    """``A = ∂f/∂x`` of the nominal dynamics at ``x`` with thrust ``u1``."""
+    a = np.zeros((STATE_SIZE, STATE_SIZE))
+    m = plant[PlantParam.MASS]
+    phi = x[State.PHI]
+    a[State.Y, State.VY] = 1.0
+    a[State.Z, State.VZ] = 1.0
+    a[State.PHI, State.OMEGA] = 1.0
+    a[State.VY, State.PHI] = -(u1 / m) * math.cos(phi)
+    a[State.VZ, State.PHI] = -(u1 / m) * math.sin(phi)
+    return a
+
+
+class VehicleEstimator:
+    """The EKF of the module docstring; ``x``/``p`` refer to tick ``stamp``."""
+
+    def __init__(self, x0: Array, p0: Array, r: Array, dt: float, plant: Array,
+                 sigma_accel: float, sigma_roll: float) -> None:
+        self.x = np.array(x0, dtype=float)
+        self.p = np.array(p0, dtype=float)
+        self.r = r
+        self.dt = dt
+        self.plant = plant
+        self.stamp = 0
+        _f2, qa = white_acceleration(dt, sigma_accel)
+        _, qr = white_acceleration(dt, sigma_roll)
+        q = np.zeros((STATE_SIZE, STATE_SIZE))
+        for (i, j), block in (((State.Y, State.VY), qa), ((State.Z, State.VZ), qa),
+                              ((State.PHI, State.OMEGA), qr)):
+            q[np.ix_([i, j], [i, j])] = block
+        self.q = q
+        self.h = np.eye(STATE_SIZE)
+
+    def predict_to(self, stamp: int, inputs: Array) -> None:
+        """Predict tick by tick up to ``stamp`` with the applied ``inputs`` (ticks × 2)."""
+        dt = self.dt
+        while self.stamp < stamp:
+            u1, _u2 = inputs[self.stamp]
+            a = jacobian(self.x, float(u1), self.plant)
+            f = np.eye(STATE_SIZE) + a * dt + (a @ a) * (0.5 * dt * dt)
+            _, self.p = predict(self.x, self.p, f, self.q)
+            propagate(self.x, inputs, self.stamp, 1, dt, self.plant)
+            self.stamp += 1
+
+    def correct(self, z: Array) -> None:
+        """Fuse the measurement ``z`` of the state at ``stamp``."""
+        self.x, self.p, _ = update(self.x, self.p, z, self.h, self.r)
+
+    def nees(self, truth: Array) -> float:
+        """``(x - x̂)ᵀ P⁻¹ (x - x̂)`` at ``stamp``."""
+        e = truth[:STATE_SIZE] - self.x
+        return float(e @ np.linalg.solve(self.p, e))

@@ -1,0 +1,106 @@
+"""The true plant (issue 9): :mod:`quadcbf.kernels.plant`'s rigid body with model mismatch.
+
+State ``x = [y, ẏ, z, ż, φ, φ̇, F_l, F_r]`` (:class:`~quadcbf.kernels.layout.TrueState`).
+The rigid body is :func:`quadcbf.kernels.plant.derivative` (the maths once) with the true
+mass and inertia in its ``plant`` array, driven by the rotor forces; on top of it:
+
+- rotor lag (``τ = mismatch[MOTOR_TIME_CONSTANT] > 0``): ``Ḟ_i = (F_cmd,i - F_i)/τ`` with the
+  commanded forces held over the tick; the thrust and moment come from the state's forces,
+  ``u1 = F_l + F_r``, ``u2 = l (F_r - F_l)``. With ``τ = 0`` the commanded input acts at
+  once and ``F`` is set to the commanded forces (no dynamics);
+- linear drag against the air: ``m v̇ += -c (v - w)``, ``w = (w_y, w_z)`` the air velocity
+  (wind plus gust, held over the tick).
+
+With no mismatch (``τ = 0``, ``c = 0``) :func:`integrate` performs exactly
+:func:`quadcbf.kernels.plant.integrate`'s arithmetic (bit for bit: tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from quadcbf.kernels.layout import (
+    STATE_SIZE,
+    TRUE_STATE_SIZE,
+    Mismatch,
+    PlantParam,
+    TrueState,
+)
+from quadcbf.kernels.plant import derivative as rigid_derivative
+from quadcbf.kernels.plant import integrate as rigid_integrate
+from quadcbf.kernels.plant import rotor_forces
+
+
+@njit(cache=True, error_model="numpy")
+def derivative(x, f_left_cmd, f_right_cmd, plant, mismatch, out):  # type: ignore[no-untyped-def]
+    """``out = ẋ`` of the lagged-rotor plant with drag (``τ > 0``)."""
+    tau = mismatch[Mismatch.MOTOR_TIME_CONSTANT]
+    f_left = x[TrueState.F_LEFT]
+    f_right = x[TrueState.F_RIGHT]
+    u1 = f_left + f_right
+    u2 = plant[PlantParam.ARM] * (f_right - f_left)
+    rigid_derivative(x, u1, u2, plant, out)
+    _drag(x, plant, mismatch, out)
+    out[TrueState.F_LEFT] = (f_left_cmd - f_left) / tau
+    out[TrueState.F_RIGHT] = (f_right_cmd - f_right) / tau
+
+
+@njit(cache=True, error_model="numpy")
+def _drag(x, plant, mismatch, out):  # type: ignore[no-untyped-def]
+    c = mismatch[Mismatch.DRAG]
+    if c != 0.0:
+        k = c / plant[PlantParam.MASS]
+        out[TrueState.VY] -= k * (x[TrueState.VY] - mismatch[Mismatch.WIND_Y])
+        out[TrueState.VZ] -= k * (x[TrueState.VZ] - mismatch[Mismatch.WIND_Z])
+
+
+@njit(cache=True, error_model="numpy")
+def _rigid_with_drag(x, u1, u2, plant, mismatch, out):  # type: ignore[no-untyped-def]
+    rigid_derivative(x, u1, u2, plant, out)
+    _drag(x, plant, mismatch, out)
+
+
+@njit(cache=True, error_model="numpy")
+def integrate(x, u1, u2, step, substeps, plant, mismatch):  # type: ignore[no-untyped-def]
+    """Advance the true state ``x`` in place by ``substeps`` RK4 steps of ``step`` s, the
+    commanded (already saturated) ``u`` held."""
+    f_left_cmd, f_right_cmd = rotor_forces(u1, u2, plant)
+    tau = mismatch[Mismatch.MOTOR_TIME_CONSTANT]
+    if tau <= 0.0:
+        x[TrueState.F_LEFT] = f_left_cmd
+        x[TrueState.F_RIGHT] = f_right_cmd
+        if mismatch[Mismatch.DRAG] == 0.0:
+            rigid_integrate(x[:STATE_SIZE], u1, u2, step, substeps, plant)
+            return
+    n = TRUE_STATE_SIZE
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    trial = x.copy()
+    half = 0.5 * step
+    sixth = step / 6.0
+    for _ in range(substeps):
+        _eval(x, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k1)
+        for i in range(n):
+            trial[i] = x[i] + half * k1[i]
+        _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k2)
+        for i in range(n):
+            trial[i] = x[i] + half * k2[i]
+        _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k3)
+        for i in range(n):
+            trial[i] = x[i] + step * k3[i]
+        _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k4)
+        for i in range(n):
+            x[i] = x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _eval(x, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, out):  # type: ignore[no-untyped-def]
+    if tau > 0.0:
+        derivative(x, f_left_cmd, f_right_cmd, plant, mismatch, out)
+    else:
+        _rigid_with_drag(x, u1, u2, plant, mismatch, out)
+        out[TrueState.F_LEFT] = 0.0
+        out[TrueState.F_RIGHT] = 0.0

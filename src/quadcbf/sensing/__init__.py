@@ -1,0 +1,5 @@
+"""Sensing (issue 9): noisy, delayed, dropped measurements of the truth (docs/sensing.md)."""
+
+from quadcbf.sensing.model import Sensors, ticks
+
+__all__ = ["Sensors", "ticks"]
