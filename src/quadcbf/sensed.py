@@ -159,6 +159,7 @@ class SensedSimulator:
         applied[:, 0] = hover  # nominal hover until the first command arrives
         extra = {
             **{f"est_{name}": np.full(n_ticks + 1, np.nan) for name in STATE_NAMES},
+            "est_t": np.full(n_ticks + 1, np.nan),
             "nees": np.full(n_ticks + 1, np.nan),
             "rotor_left": np.full(n_ticks + 1, np.nan),
             "rotor_right": np.full(n_ticks + 1, np.nan),
@@ -221,6 +222,7 @@ class SensedSimulator:
                 if arrived:
                     raw_detection = (arrived[-1][0], arrived[-1][2])
                 table = self._extrapolate_raw(raw_detection, target if lead else None, dt)
+            extra["est_t"][k] = (target if lead else stamp_x) * dt
             for j, name in enumerate(STATE_NAMES):
                 extra[f"est_{name}"][k] = x_hat[j]
             extra["est_obs_y"][k] = table[:, Obstacle.CENTRE_Y]
@@ -330,10 +332,15 @@ def run_sensed(scenario: Scenario, progress: Callable[[float], None] | None = No
 
 
 def estimation_metrics(log: RunLog) -> dict[str, float | None]:
-    """RMS position error of what the controller was given (vs the truth at the same tick),
-    and the vehicle filter's mean NEES (``None`` without the filter)."""
-    ey = log["est_y"] - log["y"]
-    ez = log["est_z"] - log["z"]
+    """RMS position error of what the controller was given against the truth at the time
+    the estimate refers to (``est_t``: its stamp, or the tick it was predicted to), and the
+    vehicle filter's mean NEES (``None`` without the filter)."""
+    t = log["t"]
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    index = np.rint(log["est_t"] / dt).astype(int)
+    ok = index < len(t)
+    ey = log["est_y"][ok] - log["y"][index[ok]]
+    ez = log["est_z"][ok] - log["z"][index[ok]]
     nees = log["nees"]
     finite = nees[np.isfinite(nees)]
     return {

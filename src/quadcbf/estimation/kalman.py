@@ -21,7 +21,7 @@ def predict(x: Array, p: Array, f: Array, q: Array) -> tuple[Array, Array]:
 def update(x: Array, p: Array, z: Array, h: Array, r: Array) -> tuple[Array, Array, Array]:
     """``(x⁺, P⁺, K)`` after the measurement ``z = H x + v``, ``v ~ N(0, R)``."""
     s = h @ p @ h.T + r
-    k = np.linalg.solve(s.T, (p @ h.T).T).T
+    k = np.asarray(np.linalg.solve(s.T, (p @ h.T).T).T, dtype=np.float64)
     x_new = x + k @ (z - h @ x)
     i_kh = np.eye(p.shape[0]) - k @ h
     p_new = i_kh @ p @ i_kh.T + k @ r @ k.T
