@@ -166,7 +166,9 @@ def test_ellipse_obstacles_are_accepted_and_built() -> None:
     np.testing.assert_array_equal(table[:2, Col.SIZE_B], [0.4, 0.9])
     np.testing.assert_array_equal(table[:2, Col.ANGLE], [0.7, 0.0])
     np.testing.assert_array_equal(table[:, Col.BOUND], [1.5, 0.9, 0.6, 0.4])
-    np.testing.assert_array_equal(table[:, [Col.CENTRE_Y, Col.CENTRE_Z]], [[5, 5], [3, 7], [7, 3], [2, 5]])
+    np.testing.assert_array_equal(
+        table[:, [Col.CENTRE_Y, Col.CENTRE_Z]], [[5, 5], [3, 7], [7, 3], [2, 5]]
+    )
 
 
 def test_an_obstacle_takes_exactly_one_of_radius_and_shape() -> None:

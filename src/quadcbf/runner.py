@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from quadcbf.engine import run_flight
+from quadcbf.errors import QuadcbfError
 from quadcbf.results.log import RunLog
 from quadcbf.results.metrics import Geometry, compute_metrics
 from quadcbf.results.run_dir import run_record, write_run
@@ -75,6 +76,16 @@ def run(
 ) -> RunResult:
     """Fly ``scenario`` (its random field expanded with its seed) on ``engine`` (``auto``,
     ``python`` or ``compiled``: :mod:`quadcbf.engine`) and measure the flight."""
+    if scenario.sensing is not None or scenario.plant is not None:
+        # sensing, estimation and a mismatched plant: the sensed loop (python kernels)
+        if engine == "compiled":
+            raise QuadcbfError(
+                "engine: the compiled engine does not fly scenarios with a sensing: or "
+                "plant: block (use auto or python)"
+            )
+        from quadcbf.sensed import run_sensed
+
+        return run_sensed(scenario, progress)
     resolved = resolve(scenario)
     setup = build(resolved)
     sim = run_flight(setup.simulator, resolved.start_state(), engine, progress)

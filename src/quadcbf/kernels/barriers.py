@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from quadcbf.kernels import ellipse
