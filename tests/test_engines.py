@@ -32,6 +32,7 @@ from quadcbf.world import Obstacle, ObstacleField
 
 FIXTURES = Path(__file__).parent / "fixtures" / "v0_1_0"
 FIXTURE_COLUMNS = ("t", "y", "vy", "z", "vz", "phi", "omega", "u1", "u2")
+UNIFORM = "controller.position.relaxation=uniform"  # v0.2's relaxation (issue 8's opt-out)
 FIXTURE_TOL = 1e-9  # m: the engines vs v0.1.0
 POSITION_TOL = 1e-6  # m: the compiled solver vs DAQP on flights v0.1.0 never flew
 
@@ -85,6 +86,11 @@ def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
     assert_identical(python.simulation, compiled.simulation)
     if name not in V0_1_0:  # a built-in added since (no v0.1.0 log to hold it to)
         return
+    # issue 8 changed the default relaxation on purpose (the attitude layer re-weights its
+    # relaxed rows in m/s²); `uniform` is the opt-out that flies v0.1.0's flights
+    python = flight(name, "python", UNIFORM)
+    compiled = flight(name, "compiled", UNIFORM)
+    assert_identical(python.simulation, compiled.simulation)
     old = fixture(name)
     for result in (python, compiled):
         log = result.log
@@ -101,7 +107,7 @@ def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
 @pytest.mark.parametrize("name", V0_1_0)
 def test_daqp_on_the_python_engine_is_v0_1_0(name: str) -> None:
     old = fixture(name)
-    result = flight(name, "python", "controller.solver=daqp")
+    result = flight(name, "python", "controller.solver=daqp", UNIFORM)
     assert str(result.simulation.outcome) == str(old["outcome"])
     assert len(result.log) == len(old["t"])
     for col in FIXTURE_COLUMNS:  # measured: bit for bit

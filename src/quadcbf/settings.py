@@ -121,6 +121,12 @@ class PositionSettings(Strict):
     ``selection_horizon`` seconds (paper §IV's constraint pruning); every left-out row is
     checked against the answer and, if violated, added and the QP solved again, so the
     answer is that of the full QP.
+
+    ``relaxation`` is what both layers do when a barrier row must give (issue 8,
+    ``kernels/relax.py``): ``prioritised`` (the default) takes the rows in m/s², the
+    nearest hard first, the rest weighted by urgency, so the nearest row gives last and a
+    wall never gives for a farther obstacle; ``uniform`` is v0.2's one slack over every row
+    in its own units (the paper's relaxation; it reproduces the v0.1.0 flights).
     """
 
     clf: CLFSettings = CLFSettings(gamma=1.0, q_pos=0.1, q_vel=0.2, r=0.1)
@@ -136,6 +142,7 @@ class PositionSettings(Strict):
     fallback_cbf_weight: PositiveFloat = 1e6
     selection: bool = True
     selection_horizon: PositiveFloat = 0.5
+    relaxation: Literal["prioritised", "uniform"] = "prioritised"
 
 
 class AttitudeSettings(Strict):

@@ -34,6 +34,7 @@ from quadcbf.kernels.layout import (
     Param,
     PlantParam,
     ReferenceKind,
+    Relaxation,
     SlackMode,
 )
 from quadcbf.settings import ControllerSettings, Rates, VehicleParams
@@ -52,6 +53,7 @@ _BARRIER_MODES = {
 _SLACK_MODES = {"none": SlackMode.NONE, "shared": SlackMode.SHARED, "separate": SlackMode.SEPARATE}
 _MAPPINGS = {"projection": Mapping.PROJECTION, "norm": Mapping.NORM}
 _OBJECTIVES = {"clf": Objective.CLF, "nominal": Objective.NOMINAL}
+_RELAXATIONS = {"prioritised": Relaxation.PRIORITISED, "uniform": Relaxation.UNIFORM}
 
 
 @dataclass(frozen=True)
@@ -178,5 +180,6 @@ def controller_params(
     if objective not in _OBJECTIVES:
         raise QuadcbfError(f"objective: unknown objective '{objective}' (use clf or nominal)")
     flags[Flag.OBJECTIVE] = _OBJECTIVES[objective]
+    flags[Flag.RELAXATION] = _RELAXATIONS[ps.relaxation]
     params[Param.SECONDS_PER_CYCLE] = clock.seconds_per_cycle() if flags[Flag.TIMING] else 0.0
     return params, flags

@@ -30,8 +30,10 @@ import math
 
 from numba import njit
 
+from quadcbf.kernels import relax
 from quadcbf.kernels.layout import (
     MAX_RESOLVES,
+    RELAX_TOL,
     VIOLATION_TOL,
     Fallback,
     Flag,
@@ -39,6 +41,7 @@ from quadcbf.kernels.layout import (
     Memory,
     Param,
     QPStatus,
+    Relaxation,
     RowKind,
     State,
 )
@@ -176,6 +179,42 @@ def assemble(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
+def reweight(x, obstacles, params, flags, n_rows, G, keep, A, lower, m, row_kind, row_index):  # type: ignore[no-untyped-def]
+    """Stage 1 of the layer (``memory[ATT_STAGE]``): the assembled barrier rows divided by
+    ``|G_j|`` (m/s²), each with its urgency share ``f_j`` of ``δ_CBF`` (:mod:`.relax`)."""
+    n_obs = relax.n_obstacle_rows(n_rows, flags)
+    w_max = relax.max_urgency(x, obstacles, params, flags, n_rows, keep, -1)
+    for i in range(m):
+        kind = row_kind[i]
+        if kind != RowKind.OBSTACLE.value and kind != RowKind.WALL.value:
+            continue
+        j = row_index[i] + (n_obs if kind == RowKind.WALL.value else 0)
+        scale = relax.norm(G, j)
+        A[i, 0] = A[i, 0] / scale
+        lower[i] = lower[i] / scale
+        A[i, 3] = relax.factor(x, obstacles, params, flags, n_rows, j, w_max)
+
+
+@njit(cache=True, error_model="numpy")
+def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-def]
+    """``(largest shortfall in m/s², its row or -1)`` of the kept barrier rows at thrust
+    ``u1`` along the current thrust axis (the rows without their slack)."""
+    by = -math.sin(phi)
+    bz = math.cos(phi)
+    worst = 0.0
+    row = -1
+    for j in range(n_rows):
+        if keep[j] == 0:
+            continue
+        lhs = (G[j, 0] * by + G[j, 1] * bz) / mass * u1
+        s = (c[j] + g * G[j, 1] - lhs) / relax.norm(G, j)
+        if s > RELAX_TOL and s > worst:
+            worst = s
+            row = j
+    return worst, row
+
+
+@njit(cache=True, error_model="numpy")
 def violated_rows(n_rows, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[no-untyped-def]
     """Put back every left-out barrier row that ``(u1, δ_CBF)`` violates; returns how many."""
     by = -math.sin(phi)
@@ -198,6 +237,10 @@ def start(memory):  # type: ignore[no-untyped-def]
     memory[Memory.QP_FIRST] = 1.0
     memory[Memory.ATT_RESOLVES] = 0.0
     memory[Memory.ATT_SOLVE_TIME] = 0.0
+    memory[Memory.ATT_STAGE] = 0.0
+    memory[Memory.ATT_RELAX_MAX] = 0.0
+    memory[Memory.ATT_RELAX_ROW] = -1.0
+    memory[Memory.ATT_FULL_QP] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -213,7 +256,7 @@ def roll_pd(x, params, memory):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # type: ignore[no-untyped-def]
+def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # type: ignore[no-untyped-def]
     """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
     again (a re-solve after selection), ``False`` when the input ``u`` is written."""
     if memory[Memory.QP_FIRST] != 0.0:
@@ -227,10 +270,11 @@ def digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # ty
         memory[Memory.ATT_CBF_SLACK] = 0.0
         roll_pd(x, params, memory)
         return False
+    stage = int(memory[Memory.ATT_STAGE])
+    barriers = flags[Flag.ATTITUDE_OBSTACLES] != 0 and n_rows > 0
     if (
-        flags[Flag.ATTITUDE_OBSTACLES] != 0
-        and n_rows > 0
-        and memory[Memory.ATT_RESOLVES] < MAX_RESOLVES
+        barriers
+        and stage == 0
         and violated_rows(
             n_rows,
             G,
@@ -244,7 +288,27 @@ def digest(status, x, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # ty
         )
     ):
         memory[Memory.ATT_RESOLVES] += 1.0
+        if memory[Memory.ATT_RESOLVES] > MAX_RESOLVES:
+            # the cap: never take an answer a left-out row refutes; solve the full QP
+            memory[Memory.ATT_FULL_QP] = 1.0
+            for j in range(n_rows):
+                keep[j] = 1
         return True
+    worst, row = shortfall(
+        n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY], qp_x[0]
+    ) if barriers else (0.0, -1)
+    if (
+        stage == 0
+        and worst > 0.0
+        and flags[Flag.RELAXATION] == Relaxation.PRIORITISED.value
+    ):
+        # a barrier row gives: solve again with every row in m/s², weighted by urgency
+        memory[Memory.ATT_STAGE] = 1.0
+        for j in range(n_rows):
+            keep[j] = 1
+        return True
+    memory[Memory.ATT_RELAX_MAX] = worst
+    memory[Memory.ATT_RELAX_ROW] = row
     memory[Memory.ATT_FALLBACK] = Fallback.NONE.value
     memory[Memory.ATT_CLF_SLACK] = max(qp_x[2], 0.0)
     memory[Memory.ATT_CBF_SLACK] = max(qp_x[3], 0.0)

@@ -87,6 +87,13 @@ def record(  # type: ignore[no-untyped-def]
     row[LogColumn.solve_time_o] = memory[Memory.ATT_SOLVE_TIME]
     row[LogColumn.step_time] = step_time
     row[LogColumn.h_tilt] = memory[Memory.ATT_TILT_H]
+    row[LogColumn.relax_p] = memory[Memory.POS_RELAX_MAX]
+    row[LogColumn.relax_row_p] = memory[Memory.POS_RELAX_ROW]
+    row[LogColumn.relax_rows_p] = memory[Memory.POS_RELAX_ROWS]
+    row[LogColumn.relax_o] = memory[Memory.ATT_RELAX_MAX]
+    row[LogColumn.relax_row_o] = memory[Memory.ATT_RELAX_ROW]
+    row[LogColumn.full_qp_p] = memory[Memory.POS_FULL_QP]
+    row[LogColumn.full_qp_o] = memory[Memory.ATT_FULL_QP]
     n = obstacles.shape[0]
     for j in range(n):
         obs_y[k, j] = obstacles[j, Obstacle.CENTRE_Y]

@@ -72,6 +72,21 @@ class Fallback(Ordered):
     EMERGENCY = auto()
 
 
+class Relaxation(Ordered):
+    """``controller.position.relaxation``: how a layer relaxes its barrier rows when it must.
+
+    ``UNIFORM`` (v0.1/v0.2): position: one slack of weight ``fallback_cbf_weight`` shared by
+    every barrier row in its own units; attitude: the configured QP's one ``δ_CBF``.
+    ``PRIORITISED`` (issue 8): position: rows in acceleration units taken hard in order of
+    their gap (nearest first) while the set stays feasible, the rest relaxed with urgency
+    weights; attitude: a configured answer that relaxes a barrier row is solved again with the
+    rows in acceleration units and urgency weights (:mod:`quadcbf.kernels.relax`).
+    """
+
+    UNIFORM = auto()
+    PRIORITISED = auto()
+
+
 class Mapping(Ordered):
     """``controller.thrust_mapping``: how ``u1d`` is read from ``f = a + g e_z``."""
 
@@ -293,6 +308,7 @@ class Flag(Ordered):
     TIMING = auto()  # measure solve times with the cycle counter
     SOLVER_COMPILED = auto()  # 1: the compiled solver runs inside the step
     OBJECTIVE = auto()  # Objective of the position QP
+    RELAXATION = auto()  # Relaxation of both layers
 
 
 FLAG_SIZE = len(Flag)
@@ -351,6 +367,17 @@ class Memory(Ordered):
     ERROR = auto()  # StepError
     NOMINAL_AY = auto()  # the nominal acceleration a safety filter is given (Objective.NOMINAL)
     NOMINAL_AZ = auto()
+    # issue 8: the prioritised relaxation (kernels.relax) and the re-solve cap
+    RELAX_STAGE = auto()  # position: 0 configured QP, 1 building the hard set, 2 final relaxed QP
+    RELAX_CANDIDATE = auto()  # position: the row whose hardness is being tried
+    POS_RELAX_MAX = auto()  # the largest shortfall of a barrier row in the answer (m/s²)
+    POS_RELAX_ROW = auto()  # its row (obstacles 0..n-1, then the walls n..n+3; -1: none)
+    POS_RELAX_ROWS = auto()  # how many barrier rows fall short (> RELAX_TOL m/s²)
+    POS_FULL_QP = auto()  # 1: the re-solve cap sent the layer to the full QP this update
+    ATT_STAGE = auto()  # attitude: 0 configured QP, 1 re-weighted rows in m/s²
+    ATT_RELAX_MAX = auto()  # as POS_RELAX_*, at the attitude layer's answer (m/s²)
+    ATT_RELAX_ROW = auto()
+    ATT_FULL_QP = auto()
 
 
 MEMORY_SIZE = len(Memory)
@@ -393,6 +420,13 @@ class LogColumn(Ordered):
     solve_time_o = auto()
     step_time = auto()
     h_tilt = auto()
+    relax_p = auto()  # the largest shortfall of a position barrier row (m/s²)
+    relax_row_p = auto()  # its row (obstacles 0..n-1, walls n..n+3; -1: none)
+    relax_rows_p = auto()  # how many position barrier rows fall short
+    relax_o = auto()  # the same at the attitude layer's answer
+    relax_row_o = auto()
+    full_qp_p = auto()  # 1: the position re-solve cap sent the layer to the full QP
+    full_qp_o = auto()
 
 
 LOG_WIDTH = len(LogColumn)
@@ -405,5 +439,10 @@ MAX_RESOLVES = 8
 ACCEL_MARGIN = 2.0
 #: A left-out row is violated when short by more than this (relative to 1 + |c|).
 VIOLATION_TOL = 1e-9
+#: A barrier row "gives" when short by more than this (m/s²) in the logs and metrics.
+RELAX_TOL = 1e-6
+#: Urgency weights of relaxed rows: w = (1 + URGENCY_HORIZON closing⁺) / (gap⁺ + URGENCY_EPS)².
+URGENCY_EPS = 0.05
+URGENCY_HORIZON = 0.5
 #: Position periods fall due at ``t >= k T - PERIOD_TOL``.
 PERIOD_TOL = 1e-9

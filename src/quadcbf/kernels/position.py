@@ -30,6 +30,7 @@ import math
 
 from numba import njit
 
+from quadcbf.kernels import relax
 from quadcbf.kernels.layout import (
     ACCEL_MARGIN,
     BRAKE_GAIN,
@@ -41,6 +42,7 @@ from quadcbf.kernels.layout import (
     Objective,
     Param,
     QPStatus,
+    Relaxation,
     RowKind,
     SlackMode,
     State,
@@ -167,6 +169,49 @@ def barrier_rows_in_qp(m, flags):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
+def assemble_relaxed(  # type: ignore[no-untyped-def]
+    x, obstacles, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb,
+    ub, row_kind, row_index,
+):
+    """The QP of a stage of the prioritised relaxation (:mod:`.relax`): :func:`assemble`'s,
+    with every barrier row divided by ``|G|`` (m/s²); stage 1 (``memory[RELAX_STAGE]``)
+    holds the hard rows (``keep == 1``) and the row on trial (``keep == 3``) and no barrier
+    slack; stage 2 the hard rows and the soft ones (``keep == 2``), a soft row with its
+    share ``f_j`` of the slack. Returns ``(n, m, V_p)``."""
+    n, m, V = assemble(
+        x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub,
+        row_kind, row_index,
+    )
+    stage = int(memory[Memory.RELAX_STAGE])
+    n_obs = relax.n_obstacle_rows(n_rows, flags)
+    w_max = relax.max_urgency(x, obstacles, params, flags, n_rows, keep, 2) if stage == 2 else 0.0
+    w = 0
+    for i in range(m):
+        kind = row_kind[i]
+        if kind == RowKind.OBSTACLE.value or kind == RowKind.WALL.value:
+            j = row_index[i] + (n_obs if kind == RowKind.WALL.value else 0)
+            if stage == 1 and keep[j] == 2:
+                continue
+            scale = relax.norm(G, j)
+            A[i, 0] = G[j, 0] / scale
+            A[i, 1] = G[j, 1] / scale
+            A[i, 2] = 0.0
+            A[i, 3] = 0.0
+            if stage == 2 and keep[j] == 2:
+                A[i, 3] = relax.factor(x, obstacles, params, flags, n_rows, j, w_max)
+            lower[i] = c[j] / scale
+        if w != i:
+            for col in range(4):
+                A[w, col] = A[i, col]
+            lower[w] = lower[i]
+            upper[w] = upper[i]
+            row_kind[w] = row_kind[i]
+            row_index[w] = row_index[i]
+        w += 1
+    return n, w, V
+
+
+@njit(cache=True, error_model="numpy")
 def violated_rows(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     """Put back every left-out row that ``a`` violates; returns how many."""
     added = 0
@@ -209,6 +254,12 @@ def start(memory, params, flags):  # type: ignore[no-untyped-def]
     memory[Memory.POS_FALLBACK] = Fallback.NONE.value
     memory[Memory.POS_RESOLVES] = 0.0
     memory[Memory.POS_SOLVE_TIME] = 0.0
+    memory[Memory.RELAX_STAGE] = 0.0
+    memory[Memory.RELAX_CANDIDATE] = -1.0
+    memory[Memory.POS_RELAX_MAX] = 0.0
+    memory[Memory.POS_RELAX_ROW] = -1.0
+    memory[Memory.POS_RELAX_ROWS] = 0.0
+    memory[Memory.POS_FULL_QP] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -228,6 +279,7 @@ def brake(x, params, memory):  # type: ignore[no-untyped-def]
 def digest(  # type: ignore[no-untyped-def]
     status,
     x,
+    obstacles,
     memory,
     params,
     flags,
@@ -250,13 +302,21 @@ def digest(  # type: ignore[no-untyped-def]
     if memory[Memory.QP_FIRST] != 0.0:
         memory[Memory.POS_STATUS] = status
         memory[Memory.QP_FIRST] = 0.0
+    stage = int(memory[Memory.RELAX_STAGE])
+    if stage == 1:
+        # the row on trial stays hard if the hard set with it is feasible, else it is soft
+        keep[int(memory[Memory.RELAX_CANDIDATE])] = 1 if status == QPStatus.OPTIMAL.value else 2
+        return _next_trial(x, obstacles, memory, params, flags, n_rows, keep)
     if status == QPStatus.OPTIMAL.value:
-        if (
-            flags[Flag.SELECTION] != 0
-            and memory[Memory.POS_RESOLVES] < MAX_RESOLVES
-            and violated_rows(n_rows, G, c, keep, qp_x[0], qp_x[1])
+        if stage == 0 and flags[Flag.SELECTION] != 0 and violated_rows(
+            n_rows, G, c, keep, qp_x[0], qp_x[1]
         ):
             memory[Memory.POS_RESOLVES] += 1.0
+            if memory[Memory.POS_RESOLVES] > MAX_RESOLVES:
+                # the cap: never take an answer a left-out row refutes; solve the full QP
+                memory[Memory.POS_FULL_QP] = 1.0
+                for j in range(n_rows):
+                    keep[j] = 1
             return True
     elif memory[Memory.POS_FALLBACK] == Fallback.RELAXED.value:
         memory[Memory.POS_FALLBACK] = Fallback.EMERGENCY.value
@@ -266,6 +326,13 @@ def digest(  # type: ignore[no-untyped-def]
         memory[Memory.POS_ROWS_IN_QP] = barrier_rows_in_qp(m, flags)
         brake(x, params, memory)
         return False
+    elif flags[Flag.RELAXATION] == Relaxation.PRIORITISED.value:
+        memory[Memory.POS_FALLBACK] = Fallback.RELAXED.value
+        memory[Memory.RELAX_STAGE] = 1.0
+        memory[Memory.QP_SLACK_MODE] = SlackMode.NONE.value
+        for j in range(n_rows):
+            keep[j] = 0
+        return _next_trial(x, obstacles, memory, params, flags, n_rows, keep)
     else:
         memory[Memory.POS_FALLBACK] = Fallback.RELAXED.value
         memory[Memory.QP_SLACK_MODE] = SlackMode.SEPARATE.value
@@ -299,4 +366,26 @@ def digest(  # type: ignore[no-untyped-def]
     memory[Memory.POS_ROWS_IN_QP] = barrier_rows_in_qp(m, flags)
     memory[Memory.ACCEL_Y] = qp_x[0]
     memory[Memory.ACCEL_Z] = qp_x[1]
+    if stage == 2:
+        for j in range(n_rows):
+            keep[j] = 1
+    worst, row, count = relax.shortfall(n_rows, G, c, keep, qp_x[0], qp_x[1])
+    memory[Memory.POS_RELAX_MAX] = worst
+    memory[Memory.POS_RELAX_ROW] = row
+    memory[Memory.POS_RELAX_ROWS] = count
     return False
+
+
+@njit(cache=True, error_model="numpy")
+def _next_trial(x, obstacles, memory, params, flags, n_rows, keep):  # type: ignore[no-untyped-def]
+    """Put the nearest row not yet placed on trial (stage 1), or, when every row is placed,
+    move on to the final relaxed QP (stage 2). Always ``True``: solve again."""
+    j = relax.nearest_unplaced(x, obstacles, params, flags, n_rows, keep)
+    if j >= 0:
+        keep[j] = 3
+        memory[Memory.RELAX_CANDIDATE] = j
+        return True
+    memory[Memory.RELAX_STAGE] = 2.0
+    memory[Memory.QP_SLACK_MODE] = SlackMode.SEPARATE.value
+    memory[Memory.QP_SLACK_WEIGHT] = params[Param.FALLBACK_SLACK_WEIGHT]
+    return True

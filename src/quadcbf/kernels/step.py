@@ -59,15 +59,21 @@ def _refuse(t, x, memory):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def _assemble(x, memory, params, flags, r):  # type: ignore[no-untyped-def]
+def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untyped-def]
     """Assemble the QP of the current phase into the buffers of regions ``r``."""
     n_rows = int(memory[Memory.ROW_COUNT])
     buffers = (r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub)
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
-        n, m, lyapunov = position.assemble(
-            x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, *buffers,
-            r.qp_row_kind, r.qp_row_index,
-        )
+        if memory[Memory.RELAX_STAGE] != 0.0:
+            n, m, lyapunov = position.assemble_relaxed(
+                x, obstacles, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep,
+                *buffers, r.qp_row_kind, r.qp_row_index,
+            )
+        else:
+            n, m, lyapunov = position.assemble(
+                x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, *buffers,
+                r.qp_row_kind, r.qp_row_index,
+            )
         memory[Memory.QP_N] = n
         memory[Memory.QP_M] = m
         memory[Memory.POS_V] = lyapunov
@@ -76,6 +82,11 @@ def _assemble(x, memory, params, flags, r):  # type: ignore[no-untyped-def]
         x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, *buffers,
         r.qp_row_kind, r.qp_row_index,
     )
+    if memory[Memory.ATT_STAGE] != 0.0:
+        attitude.reweight(
+            x, obstacles, params, flags, n_rows, r.rows_G, r.rows_keep, r.qp_A, r.qp_lower, m,
+            r.qp_row_kind, r.qp_row_index,
+        )
     memory[Memory.QP_N] = 4
     memory[Memory.QP_M] = m
     memory[Memory.ATT_V] = lyapunov
@@ -126,7 +137,7 @@ def begin_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-unty
         memory[Memory.PHASE] = Phase.POSITION_QP.value
     else:
         _start_attitude(x, memory, params, flags)
-    _assemble(x, memory, params, flags, r)
+    _assemble(x, obstacles, memory, params, flags, r)
     return int(memory[Memory.PHASE])
 
 
@@ -137,9 +148,9 @@ def advance_in(status, x, obstacles, params, flags, memory, r):  # type: ignore[
     m = int(memory[Memory.QP_M])
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         again = position.digest(
-            status, x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep,
-            r.qp_x, r.qp_duals, int(memory[Memory.QP_N]), m, r.qp_row_kind, r.qp_row_index,
-            r.active_kind, r.active_index,
+            status, x, obstacles, memory, params, flags, n_rows, r.rows_G, r.rows_c,
+            r.rows_keep, r.qp_x, r.qp_duals, int(memory[Memory.QP_N]), m, r.qp_row_kind,
+            r.qp_row_index, r.active_kind, r.active_index,
         )
         if not again and memory[Memory.STEP_PART] == StepPart.POSITION.value:
             attitude.mapping(params, flags, memory, x[State.PHI])
@@ -147,10 +158,11 @@ def advance_in(status, x, obstacles, params, flags, memory, r):  # type: ignore[
         if not again:
             _start_attitude(x, memory, params, flags)
     elif not attitude.digest(
-        status, x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_x, m
+        status, x, obstacles, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep,
+        r.qp_x, m,
     ):
         return _finish(x, obstacles, params, flags, memory, r)
-    _assemble(x, memory, params, flags, r)
+    _assemble(x, obstacles, memory, params, flags, r)
     return int(memory[Memory.PHASE])
 
 

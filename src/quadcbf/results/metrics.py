@@ -122,6 +122,7 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
         m[f"{name}_steps"] = int(np.count_nonzero(x > 1e-9))
     m["position_barrier_relaxed_steps"] = int(np.count_nonzero(log["delta_p_cbf"][upd] > 1e-9))
     m["attitude_barrier_relaxed_steps"] = int(np.count_nonzero(log["delta_o_cbf"] > 1e-9))
+    _relaxation_metrics(m, log, upd, n_obstacles=len(geometry.shapes))
     m["saturated_steps"] = int(np.count_nonzero(log["saturated"]))
     m["roll_rate_rms"] = float(np.sqrt(np.mean(log["omega"] ** 2)))
     m["u2_total_variation"] = float(np.sum(np.abs(np.diff(log["u2"]))))
@@ -138,3 +139,22 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
     period = np.bincount(ticks[ticks >= 0], weights=log["step_time"][ticks >= 0])
     m["control_period_time_p50_us"] = float(np.median(period) * 1e6) if period.size else None
     return m
+
+
+def _relaxation_metrics(
+    m: dict[str, Any], log: RunLog, upd: NDArray[Any], n_obstacles: int
+) -> None:
+    """Issue 8's counters: which barrier rows gave and by how much (m/s²), walls apart, and
+    the re-solve caps that sent a layer to its full QP."""
+    for layer, key, mask in (("position", "p", upd), ("attitude", "o", np.ones(len(upd), bool))):
+        if f"relax_{key}" not in log.columns:
+            continue
+        give = log[f"relax_{key}"][mask]
+        row = log[f"relax_row_{key}"][mask]
+        gave = give > 1e-6
+        m[f"{layer}_rows_gave_steps"] = int(np.count_nonzero(gave))
+        m[f"{layer}_row_give_max_ms2"] = float(np.max(give)) if give.size else 0.0
+        wall = gave & (row >= n_obstacles)
+        m[f"{layer}_wall_gave_steps"] = int(np.count_nonzero(wall))
+        m[f"{layer}_wall_give_max_ms2"] = float(np.max(give[wall])) if wall.any() else 0.0
+        m[f"{layer}_full_qp_steps"] = int(np.count_nonzero(log[f"full_qp_{key}"][mask] > 0))
