@@ -185,7 +185,7 @@ def drive(
         status = solve(ctrl)
         phase = int(
             kernel.advance(
-                status, float(t), x, snap.table, ctrl.params, ctrl.flags, ctrl.memory,
+                status, x, snap.table, ctrl.params, ctrl.flags, ctrl.memory,
                 ctrl.scratch_f, ctrl.scratch_i,
             )
         )

@@ -458,7 +458,10 @@ def _cornered():
 
 
 def test_infeasible_position_qp_falls_back_to_relaxed_barriers() -> None:
+    """The uniform relaxation (v0.1's, ``relaxation: uniform``) is the oracle's relaxed QP;
+    the prioritised default is tested in ``tests/test_safety.py``."""
     settings, state, snap = _cornered()
+    settings = settings.model_copy(update={"relaxation": "uniform"})
     assert settings.cbf_slack == "none"
     vehicle = VehicleParams()
     goal = np.array([9.0, 5.0])
