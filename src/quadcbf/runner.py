@@ -11,9 +11,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from quadcbf.engine import run_flight
 from quadcbf.results.log import RunLog
-from quadcbf.results.metrics import Geometry, compute_metrics
+from quadcbf.results.metrics import Geometry, compute_metrics, shortest_path_metrics
 from quadcbf.results.run_dir import run_record, write_run
 from quadcbf.scenarios import Scenario, build, resolve
 from quadcbf.simulator import SimulationResult
@@ -80,4 +82,45 @@ def run(
     sim = run_flight(setup.simulator, resolved.start_state(), engine, progress)
     metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
     metrics["collided_with"] = sim.collided_with or None
+    metrics.update(planner_metrics(resolved, setup.controller.reference, metrics))
     return RunResult(resolved, sim, metrics)
+
+
+def planner_metrics(
+    scenario: Scenario, reference: object, metrics: dict[str, Any]
+) -> dict[str, Any]:
+    """The planner's counters (``planner_*``; ``None`` without a planner) and, with a
+    planner or static obstacles, the path length against the static field's shortest."""
+    from quadcbf.planning.planner import PlannedReference
+
+    out: dict[str, Any] = {
+        "planner_kind": scenario.planner.kind,
+        "planner_checks": None,
+        "planner_replans": None,
+        "planner_failures": None,
+        "planner_deadlock_escapes": None,
+        "planner_conflicts_unresolved": None,
+        "planner_time_p50_ms": None,
+        "planner_time_max_ms": None,
+        "planner_path": None,
+        "planner_path_length_m": None,
+    }
+    if isinstance(reference, PlannedReference):
+        out.update(reference.metrics())
+    statics = [o for o in scenario.obstacles if o.motion is None or o.motion.kind == "static"]
+    if len(statics) == len(scenario.obstacles):
+        a = scenario.arena
+        out.update(
+            shortest_path_metrics(
+                float(metrics["path_length_m"]),
+                tuple(o.geometry() for o in statics),
+                np.array([o.initial_position() for o in statics], dtype=float).reshape(-1, 2),
+                (a.y_min, a.y_max, a.z_min, a.z_max),
+                scenario.start,
+                scenario.goal,
+                scenario.vehicle.collision_radius,
+            )
+        )
+    else:
+        out.update({"shortest_path_m": None, "path_length_ratio": None})
+    return out

@@ -138,3 +138,30 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
     period = np.bincount(ticks[ticks >= 0], weights=log["step_time"][ticks >= 0])
     m["control_period_time_p50_us"] = float(np.median(period) * 1e6) if period.size else None
     return m
+
+
+def shortest_path_metrics(
+    path_length_m: float,
+    shapes: tuple[Disc | Ellipse, ...],
+    centres: NDArray[np.float64],
+    arena: tuple[float, float, float, float],
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    vehicle_radius: float,
+    resolution: float = 0.05,
+) -> dict[str, Any]:
+    """The flown path against the shortest path that keeps the vehicle's disc off the
+    static ``shapes`` (centred at ``centres``) and the sides: computed by the planner's
+    grid search at ``resolution`` with true-geometry shortcutting (an upper bound on the
+    exact shortest path within about one cell per turn)."""
+    from quadcbf.planning.grid import path_length
+    from quadcbf.planning.planner import shortest_static_path
+
+    best = shortest_static_path(
+        shapes, centres, arena, np.asarray(start), np.asarray(goal), vehicle_radius, resolution
+    )
+    length = None if best is None else path_length(best)
+    return {
+        "shortest_path_m": length,
+        "path_length_ratio": (path_length_m / length) if length else None,
+    }

@@ -11,6 +11,8 @@ import numpy as np
 from quadcbf.controllers import HierarchicalController, SetPoint, StraightLine
 from quadcbf.controllers.reference import Reference
 from quadcbf.model.plant import PlanarQuadrotor
+from quadcbf.planning.hook import PlanningController
+from quadcbf.planning.planner import PlannedReference, PlannerOptions
 from quadcbf.scenarios.schema import (
     ConstantVelocityMotion,
     MotionSpec,
@@ -61,20 +63,38 @@ def make_obstacles(scenario: Scenario) -> ObstacleField:
     ])
 
 
-def make_reference(scenario: Scenario) -> Reference:
-    """The set-point or line reference of the position CLF."""
+def make_reference(scenario: Scenario, obstacles: ObstacleField | None = None) -> Reference:
+    """The reference of the position CLF: the planner's (``planner.kind`` other than
+    ``none``; it reads the world, ``obstacles``, built here if not given), else the
+    set-point or the line."""
     goal = np.array(scenario.goal)
+    if scenario.planner.kind != "none":
+        a = scenario.arena
+        return PlannedReference(
+            np.array(scenario.start),
+            goal,
+            obstacles if obstacles is not None else make_obstacles(scenario),
+            (a.y_min, a.y_max, a.z_min, a.z_max),
+            scenario.vehicle.collision_radius,
+            scenario.controller.position.safety_margin,
+            PlannerOptions(**scenario.planner.model_dump(exclude={"kind"})),
+        )
     if scenario.reference.kind == "line":
         return StraightLine(np.array(scenario.start), goal, scenario.reference.speed)
     return SetPoint(goal)
 
 
-def make_controller(scenario: Scenario) -> HierarchicalController:
-    """The hierarchical controller configured by the scenario."""
-    return HierarchicalController(
+def make_controller(
+    scenario: Scenario, obstacles: ObstacleField | None = None
+) -> HierarchicalController:
+    """The hierarchical controller configured by the scenario (with a planner: the
+    :class:`~quadcbf.planning.hook.PlanningController`, which shows it the state)."""
+    reference = make_reference(scenario, obstacles)
+    cls = PlanningController if isinstance(reference, PlannedReference) else HierarchicalController
+    return cls(
         scenario.controller,
         scenario.vehicle,
-        make_reference(scenario),
+        reference,
         make_arena(scenario),
         scenario.rates,
     )
@@ -95,7 +115,7 @@ def build(scenario: Scenario) -> Setup:
     """Build the simulator for a resolved scenario."""
     arena = make_arena(scenario)
     obstacles = make_obstacles(scenario)
-    controller = make_controller(scenario)
+    controller = make_controller(scenario, obstacles)
     sim = Simulator(
         PlanarQuadrotor(scenario.vehicle),
         arena,

@@ -202,6 +202,30 @@ class ReferenceSpec(Strict):
     speed: PositiveFloat = 1.0
 
 
+class PlannerSpec(Strict):
+    """The planning layer above the position CLF (``docs/planner.md``): ``none`` flies the
+    paper's reactive controller; ``grid_astar`` plans on an inflated occupancy grid of the
+    static obstacles (cell size ``resolution``, extra clearance ``inflation`` beyond the
+    vehicle radius and the safety margin), checks the plan against the moving obstacles'
+    predicted paths and its progress every ``1 / replan_hz`` s, replans or escapes a
+    deadlock, and flies the path with a minimum-jerk law at peak ``speed`` and ``accel``."""
+
+    kind: Literal["none", "grid_astar"] = "none"
+    resolution: Annotated[float, Field(gt=0.01, le=1.0, allow_inf_nan=False)] = 0.1
+    inflation: NonNegFloat = 0.1
+    replan_hz: Annotated[float, Field(ge=2.0, le=100.0, allow_inf_nan=False)] = 2.0
+    speed: PositiveFloat = 1.0
+    accel: PositiveFloat = 1.0
+    horizon: PositiveFloat = 4.0
+    mover_inflation: NonNegFloat = 0.2
+    stall_window: PositiveFloat = 3.0
+    stall_progress: PositiveFloat = 0.2
+    escape_radius: PositiveFloat = 0.6
+    escape_time: PositiveFloat = 6.0
+    blend: NonNegFloat = 0.5
+    timeout: PositiveFloat = 0.5
+
+
 class Scenario(Strict):
     """One flight: world, task, vehicle, controller, rates, duration and seed."""
 
@@ -211,6 +235,7 @@ class Scenario(Strict):
     start: Vec2 = (1.0, 1.0)
     goal: Vec2 = (9.0, 9.0)
     reference: ReferenceSpec = ReferenceSpec()
+    planner: PlannerSpec = PlannerSpec()
     goal_tolerance: PositiveFloat = 0.05
     goal_speed: PositiveFloat = 0.1
     stop_at_goal: bool = True

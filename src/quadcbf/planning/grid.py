@@ -1,0 +1,195 @@
+"""The static world as an inflated occupancy grid, searched with a compiled graph search.
+
+Why a grid and not a visibility graph: the obstacles are discs *and* rotated ellipses, and
+the walls are barriers too; the true geometry (:mod:`quadcbf.world.geometry`, the kernel the
+collision test uses) gives the gap of any point to any shape, so an inflated grid is exact
+up to its resolution for every shape, while exact tangents exist only for discs. The
+search is scipy's compiled Dijkstra (:func:`scipy.sparse.csgraph.dijkstra`) run once from
+the goal over the 8-connected free cells: it gives the same optimal grid path as A*, and
+also the whole cost-to-go field, which is the planner's progress measure. The grid path is
+then made any-angle by line-of-sight shortcutting against the true geometry (the result
+Theta* aims at), see :func:`shortcut`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from quadcbf.world.geometry import gaps
+from quadcbf.world.obstacles import Disc, Ellipse
+
+Array = NDArray[np.float64]
+Shape = Disc | Ellipse
+
+# (di, dj, length in cells) of the 8-connected moves
+_MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
+
+
+@dataclass(frozen=True)
+class World:
+    """What the planner avoids: shapes with their centres, and the arena box."""
+
+    shapes: tuple[Shape, ...]
+    centres: Array  # N×2
+    arena: tuple[float, float, float, float]  # y_min, y_max, z_min, z_max
+
+    def with_discs(self, centres: Array, radius: float) -> World:
+        """This world plus discs of ``radius`` at ``centres`` (K×2)."""
+        c = np.asarray(centres, dtype=float).reshape(-1, 2)
+        return World(
+            self.shapes + tuple(Disc(radius) for _ in range(len(c))),
+            np.vstack([self.centres.reshape(-1, 2), c]),
+            self.arena,
+        )
+
+    def clearance(self, points: Array) -> Array:
+        """Gap of each point (K×2) to the nearest shape or side of the arena."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        y_min, y_max, z_min, z_max = self.arena
+        walls = np.min(
+            np.column_stack([p[:, 0] - y_min, y_max - p[:, 0], p[:, 1] - z_min, z_max - p[:, 1]]),
+            axis=1,
+        )
+        if not self.shapes:
+            return walls
+        k = len(p)
+        cy = np.ascontiguousarray(np.broadcast_to(self.centres[:, 0], (k, len(self.shapes))))
+        cz = np.ascontiguousarray(np.broadcast_to(self.centres[:, 1], (k, len(self.shapes))))
+        g = gaps(self.shapes, cy, cz, p[:, 0], p[:, 1], 0.0)
+        return np.minimum(walls, g.min(axis=1))
+
+    def segment_free(self, a: Array, b: Array, clearance: float, step: float) -> bool:
+        """Whether every sample (spacing ≤ ``step``) of the segment ``a``-``b`` keeps
+        ``clearance`` from every shape and side."""
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1)
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        return bool(np.all(self.clearance(a + s * (b - a)) >= clearance))
+
+
+class Grid:
+    """Cell centres ``(y_min + (j + ½)h, z_min + (i + ½)h)``; a cell is free when its centre
+    keeps ``clearance`` (vehicle radius + safety margin + inflation) from everything."""
+
+    def __init__(self, world: World, resolution: float, clearance: float) -> None:
+        y_min, y_max, z_min, z_max = world.arena
+        self.h = float(resolution)
+        self.ny = max(1, int(np.floor((y_max - y_min) / self.h)))
+        self.nz = max(1, int(np.floor((z_max - z_min) / self.h)))
+        self.origin = np.array([y_min, z_min])
+        self.world = world
+        self.clearance = float(clearance)
+        jj, ii = np.meshgrid(np.arange(self.ny), np.arange(self.nz))
+        self.centres = np.column_stack(
+            [y_min + (jj.ravel() + 0.5) * self.h, z_min + (ii.ravel() + 0.5) * self.h]
+        )
+        self.gap = world.clearance(self.centres).reshape(self.nz, self.ny)
+        self.free = self.gap >= self.clearance
+        self._graph = self._edges(self.free)
+
+    def index(self, p: Array) -> tuple[int, int]:
+        """``(i, j)`` of the cell holding ``p`` (clipped into the grid)."""
+        j, i = np.floor((np.asarray(p) - self.origin) / self.h).astype(int)
+        return int(np.clip(i, 0, self.nz - 1)), int(np.clip(j, 0, self.ny - 1))
+
+    def nearest_free(self, p: Array) -> int | None:
+        """Flat index of the free cell nearest ``p`` (``None``: no free cell)."""
+        i, j = self.index(p)
+        if self.free[i, j]:
+            return i * self.ny + j
+        flat = np.flatnonzero(self.free.ravel())
+        if flat.size == 0:
+            return None
+        d = np.linalg.norm(self.centres[flat] - np.asarray(p), axis=1)
+        return int(flat[np.argmin(d)])
+
+    def _edges(self, free: NDArray[np.bool_]) -> csr_matrix:
+        nz, ny = free.shape
+        idx = np.arange(nz * ny).reshape(nz, ny)
+        rows, cols, w = [], [], []
+        for di, dj, length in _MOVES:
+            i0, i1 = 0, nz - di
+            j0, j1 = max(0, -dj), ny - max(0, dj)
+            a = free[i0:i1, j0:j1] & free[i0 + di : i1 + di, j0 + dj : j1 + dj]
+            if di and dj:  # no corner cutting: both orthogonal neighbours free
+                a &= free[i0 + di : i1 + di, j0:j1] & free[i0:i1, j0 + dj : j1 + dj]
+            src = idx[i0:i1, j0:j1][a]
+            dst = idx[i0 + di : i1 + di, j0 + dj : j1 + dj][a]
+            rows += [src, dst]
+            cols += [dst, src]
+            w += [np.full(2 * src.size, length * self.h)]
+        r = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+        c = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
+        ww = np.concatenate(w) if w else np.zeros(0)
+        return csr_matrix((ww, (r, c)), shape=(nz * ny, nz * ny))
+
+    def cost_to_go(self, goal: Array) -> tuple[Array, NDArray[np.int64]] | None:
+        """Grid distance of every cell to the goal's cell and the predecessor towards the
+        goal (``None``: the goal has no free cell)."""
+        g = self.nearest_free(goal)
+        if g is None:
+            return None
+        dist, pred = dijkstra(self._graph, directed=False, indices=g, return_predecessors=True)
+        return np.asarray(dist), np.asarray(pred, dtype=np.int64)
+
+
+def grid_path(
+    grid: Grid, field: tuple[Array, NDArray[np.int64]], start: Array, goal: Array
+) -> Array | None:
+    """The grid's shortest path from ``start`` to ``goal`` (vertices, K×2, with the exact
+    start and goal as end points), from the cost-to-go ``field``; ``None``: none exists."""
+    dist, pred = field
+    s = grid.nearest_free(start)
+    if s is None or not np.isfinite(dist[s]):
+        return None
+    cells = [s]
+    while pred[cells[-1]] >= 0:
+        cells.append(int(pred[cells[-1]]))
+    pts = grid.centres[np.array(cells)]
+    return np.vstack([np.asarray(start, float), pts, np.asarray(goal, float)])
+
+
+def shortcut(world: World, path: Array, clearance: float, step: float) -> Array:
+    """Line-of-sight shortcutting: from each kept vertex, jump to the farthest later vertex
+    the straight segment to which keeps ``clearance`` of the true geometry (sampled every
+    ``step``; all candidate segments of a vertex are checked in one batch). Where no
+    segment is free (the exact start or goal inside the inflation) the next vertex is
+    kept."""
+    out = [path[0]]
+    i, n = 0, len(path)
+    while i < n - 1:
+        cand = np.arange(i + 2, n)
+        nxt = i + 1
+        if cand.size:
+            d = path[cand] - path[i]
+            counts = np.maximum(2, np.ceil(np.linalg.norm(d, axis=1) / step).astype(int) + 1)
+            seg = np.repeat(np.arange(cand.size), counts)
+            starts = np.repeat(np.cumsum(counts) - counts, counts)
+            s = (np.arange(seg.size) - starts) / np.repeat(counts - 1, counts)
+            pts = path[i] + s[:, None] * d[seg]
+            bad = world.clearance(pts) < clearance
+            blocked = np.zeros(cand.size, dtype=bool)
+            np.logical_or.at(blocked, seg, bad)
+            ok = np.flatnonzero(~blocked)
+            if ok.size:
+                nxt = int(cand[ok[-1]])
+        out.append(path[nxt])
+        i = nxt
+    return np.array(out)
+
+
+def path_length(path: Array) -> float:
+    """Length of a polyline (K×2)."""
+    return float(np.sum(np.linalg.norm(np.diff(np.asarray(path), axis=0), axis=1)))
+
+
+def static_world(
+    shapes: Sequence[Shape], centres: Array, arena: tuple[float, float, float, float]
+) -> World:
+    """A :class:`World` of fixed shapes."""
+    return World(tuple(shapes), np.asarray(centres, dtype=float).reshape(-1, 2), arena)

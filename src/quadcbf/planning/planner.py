@@ -1,0 +1,353 @@
+"""The planning layer: a reference that plans around the static obstacles and the predicted
+paths of the moving ones, replans at its own rate, and escapes deadlocks.
+
+:class:`PlannedReference` has ``goal`` and ``state(t)``, like every reference the
+position CLF tracks (the controller writes it into its memory every step,
+``ReferenceKind.EXTERNAL``). :meth:`PlannedReference.observe` gives it the vehicle's
+position; :class:`~quadcbf.planning.hook.PlanningController` calls it before each control
+step. The CBF-QP stays the safety filter: nothing here touches a barrier.
+
+Every ``1 / replan_hz`` seconds the planner *checks* its plan:
+
+- **space-time check**: the plan's ``p_ref`` over the next ``horizon`` seconds against the
+  moving obstacles' predicted centres (their motion laws are known:
+  ``ObstacleField.at(t)``); a conflict is a predicted gap below the vehicle radius + safety
+  margin + ``mover_inflation``;
+- **progress** (the deadlock measure): ``D(p)``, the grid cost-to-go from the vehicle's cell
+  to the goal on the static field. The vehicle *stalls* when ``D`` has not fallen by
+  ``stall_progress`` metres below its best value for ``stall_window`` seconds (away from
+  the goal).
+
+On a conflict it replans (space-time): the candidates are the static shortest path started
+now or after a wait of 0.5, 1, 2 or 3 s, and a path around the movers' predicted discs over
+the next 2 s; it takes the first candidate (in that order) free of conflicts over the
+horizon, else the one whose first conflict comes latest. On a stall it *escapes*: the
+disc of radius ``escape_radius`` around the plan point one metre ahead of the vehicle is
+made taboo for ``escape_time`` seconds, and it replans around the taboo discs and the
+movers (a different way round). A search that finds no path, or that takes longer than
+``timeout`` seconds, falls back to the set-point reference (the goal), logged and counted.
+Every new plan is blended into the old one over ``blend`` seconds, so ``p_ref``,
+``v_ref``, ``a_ref`` stay continuous.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from quadcbf.planning.grid import Grid, World, grid_path, path_length, shortcut
+from quadcbf.planning.trajectory import Blend, Hold, Polyline, TimedPath
+from quadcbf.world.geometry import gaps
+from quadcbf.world.obstacles import Disc, Ellipse, ObstacleField
+
+Array = NDArray[np.float64]
+_WAITS = (0.5, 1.0, 2.0, 3.0)
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """The planner's settings (the scenario's ``planner:`` block, see the schema)."""
+
+    resolution: float = 0.1
+    inflation: float = 0.1
+    replan_hz: float = 2.0
+    speed: float = 1.0
+    accel: float = 1.0
+    horizon: float = 4.0
+    mover_inflation: float = 0.2
+    stall_window: float = 3.0
+    stall_progress: float = 0.2
+    escape_radius: float = 0.6
+    escape_time: float = 6.0
+    blend: float = 0.5
+    timeout: float = 0.5
+
+
+@dataclass
+class PlannerStats:
+    """What the planner did in one flight (metrics: ``planner_*``)."""
+
+    checks: int = 0
+    replans: int = 0
+    failures: int = 0
+    escapes: int = 0
+    conflicts_unresolved: int = 0
+    plan_times: list[float] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
+
+
+def shortest_static_path(
+    shapes: tuple[Disc | Ellipse, ...],
+    centres: Array,
+    arena: tuple[float, float, float, float],
+    start: Array,
+    goal: Array,
+    clearance: float,
+    resolution: float = 0.05,
+) -> Array | None:
+    """The shortest path keeping ``clearance`` of the static shapes and the sides (fine
+    grid + true-geometry shortcutting); ``None``: none at this resolution."""
+    world = World(tuple(shapes), np.asarray(centres, float).reshape(-1, 2), arena)
+    grid = Grid(world, resolution, clearance)
+    f = grid.cost_to_go(np.asarray(goal, float))
+    if f is None:
+        return None
+    path = grid_path(grid, f, np.asarray(start, float), np.asarray(goal, float))
+    if path is None:
+        return None
+    return shortcut(world, path, clearance, resolution / 4)
+
+
+class PlannedReference:
+    """The planning layer as a reference (``goal``, ``state(t)``) over a known world."""
+
+    def __init__(
+        self,
+        start: Array,
+        goal: Array,
+        obstacles: ObstacleField,
+        arena: tuple[float, float, float, float],
+        vehicle_radius: float,
+        safety_margin: float,
+        options: PlannerOptions | None = None,
+    ) -> None:
+        self.start = np.asarray(start, dtype=float).copy()
+        self.goal = np.asarray(goal, dtype=float).copy()
+        self.field = obstacles
+        self.options = options or PlannerOptions()
+        o = self.options
+        self.safe = vehicle_radius + safety_margin
+        snap0 = obstacles.at(0.0)
+        statics = [j for j, ob in enumerate(obstacles.obstacles) if ob.is_static]
+        self.movers = [j for j, ob in enumerate(obstacles.obstacles) if not ob.is_static]
+        self.mover_shapes = tuple(obstacles.obstacles[j].geometry for j in self.movers)
+        self.mover_bounds = np.array([s.bound for s in self.mover_shapes])
+        self.world = World(
+            tuple(obstacles.obstacles[j].geometry for j in statics),
+            snap0.position[statics].reshape(-1, 2),
+            arena,
+        )
+        self.clearance = self.safe + o.inflation
+        self.grid = Grid(self.world, o.resolution, self.clearance)
+        self.cost = self.grid.cost_to_go(self.goal)
+        self.stats = PlannerStats()
+        self.reset()
+
+    # -- the reference ------------------------------------------------------------------
+    def reset(self) -> None:
+        """Start a new flight: forget the plan and the statistics."""
+        self.stats = PlannerStats()
+        self.current: TimedPath | None = None
+        self.plan: Polyline | None = None
+        self.next_check = -np.inf
+        self.best_progress = np.inf
+        self.t_progress = 0.0
+        self.taboo: list[tuple[Array, float]] = []  # (centre, until)
+        self.last_position = self.start.copy()
+
+    def state(self, t: float) -> tuple[Array, Array, Array]:
+        """``(p_ref, v_ref, a_ref)`` at ``t`` (plans from the start if not yet done)."""
+        if self.current is None:
+            self._replan(float(t), self.last_position, "initial")
+        assert self.current is not None
+        if isinstance(self.current, Blend) and t >= self.current.t_end:
+            self.current = self.current.new
+        return self.current.state(float(t))
+
+    def observe(self, t: float, state: Array) -> None:
+        """The vehicle's state at ``t``; checks the plan when a check is due."""
+        p = np.array([state[0], state[2]], dtype=float)
+        self.last_position = p
+        if t + 1e-9 < self.next_check:
+            return
+        self.next_check = t + 1.0 / self.options.replan_hz
+        self.stats.checks += 1
+        if self.current is None:
+            self._replan(t, p, "initial")
+            return
+        progress = self.progress(p)
+        if progress < self.best_progress - self.options.stall_progress:
+            self.best_progress, self.t_progress = progress, t
+        near_goal = np.linalg.norm(p - self.goal) < 2.0 * self.safe
+        if not near_goal and t - self.t_progress > self.options.stall_window:
+            self._escape(t, p)
+            return
+        if self.plan is not None and self.movers:
+            first = self._first_conflict(self.plan, t)
+            if first < np.inf:
+                self._replan(t, p, "conflict")
+
+    def progress(self, p: Array) -> float:
+        """``D(p)``: grid cost-to-go from ``p``'s cell to the goal on the static field
+        (``inf`` if the cell is cut off)."""
+        if self.cost is None:
+            return float(np.linalg.norm(p - self.goal))
+        cell = self.grid.nearest_free(p)
+        return float(self.cost[0][cell]) if cell is not None else float("inf")
+
+    # -- planning -----------------------------------------------------------------------
+    def _predicted(self, t: float) -> tuple[Array, Array, Array]:
+        """Times over the horizon and the movers' predicted centres (T×M each axis)."""
+        times = t + np.arange(0.0, self.options.horizon + 1e-9, 0.1)
+        cy = np.zeros((len(times), len(self.movers)))
+        cz = np.zeros_like(cy)
+        for k, tk in enumerate(times):
+            pos = self.field.at(float(tk)).position[self.movers]
+            cy[k], cz[k] = pos[:, 0], pos[:, 1]
+        return times, cy, cz
+
+    def _first_conflict(self, path: TimedPath, t: float, pred: Any = None) -> float:
+        """Time of the plan's first predicted conflict with a mover (``inf``: none)."""
+        if not self.movers:
+            return float("inf")
+        times, cy, cz = pred if pred is not None else self._predicted(t)
+        p = np.array([path.state(float(tk))[0] for tk in times])
+        g = gaps(self.mover_shapes, cy, cz, p[:, 0], p[:, 1], self.safe)
+        bad = np.flatnonzero(g.min(axis=1) < self.options.mover_inflation)
+        bad = bad[times[bad] > t + 0.2]  # the first instants are the CBF's business
+        return float(times[bad[0]]) if bad.size else float("inf")
+
+    def _search(self, world: World | None, p: Array) -> Array | None:
+        """A shortcut path from ``p`` to the goal (``None``: no path); ``world``: ``None``
+        for the static field (cost-to-go reused), else a grid is built over it."""
+        if world is None:
+            grid, cost = self.grid, self.cost
+            base = self.world
+        else:
+            grid = Grid(world, self.options.resolution, self.clearance)
+            cost = grid.cost_to_go(self.goal)
+            base = world
+        if cost is None:
+            return None
+        path = grid_path(grid, cost, p, self.goal)
+        if path is None:
+            return None
+        return shortcut(base, path, self.clearance, self.options.resolution / 3)
+
+    def _mover_world(self, t: float, extra: list[Array]) -> World:
+        """The static field plus the movers' predicted discs over the next 2 s and the
+        ``extra`` (taboo) discs."""
+        world = self.world
+        for tk in np.arange(0.0, 2.01, 0.5):
+            pos = self.field.at(t + float(tk)).position[self.movers]
+            for c, r in zip(pos, self.mover_bounds, strict=True):
+                world = world.with_discs(c, float(r) + self.options.mover_inflation)
+        for c in extra:
+            world = world.with_discs(c, self.options.escape_radius)
+        return world
+
+    def _replan(self, t: float, p: Array, reason: str, taboo: list[Array] | None = None) -> None:
+        started = time.perf_counter()
+        o = self.options
+        candidates: list[Polyline] = []
+        pred = self._predicted(t) if self.movers else None
+        chosen: Polyline | None = None
+        best, best_at = None, -np.inf
+        if taboo is None:
+            static = self._search(None, p)
+            if static is not None:
+                first = Polyline(static, t, o.speed, o.accel)
+                if self._first_conflict(first, t, pred) == np.inf:
+                    chosen = first
+                candidates.append(first)
+        if chosen is None and (self.movers or taboo):
+            around = self._search(self._mover_world(t, taboo or []) if self.movers else
+                                  self._taboo_world(taboo or []), p)
+            if around is not None:
+                candidates.append(Polyline(around, t, o.speed, o.accel))
+            if taboo is None and candidates:
+                candidates += [Polyline(candidates[0].points, t + w, o.speed, o.accel)
+                               for w in _WAITS]
+            for c in candidates:
+                at = self._first_conflict(c, t, pred)
+                if at == np.inf:
+                    chosen = c
+                    break
+                if at > best_at:
+                    best, best_at = c, at
+            if chosen is None and best is not None:
+                chosen = best
+                self.stats.conflicts_unresolved += 1
+        if chosen is None and taboo is not None:
+            static = self._search(None, p)  # no way round the taboo: the static path
+            chosen = Polyline(static, t, o.speed, o.accel) if static is not None else None
+        elapsed = time.perf_counter() - started
+        self.stats.plan_times.append(elapsed)
+        if chosen is None or elapsed > o.timeout:
+            self.stats.failures += 1
+            why = "no path" if chosen is None else f"timeout ({elapsed:.3f} s)"
+            self.stats.events.append({"t": t, "kind": "failure", "reason": reason, "why": why})
+            self._switch(t, Hold(self.goal), None)
+            return
+        self.stats.replans += 1
+        self.stats.events.append({
+            "t": t, "kind": reason, "start_time": chosen.t0,
+            "path": chosen.points.round(4).tolist(),
+        })
+        self._switch(t, chosen, chosen)
+
+    def _taboo_world(self, taboo: list[Array]) -> World:
+        world = self.world
+        for c in taboo:
+            world = world.with_discs(c, self.options.escape_radius)
+        return world
+
+    def _switch(self, t: float, new: TimedPath, plan: Polyline | None) -> None:
+        old = self.current if self.current is not None else Hold(self.last_position)
+        self.current = Blend(old, new, t, self.options.blend) if self.options.blend > 0 else new
+        self.plan = plan
+        self.best_progress = self.progress(self.last_position)
+        self.t_progress = t
+
+    def _escape(self, t: float, p: Array) -> None:
+        """The escape rule: make the plan's next metre taboo and go another way round."""
+        self.stats.escapes += 1
+        self.taboo = [(c, until) for c, until in self.taboo if until > t]
+        ahead = self._ahead(p, 1.0)
+        if ahead is not None and np.linalg.norm(ahead - p) > self.options.escape_radius:
+            self.taboo.append((ahead, t + self.options.escape_time))
+        elif ahead is not None:
+            # too close to the vehicle to block: block the point just beyond the disc
+            d = (ahead - p) / max(float(np.linalg.norm(ahead - p)), 1e-9)
+            self.taboo.append((p + d * (self.options.escape_radius + 0.3),
+                               t + self.options.escape_time))
+        self.stats.events.append({"t": t, "kind": "escape", "taboo": [
+            c.round(3).tolist() for c, _ in self.taboo]})
+        self._replan(t, p, "escape", [c for c, _ in self.taboo])
+
+    def _ahead(self, p: Array, distance: float) -> Array | None:
+        """The point ``distance`` metres along the current plan past its point nearest
+        ``p`` (``None``: no plan)."""
+        if self.plan is None:
+            return None
+        pts = self.plan.points
+        dense = np.vstack([
+            a + np.linspace(0, 1, max(2, int(np.linalg.norm(b - a) / 0.05)))[:, None] * (b - a)
+            for a, b in itertools.pairwise(pts)
+        ]) if len(pts) > 1 else pts
+        k = int(np.argmin(np.linalg.norm(dense - p, axis=1)))
+        run = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense[k:], axis=0), axis=1))])
+        m = int(np.searchsorted(run, distance))
+        return dense[min(k + m, len(dense) - 1)].copy()
+
+    # -- reports ------------------------------------------------------------------------
+    def metrics(self) -> dict[str, Any]:
+        """The planner's counters (``planner_*`` metrics) and the last plan's vertices."""
+        s = self.stats
+        times = np.array(s.plan_times) if s.plan_times else np.zeros(0)
+        return {
+            "planner_checks": s.checks,
+            "planner_replans": s.replans,
+            "planner_failures": s.failures,
+            "planner_deadlock_escapes": s.escapes,
+            "planner_conflicts_unresolved": s.conflicts_unresolved,
+            "planner_time_p50_ms": float(np.median(times) * 1e3) if times.size else None,
+            "planner_time_max_ms": float(times.max() * 1e3) if times.size else None,
+            "planner_path": None if self.plan is None else self.plan.points.round(4).tolist(),
+            "planner_path_length_m": None if self.plan is None else path_length(self.plan.points),
+        }

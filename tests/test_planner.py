@@ -1,0 +1,226 @@
+"""The planning layer (issue 10): the grid search against a brute-force Dijkstra over all
+cells, shortcut paths against a dense independent collision check, the time laws'
+continuity by finite differences, and flights with the planner (goal, no collision,
+fallback counted)."""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+import pytest
+from oracle.geometry import boundary, min_gap
+
+from quadcbf.planning import Blend, Grid, Hold, Polyline, World, grid_path, path_length, shortcut
+from quadcbf.planning.planner import PlannedReference, PlannerOptions, shortest_static_path
+from quadcbf.runner import run
+from quadcbf.scenarios import validate
+from quadcbf.world import Obstacle, ObstacleField, Static
+from quadcbf.world.obstacles import Disc, Ellipse
+
+
+def _gap(shape: Disc | Ellipse, centre: np.ndarray, p: np.ndarray) -> float:
+    """Independent gap: disc by its formula; ellipse by its densely sampled boundary and an
+    inside test."""
+    if isinstance(shape, Disc):
+        return float(np.linalg.norm(p - centre) - shape.radius)
+    pts = boundary(shape) + centre
+    d = float(np.min(np.linalg.norm(pts - p, axis=1)))
+    c, s = math.cos(shape.angle), math.sin(shape.angle)
+    q = np.array([[c, s], [-s, c]]) @ (p - centre)
+    inside = (q[0] / shape.semi_axes[0]) ** 2 + (q[1] / shape.semi_axes[1]) ** 2 <= 1.0
+    return -d if inside else d
+
+
+def _free(world: World, p: np.ndarray, clearance: float) -> bool:
+    y0, y1, z0, z1 = world.arena
+    wall = min(p[0] - y0, y1 - p[0], p[1] - z0, z1 - p[1])
+    obs = min((_gap(s, c, p) for s, c in zip(world.shapes, world.centres, strict=True)),
+              default=np.inf)
+    return min(wall, obs) >= clearance
+
+
+def _brute_dijkstra(free: np.ndarray, goal: tuple[int, int], h: float) -> np.ndarray:
+    """Textbook Dijkstra over every cell, 8 moves, no corner cutting."""
+    nz, ny = free.shape
+    dist = np.full((nz, ny), np.inf)
+    dist[goal] = 0.0
+    heap = [(0.0, goal)]
+    while heap:
+        d, (i, j) = heapq.heappop(heap)
+        if d > dist[i, j]:
+            continue
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                a, b = i + di, j + dj
+                if (di, dj) == (0, 0) or not (0 <= a < nz and 0 <= b < ny) or not free[a, b]:
+                    continue
+                if di and dj and not (free[i + di, j] and free[i, j + dj]):
+                    continue
+                nd = d + h * math.hypot(di, dj)
+                if nd < dist[a, b]:
+                    dist[a, b] = nd
+                    heapq.heappush(heap, (nd, (a, b)))
+    return dist
+
+
+def _random_world(seed: int) -> World:
+    rng = np.random.default_rng(seed)
+    shapes: list[Disc | Ellipse] = []
+    for k in range(4):
+        if k % 2:
+            shapes.append(Ellipse((rng.uniform(0.3, 0.9), rng.uniform(0.15, 0.4)),
+                                  rng.uniform(0, math.pi)))
+        else:
+            shapes.append(Disc(rng.uniform(0.2, 0.6)))
+    return World(tuple(shapes), rng.uniform(0.5, 4.5, size=(4, 2)), (0.0, 5.0, 0.0, 4.0))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_grid_search_matches_brute_force_dijkstra(seed: int) -> None:
+    world = _random_world(seed)
+    h, clearance = 0.25, 0.15
+    grid = Grid(world, h, clearance)
+    free = np.array([_free(world, p, clearance) for p in grid.centres]).reshape(grid.nz, grid.ny)
+    # the free cells agree with the independent geometry (away from a sampling sliver)
+    slack = np.abs(grid.gap - clearance) > 1e-3
+    assert np.array_equal(grid.free[slack], free[slack])
+    goal = np.array([4.6, 3.6])
+    field = grid.cost_to_go(goal)
+    assert field is not None
+    gi, gj = grid.index(goal)
+    if not grid.free[gi, gj]:
+        pytest.skip("goal cell blocked in this map")
+    expected = _brute_dijkstra(grid.free, (gi, gj), h)
+    np.testing.assert_allclose(field[0].reshape(grid.nz, grid.ny), expected, rtol=1e-12)
+    # the extracted path is a chain of legal moves of exactly the optimal cost
+    start = np.array([0.4, 0.4])
+    path = grid_path(grid, field, start, goal)
+    si, sj = grid.index(start)
+    if not np.isfinite(expected[si, sj]):
+        assert path is None
+        return
+    assert path is not None
+    cells = path[1:-1]
+    assert path_length(cells) == pytest.approx(expected[si, sj], abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_shortcut_path_is_free_and_not_longer(seed: int) -> None:
+    world = _random_world(seed)
+    clearance, h = 0.15, 0.1
+    grid = Grid(world, h, clearance)
+    start, goal = np.array([0.4, 0.4]), np.array([4.6, 3.6])
+    field = grid.cost_to_go(goal)
+    assert field is not None
+    path = grid_path(grid, field, start, goal)
+    if path is None:
+        pytest.skip("no path in this map")
+    short = shortcut(world, path, clearance, h / 3)
+    assert np.array_equal(short[0], start) and np.array_equal(short[-1], goal)
+    assert path_length(short) <= path_length(path) + 1e-9
+    # every interior leg keeps the clearance, by the independent geometry, densely sampled
+    # (the sampled check may miss a dip of at most the chord sagitta between samples)
+    for a, b in zip(short[1:-2], short[2:-1], strict=True):
+        for s in np.linspace(0.0, 1.0, 60):
+            assert _free(world, a + s * (b - a), clearance - 2e-3)
+
+
+def test_shortest_path_around_one_disc_matches_tangent_construction() -> None:
+    # the exact shortest path around a disc: two tangent segments and an arc
+    r, c = 1.0, np.array([5.0, 5.0])
+    start, goal = np.array([1.0, 5.0]), np.array([9.0, 5.0])
+    d = 4.0
+    exact = 2 * math.sqrt(d * d - r * r) + r * (math.pi - 2 * math.acos(r / d))
+    path = shortest_static_path((Disc(r),), c[None], (0.0, 10.0, 0.0, 10.0), start, goal, 0.0)
+    assert path is not None
+    assert exact <= path_length(path) + 1e-6 <= exact * 1.01
+
+
+def _finite_difference_check(ref: object, times: np.ndarray) -> None:
+    dt = 1e-5
+    for t in times:
+        p0, v0, a0 = ref.state(t - dt)  # type: ignore[attr-defined]
+        p1, v1, a1 = ref.state(t + dt)  # type: ignore[attr-defined]
+        _, v, a = ref.state(t)  # type: ignore[attr-defined]
+        np.testing.assert_allclose((p1 - p0) / (2 * dt), v, atol=1e-6)
+        np.testing.assert_allclose((v1 - v0) / (2 * dt), a, atol=1e-4)
+        # continuity: no jump of p, v, a over 2 dt
+        assert np.linalg.norm(p1 - p0) < 1e-3 and np.linalg.norm(v1 - v0) < 1e-3
+        assert np.linalg.norm(a1 - a0) < 1e-2
+
+
+def test_polyline_and_blend_are_continuous() -> None:
+    line = Polyline(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 3.0], [4.0, 4.0]]), 0.5, 1.0, 1.0)
+    times = np.concatenate([line.starts, np.linspace(0.3, line.t_end + 1, 37)])
+    _finite_difference_check(line, times)
+    assert np.allclose(line.state(line.t_end + 5)[0], [4.0, 4.0])
+    other = Polyline(np.array([[0.5, 0.5], [5.0, 0.0]]), 2.0, 1.0, 1.0)
+    blend = Blend(line, other, 2.0, 0.7)
+    _finite_difference_check(blend, np.linspace(1.9, 2.8, 31))
+    assert np.allclose(blend.state(3.0)[0], other.state(3.0)[0])
+    _finite_difference_check(Blend(Hold(np.zeros(2)), line, 0.0, 1.0), np.linspace(0, 2, 11))
+
+
+WALL = {  # a wall of discs across the arena with one gap near the top
+    "name": "wall_gap",
+    "start": [1.0, 5.0],
+    "goal": [9.0, 5.0],
+    "duration": 30.0,
+    "obstacles": [{"radius": 0.45, "position": [5.0, z]} for z in
+                  (0.4, 1.2, 2.0, 2.8, 3.6, 4.4, 5.2, 6.0, 6.8, 7.6)],
+}
+
+
+def test_wall_with_one_gap_planner_reaches_goal_without_collision() -> None:
+    reactive = run(validate(WALL))
+    planned = run(validate({**WALL, "planner": {"kind": "grid_astar"}}))
+    m = planned.metrics
+    assert planned.engine == "python" and reactive.engine == "compiled"
+    assert m["outcome"] == "goal_reached" and not m["collision"]
+    assert min_gap(planned.scenario, planned.log) > 0.0
+    assert m["planner_replans"] >= 1 and m["planner_failures"] == 0
+    assert reactive.metrics["outcome"] != "goal_reached"  # the reactive controller stalls
+    assert m["path_length_ratio"] < 1.15
+
+
+def test_no_path_falls_back_to_setpoint_and_is_counted() -> None:
+    ring = [{"radius": 0.3, "position": [7.0 + 1.0 * math.cos(a), 7.0 + 1.0 * math.sin(a)]}
+            for a in np.linspace(0, 2 * math.pi, 13)[:-1]]
+    s = validate({"goal": [7.0, 7.0], "duration": 3.0, "obstacles": ring,
+                  "planner": {"kind": "grid_astar"}})
+    field = ObstacleField([Obstacle(Disc(0.3), Static(np.array(o["position"]))) for o in ring])
+    ref = PlannedReference(np.array(s.start), np.array(s.goal), field,
+                           (0.0, 10.0, 0.0, 10.0), 0.1, 0.05, PlannerOptions())
+    p, v, a = ref.state(0.0)
+    assert ref.stats.failures == 1 and ref.stats.replans == 0
+    p, v, a = ref.state(5.0)
+    assert np.allclose(p, s.goal) and not v.any() and not a.any()
+    m = run(s).metrics
+    assert m["planner_failures"] >= 1 and not m["collision"]
+
+
+def test_default_is_the_reactive_controller() -> None:
+    s = validate(WALL)
+    assert s.planner.kind == "none"
+    assert run(validate({**WALL, "duration": 1.0})).engine == "compiled"
+
+
+def test_moving_obstacle_conflict_is_replanned_without_collision() -> None:
+    s = validate({
+        "start": [1.0, 5.0], "goal": [9.0, 5.0], "duration": 30.0,
+        "planner": {"kind": "grid_astar"},
+        "obstacles": [
+            {"radius": 0.5, "motion": {"kind": "sinusoid", "center": [5.0, 5.0],
+                                       "amplitude": [0.0, 3.0], "omega": [0.0, 0.6]}},
+            {"radius": 0.5, "position": [3.0, 5.0]},
+        ],
+    })
+    r = run(s)
+    m = r.metrics
+    assert m["outcome"] == "goal_reached" and not m["collision"]
+    assert min_gap(r.scenario, r.log) > 0.0
+    # every plan was checked against the mover's predicted path: none left a conflict
+    assert m["planner_replans"] >= 1 and m["planner_conflicts_unresolved"] == 0
+    assert m["planner_checks"] > 10
