@@ -6,12 +6,13 @@ fallback counted)."""
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 
 import numpy as np
 import pytest
-from oracle.geometry import boundary, min_gap
 
+from oracle.geometry import boundary, min_gap
 from quadcbf.planning import Blend, Grid, Hold, Polyline, World, grid_path, path_length, shortcut
 from quadcbf.planning.planner import PlannedReference, PlannerOptions, shortest_static_path
 from quadcbf.runner import run
@@ -122,7 +123,7 @@ def test_shortcut_path_is_free_and_not_longer(seed: int) -> None:
     assert path_length(short) <= path_length(path) + 1e-9
     # every interior leg keeps the clearance, by the independent geometry, densely sampled
     # (the sampled check may miss a dip of at most the chord sagitta between samples)
-    for a, b in zip(short[1:-2], short[2:-1], strict=True):
+    for a, b in itertools.pairwise(short):
         for s in np.linspace(0.0, 1.0, 60):
             assert _free(world, a + s * (b - a), clearance - 2e-3)
 

@@ -140,9 +140,11 @@ def _scene(data: dict[str, Any], metrics: dict[str, Any] | None = None) -> Any:
         ref = make_reference(scenario)
         times = np.linspace(0.0, scenario.duration, 400)
         path = np.array([ref.state(t)[0] for t in times])
+    metrics = metrics or {}
+    if metrics.get("planner_path"):  # the planner's last plan (issue 10)
+        path, times = np.asarray(metrics["planner_path"], dtype=float), None
     attitude = scenario.controller.attitude
     f_max = scenario.vehicle.max_rotor_force
-    metrics = metrics or {}
     return Scene(
         arena=(a.y_min, a.y_max, a.z_min, a.z_max),
         start=scenario.start,

@@ -107,6 +107,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         row["field_id"] = field_identity(obstacles)
         row["cfg.n_obstacles"] = len(obstacles)
         metrics = dict(result.metrics)
+        metrics.pop("planner_path", None)  # the plan stays in the run folder, not the table
         if metrics.get("collided_with") == "":
             metrics["collided_with"] = None
         row.update(metrics)

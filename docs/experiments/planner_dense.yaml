@@ -1,0 +1,21 @@
+name: planner_dense
+description: >-
+  Issue 10: the paper's dense static fields (twelve discs in the start-goal corridor) under
+  the lenient gains, reactive (planner.kind none, the paper) against the grid planner,
+  on the same seeded fields.
+trials: 20
+seed: 0
+set:
+  duration: 30.0
+  start: [1.0, 1.0]
+  goal: [9.0, 9.0]
+  random_obstacles: {kind: dense, count: 12, radius: [0.3, 0.5]}
+families:
+  - name: dense
+settings:
+  - name: lenient_reactive
+    set: {controller.position.cbf.alpha: 1.0, controller.position.cbf.beta: 2.5, planner.kind: none}
+  - name: lenient_planner
+    set: {controller.position.cbf.alpha: 1.0, controller.position.cbf.beta: 2.5, planner.kind: grid_astar}
+  - name: tuned_planner
+    set: {controller.position.cbf.alpha: 3.0, controller.position.cbf.beta: 4.0, planner.kind: grid_astar}
