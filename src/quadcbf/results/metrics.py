@@ -158,3 +158,30 @@ def _relaxation_metrics(
         m[f"{layer}_wall_gave_steps"] = int(np.count_nonzero(wall))
         m[f"{layer}_wall_give_max_ms2"] = float(np.max(give[wall])) if wall.any() else 0.0
         m[f"{layer}_full_qp_steps"] = int(np.count_nonzero(log[f"full_qp_{key}"][mask] > 0))
+
+
+def shortest_path_metrics(
+    path_length_m: float,
+    shapes: tuple[Disc | Ellipse, ...],
+    centres: NDArray[np.float64],
+    arena: tuple[float, float, float, float],
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    vehicle_radius: float,
+    resolution: float = 0.05,
+) -> dict[str, Any]:
+    """The flown path against the shortest path that keeps the vehicle's disc off the
+    static ``shapes`` (centred at ``centres``) and the sides: computed by the planner's
+    grid search at ``resolution`` with true-geometry shortcutting (an upper bound on the
+    exact shortest path within about one cell per turn)."""
+    from quadcbf.planning.grid import path_length
+    from quadcbf.planning.planner import shortest_static_path
+
+    best = shortest_static_path(
+        shapes, centres, arena, np.asarray(start), np.asarray(goal), vehicle_radius, resolution
+    )
+    length = None if best is None else path_length(best)
+    return {
+        "shortest_path_m": length,
+        "path_length_ratio": (path_length_m / length) if length else None,
+    }
