@@ -9,14 +9,17 @@ Quick start::
 """
 
 from quadcbf.errors import QuadcbfError
+from quadcbf.filter import FilterResult, SafetyFilter
 from quadcbf.runner import RunResult, run
 from quadcbf.scenarios import Scenario, builtin_names, load_scenario
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "FilterResult",
     "QuadcbfError",
     "RunResult",
+    "SafetyFilter",
     "Scenario",
     "__version__",
     "builtin_names",
