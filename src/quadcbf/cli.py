@@ -119,6 +119,15 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_schema(args: argparse.Namespace) -> int:
+    import json
+
+    from quadcbf.scenarios import Scenario
+
+    print(json.dumps(Scenario.model_json_schema(), indent=2))
+    return 0
+
+
 def _scene(data: dict[str, Any], metrics: dict[str, Any] | None = None) -> Any:
     """The figures' view of a resolved scenario (figures read no scenario themselves), with
     the run's outcome from its ``metrics`` when given."""
@@ -290,6 +299,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of a scenario file (for editors)")
+    p.set_defaults(func=cmd_schema)
 
     p = sub.add_parser(
         "plot", help="write the figures of a run folder, or overlay two runs (RUN_A RUN_B)"

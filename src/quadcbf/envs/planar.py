@@ -23,7 +23,8 @@ real).
 leaves the arena: :func:`quadcbf.kernels.barriers.collision`), the goal reached (the
 scenario's tolerances), or a non-finite state. **Truncation**: the scenario's duration.
 
-**info**: ``t``, ``intervened`` (the filter changed the action), ``correction``
+**info**: ``t``, ``intervened`` (the position layer changed the action: with
+``filter=False`` only the tilt and thrust bounds can), ``correction``
 (``|a - a_nom|``), ``slack``, ``fallback``, ``qp_status``, ``a_safe``, ``clearance`` (the
 true smallest gap to an obstacle or wall, m), ``outcome`` and ``collided_with``.
 
