@@ -518,15 +518,16 @@ def test_paper_table_from_a_crafted_results_file(tmp_path: Path) -> None:
     table = {r["claim"]: r for r in paper_rows(df)}
     safe = table["safe separation (no contact), tuned, sparse + dense + dynamic"]
     assert safe["ours"] == wilson(297, 300).pct() and safe["trials"] == 300
-    assert safe["verdict"] == "consistent"
+    assert safe["verdict"].startswith("consistent (the paper's rate is inside")
     static = table["tracking error, static fields (final distance to goal, % of start-goal)"]
-    assert static["ours"].startswith("mean 2.00%") and static["verdict"] == "consistent"
+    assert static["ours"].startswith("mean 2.00%, median 2.00 [")
+    assert static["verdict"] == "consistent"
     dyn = table["tracking error, dynamic fields (final distance to goal, % of start-goal)"]
     assert dyn["ours"].startswith("mean 12.00%") and dyn["verdict"] == "above the paper's bound"
     tvti = table["time-varying vs time-invariant CBF, 10 moving obstacles: collision rate"]
-    assert tvti["verdict"] == "consistent (intervals apart)"
-    assert table["strict vs lenient: roll-rate RMS [rad/s] (oscillation)"]["verdict"] == \
-        "consistent"
+    assert tvti["verdict"].startswith("consistent (McNemar exact, 100 pairs, p = ")
+    roll = table["strict vs lenient: roll-rate RMS [rad/s] (oscillation)"]["verdict"]
+    assert roll.startswith("consistent (Wilcoxon signed-rank, 60 pairs")
     scaling = table["success rate by number of moving obstacles (tuned)"]
     assert "15: 60.0%" in scaling["ours"] and scaling["verdict"].startswith("consistent")
     step = next(r for c, r in table.items() if c.startswith("compute time per control step"))

@@ -21,7 +21,15 @@ Definitions (per family × setting, over the trials that ran; error rows are cou
 - *control step*: one position update and the attitude steps until the next one (the
   trial's median, ``control_period_time_p50_us``); *tick p99*: the 99th percentile of one
   attitude tick (``step_time_p99_us``). Both are wall-clock: machine-dependent.
+
+Verdicts beside the paper's claims carry their uncertainty: rates their 95% Wilson interval
+(and the exact Clopper-Pearson one where a claim is "none observed"), medians a 95%
+bootstrap interval; comparisons of two settings pair the trials that flew the same field
+(same family and field, or seed) and use McNemar's exact test for rates and the Wilcoxon
+signed-rank test for values, at the 5% level. Under ``MIN_TRIALS`` trials (or pairs) there
+is no verdict: "too few trials".
 """
+
 
 from __future__ import annotations
 
@@ -34,10 +42,23 @@ from typing import Any
 
 import numpy as np
 
-from quadcbf.experiments.stats import Rate, wilson
+from quadcbf.experiments.stats import (
+    MIN_TRIALS,
+    PairedTest,
+    Rate,
+    bootstrap_median,
+    clopper_pearson,
+    mcnemar,
+    too_few,
+    wilcoxon_signed_rank,
+    wilson,
+)
 from quadcbf.experiments.store import read_results
 
 MAX_OVERLAYS = 8
+
+#: the level of the paired tests' verdicts
+ALPHA = 0.05
 
 #: The paper's numbers (§III and §IV) that the built-in ``paper`` campaign measures.
 PAPER = {
@@ -435,6 +456,34 @@ def _subset(df: Any, families: Sequence[str] | None = None, settings: Sequence[s
 MAIN_FAMILIES = ("sparse", "dense", "dynamic")
 
 
+def paired(a: Any, b: Any, column: str) -> tuple[Any, Any]:
+    """The values of ``column`` of the trials of ``a`` and ``b`` that flew the same field
+    (same family and ``field_id``, or seed where there is no field id), in matching order."""
+    key = ["family", "field_id"] if "field_id" in a and "field_id" in b else ["family", "seed"]
+    if any(k not in a or k not in b for k in key):
+        return np.zeros(0), np.zeros(0)
+    left = a[[*key, column]].dropna(subset=key).drop_duplicates(subset=key)
+    right = b[[*key, column]].dropna(subset=key).drop_duplicates(subset=key)
+    both = left.merge(right, on=key, suffixes=("_a", "_b"))
+    return both[f"{column}_a"].to_numpy(), both[f"{column}_b"].to_numpy()
+
+
+def _median_ci(x: Any, fmt: str = ".3f") -> str:
+    med, low, high = bootstrap_median(x)
+    return f"{_num(med, fmt)} [{_num(low, fmt)}, {_num(high, fmt)}]"
+
+
+def paired_verdict(test: PairedTest, a_more: bool, expected_a_more: bool) -> str:
+    """``consistent (McNemar exact, 200 pairs, p = 0.001)``, ``not significant (...)``,
+    ``opposite (...)`` or ``too few trials``; ``a_more``: the measured direction."""
+    low = too_few(test.n)
+    if low:
+        return low
+    if test.p_value >= ALPHA:
+        return f"no significant difference ({test.text()})"
+    return f"{'consistent' if a_more == expected_a_more else 'opposite'} ({test.text()})"
+
+
 def paper_rows(df: Any) -> list[dict[str, Any]]:
     """The paper's §III/§IV claims beside our numbers (the ``paper`` campaign's names:
     families ``sparse``, ``dense``, ``dynamic`` and ``dynamic_N``; settings ``tuned``,
@@ -450,8 +499,10 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
     if s is not None:
         safe: Rate = s["safe"]
         p = PAPER["safe_separation_pct"] / 100
-        verdict = ("consistent" if safe.low <= p <= safe.high else
-                   ("better than the paper" if safe.value > p else "below the paper"))
+        verdict = too_few(s["n"]) or (
+            "consistent (the paper's rate is inside our 95% interval)"
+            if safe.low <= p <= safe.high
+            else ("better than the paper" if safe.value > p else "below the paper"))
         add("safe separation (no contact), tuned, sparse + dense + dynamic", "98.5% of trials",
             safe.pct(), s["n"], verdict)
     else:
@@ -460,30 +511,30 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
                                 ("dynamic", ("dynamic",), PAPER["dynamic_error_pct"])):
         g = _subset(df, MAIN_FAMILIES, ["tuned"], kinds)
         err = _finite(_col(g, "final_error_pct"))
-        ours = (f"mean {_num(_mean(err))}%, median {_num(_median(err))}%, "
+        ours = (f"mean {_num(_mean(err))}%, median {_median_ci(err, '.2f')}%, "
                 f"p95 {_num(_pctl(err, 95))}%") if len(err) else "-"
         add(f"tracking error, {label} fields (final distance to goal, % of start-goal)",
             f"< {bound:g}% (average)", ours, len(err),
-            "consistent" if len(err) and _mean(err) < bound else "above the paper's bound")
+            too_few(len(err))
+            or ("consistent" if _mean(err) < bound else "above the paper's bound"))
     g = _subset(df, ["dynamic"], ["tuned"])
     if len(g):
         c = group_stats(g)["collision"]
-        add("TV-CBF among 10 moving obstacles: collisions", "none observed", c.pct(), c.n,
-            "consistent" if c.k == 0 else f"{c.k} collisions")
+        exact = clopper_pearson(c.k, c.n)
+        add("TV-CBF among 10 moving obstacles: collisions", "none observed",
+            f"{c.pct()}; exact {100 * exact.low:.1f}-{100 * exact.high:.1f}%", c.n,
+            too_few(c.n) or (
+                f"consistent (none in {c.n}; the rate is below {100 * exact.high:.1f}% at 95%)"
+                if c.k == 0 else f"{c.k} collisions"))
     else:
         add("TV-CBF among 10 moving obstacles: collisions", "none observed", "-", 0, "")
     tv, ti = _subset(df, ["dynamic"], ["tuned"]), _subset(df, ["dynamic"], ["time_invariant"])
     if len(tv) and len(ti):
         a, b = group_stats(tv), group_stats(ti)
         ca, cb = a["collision"], b["collision"]
-        if ca.high < cb.low:
-            verdict = "consistent (intervals apart)"
-        elif ca.value < cb.value:
-            verdict = "consistent in direction (intervals overlap)"
-        elif ca.value == cb.value:
-            verdict = "no difference measured"
-        else:
-            verdict = "opposite: TI collided less"
+        hit_tv, hit_ti = paired(tv, ti, "collision")
+        test = mcnemar(hit_tv.astype(bool), hit_ti.astype(bool))
+        verdict = paired_verdict(test, ca.value > cb.value, expected_a_more=False)
         add("time-varying vs time-invariant CBF, 10 moving obstacles: collision rate",
             "TV-CBF anticipates, TI is reactive and may fail", f"TV {ca.pct()} vs TI {cb.pct()}",
             ca.n + cb.n, verdict)
@@ -494,22 +545,30 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
     st, le = _subset(df, MAIN_FAMILIES, ["strict"]), _subset(df, MAIN_FAMILIES, ["lenient"])
     if len(st) and len(le):
         a, b = group_stats(st), group_stats(le)
+        ca_st, ca_le = paired(st, le, "min_clearance_m")
+        clear = wilcoxon_signed_rank(ca_st, ca_le)
         add("strict (8, 7) vs lenient (1, 2.5): min clearance, median [m]",
             "strict keeps a conservative distance; lenient passes very close",
-            f"strict {_num(a['clearance_median'], '.3f')} vs lenient "
-            f"{_num(b['clearance_median'], '.3f')}", a["n"] + b["n"],
-            "consistent" if a["clearance_median"] > b["clearance_median"] else "opposite")
+            f"strict {_median_ci(_finite(_col(st, 'min_clearance_m')))} vs lenient "
+            f"{_median_ci(_finite(_col(le, 'min_clearance_m')))}", a["n"] + b["n"],
+            paired_verdict(clear, float(np.median(ca_st - ca_le)) > 0 if len(ca_st) else False,
+                           expected_a_more=True))
+        roll_st, roll_le = paired(st, le, "roll_rate_rms")
+        roll = wilcoxon_signed_rank(roll_st, roll_le)
         add("strict vs lenient: roll-rate RMS [rad/s] (oscillation)",
             "strict oscillates (roll, moment); lenient is smoother",
-            f"strict {_num(a['roll_rate_rms'], '.3f')} vs lenient "
-            f"{_num(b['roll_rate_rms'], '.3f')}",
+            f"strict {_median_ci(_finite(_col(st, 'roll_rate_rms')))} vs lenient "
+            f"{_median_ci(_finite(_col(le, 'roll_rate_rms')))}",
             a["n"] + b["n"],
-            "consistent" if a["roll_rate_rms"] > b["roll_rate_rms"] else "opposite")
+            paired_verdict(roll,
+                           float(np.median(roll_st - roll_le)) > 0 if len(roll_st) else False,
+                           expected_a_more=True))
+        hit_st, hit_le = paired(st, le, "collision")
+        hits = mcnemar(hit_st.astype(bool), hit_le.astype(bool))
         add("strict vs lenient: collision rate", "lenient risked collisions",
             f"strict {a['collision'].pct()} vs lenient {b['collision'].pct()}", a["n"] + b["n"],
-            "no difference measured" if b["collision"].k * a["collision"].n
-            == a["collision"].k * b["collision"].n
-            else ("consistent" if b["collision"].value > a["collision"].value else "opposite"))
+            paired_verdict(hits, a["collision"].value > b["collision"].value,
+                           expected_a_more=False))
     else:
         add("strict vs lenient", "strict safer, lenient smoother", "-", 0, "")
     dyn = _subset(df, None, ["tuned"], ["dynamic"])
@@ -519,7 +578,9 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
         limit = PAPER["degradation_beyond"]
         low = [s["success"] for n, s in by_n.items() if n <= limit]
         high = [s["success"] for n, s in by_n.items() if n > limit]
-        if low and high:
+        if low and high and min(sum(r.n for r in low), sum(r.n for r in high)) < MIN_TRIALS:
+            verdict = too_few(min(sum(r.n for r in low), sum(r.n for r in high))) or ""
+        elif low and high:
             lo_rate = wilson(sum(r.k for r in low), sum(r.n for r in low))
             hi_rate = wilson(sum(r.k for r in high), sum(r.n for r in high))
             if hi_rate.high < lo_rate.low:
@@ -545,7 +606,8 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
         add("compute time per control step, 10 moving obstacles (1 position + 10 attitude QPs "
             "and plant steps; trials' medians)", f"< {bound:g} ms",
             f"median {_num(_median(period))} ms, worst trial {_num(float(np.max(period)))} ms",
-            len(period), "consistent" if float(np.max(period)) < bound else "above the bound")
+            len(period), too_few(len(period))
+            or ("consistent" if float(np.max(period)) < bound else "above the bound"))
     else:
         add("compute time per control step, 10 moving obstacles", "< 20 ms", "-", 0, "")
     return rows
