@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from quadcbf.envs import ENV_ID, QuadcbfEnv
+from quadcbf.envs import ENV_ID, QuadcbfEnv, SafetyFilterWrapper
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.barriers import collision
 from quadcbf.kernels.layout import Hit
 
 
-def random_episode(env: QuadcbfEnv, seed: int, hold: int = 25) -> tuple[dict, float]:
+def random_episode(
+    env: QuadcbfEnv | SafetyFilterWrapper, seed: int, hold: int = 25
+) -> tuple[dict, float]:
     """A seeded random policy (a new uniform action every ``hold`` steps) until the episode
     ends; returns the last info and the smallest clearance seen."""
     env.reset(seed=seed)
@@ -90,3 +92,16 @@ def test_options_are_validated() -> None:
     env.reset(seed=0)
     with pytest.raises(QuadcbfError, match=r"^action:"):
         env.step(np.array([np.nan, 0.0]))
+
+
+def test_wrapper_filters_any_agents_action() -> None:
+    for seed in range(3):
+        raw = QuadcbfEnv("dense12", filter=False, duration=4.0)
+        info, _ = random_episode(raw, seed)
+        assert info["outcome"] == "collision"
+        wrapped = SafetyFilterWrapper(QuadcbfEnv("dense12", filter=False, duration=4.0))
+        info, lowest = random_episode(wrapped, seed)
+        assert info["outcome"] == "time_limit", (seed, info)
+        assert lowest > 0.0
+    with pytest.raises(QuadcbfError, match=r"^env:"):
+        SafetyFilterWrapper(gymnasium.make("CartPole-v1"))

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import gymnasium
 
-from quadcbf.envs.planar import QuadcbfEnv
+from quadcbf.envs.planar import QuadcbfEnv, SafetyFilterWrapper
 
 ENV_ID = "quadcbf/PlanarQuadObstacles-v0"
 
 if ENV_ID not in gymnasium.registry:
     gymnasium.register(id=ENV_ID, entry_point="quadcbf.envs.planar:QuadcbfEnv")
 
-__all__ = ["ENV_ID", "QuadcbfEnv"]
+__all__ = ["ENV_ID", "QuadcbfEnv", "SafetyFilterWrapper"]

@@ -182,7 +182,16 @@ class QuadcbfEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         act = np.asarray(action, dtype=float)
         if act.shape != (2,) or not np.all(np.isfinite(act)):
             raise QuadcbfError(f"action: expected 2 finite numbers, got {action!r}")
-        a_nom = np.clip(act, -1.0, 1.0) * self.action_scale
+        return self.step_acceleration(np.clip(act, -1.0, 1.0) * self.action_scale)
+
+    def step_acceleration(
+        self, accel: Array
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """:meth:`step` with the nominal acceleration itself (m/s², not scaled or clipped):
+        what :class:`SafetyFilterWrapper` hands on."""
+        a_nom = np.asarray(accel, dtype=float)
+        if a_nom.shape != (2,) or not np.all(np.isfinite(a_nom)):
+            raise QuadcbfError(f"accel: expected 2 finite numbers, got {accel!r}")
         before = float(np.linalg.norm(self._position() - self.goal.position))
         intervened = False
         correction = slack = 0.0
@@ -286,3 +295,60 @@ class QuadcbfEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 obs[base + 5] = gaps[j]
                 obs[base + 6] = 1.0
         return obs.astype(np.float32)
+
+
+class SafetyFilterWrapper(gym.Wrapper[NDArray[np.float32], NDArray[np.float32],
+                                      NDArray[np.float32], NDArray[np.float32]]):
+    """Filters any agent's action through a :class:`~quadcbf.filter.SafetyFilter` before a
+    :class:`QuadcbfEnv` (made with ``filter=False``) flies it.
+
+    At each step the action's acceleration ``action · action_scale`` is filtered at the
+    environment's state and obstacles (the filter's ``settings`` default to the scenario's
+    controller settings), and the safe acceleration is flown with
+    :meth:`QuadcbfEnv.step_acceleration`; ``info`` gets the filter's ``intervened``,
+    ``correction``, ``slack``, ``fallback`` and ``qp_status``. The filter runs once per
+    environment step (use ``frame_skip=1`` to filter at every position period, as
+    ``filter=True`` does).
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], settings: Any = None) -> None:
+        super().__init__(env)
+        base = env.unwrapped
+        if not isinstance(base, QuadcbfEnv):
+            raise QuadcbfError(f"env: expected a QuadcbfEnv, got {type(base).__name__}")
+        self.base_env = base
+        self.safety = SafetyFilter(
+            base.base.controller if settings is None else settings,
+            base.base.vehicle,
+            base.arena,
+            base.rates,
+        )
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset the environment and the filter."""
+        self.safety.reset()
+        return self.env.reset(seed=seed, options=options)
+
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Filter the action, then fly the safe acceleration."""
+        base = self.base_env
+        act = np.asarray(action, dtype=float)
+        if act.shape != (2,) or not np.all(np.isfinite(act)):
+            raise QuadcbfError(f"action: expected 2 finite numbers, got {action!r}")
+        a_nom = np.clip(act, -1.0, 1.0) * base.action_scale
+        result = self.safety.filter(base.t, base.state, base.field.at(base.t), a_nom)
+        obs, reward, terminated, truncated, info = base.step_acceleration(result.a)
+        info.update({
+            "a_nominal": a_nom,
+            "a_safe": result.a,
+            "intervened": result.intervened,
+            "correction": result.correction,
+            "slack": result.slack,
+            "fallback": result.fallback.name,
+            "qp_status": result.status.name,
+        })
+        return obs, reward, terminated, truncated, info
