@@ -272,7 +272,7 @@ class QuadcbfEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             py - self.arena.y_min, self.arena.y_max - py, pz - self.arena.z_min,
             self.arena.z_max - pz,
         ) - self.radius
-        gaps = [shape_gap(py, pz, row, self.radius) for row in snap.table]
+        gaps = [shape_gap(py, pz, snap.table, j, self.radius) for j in range(snap.count)]
         return float(min([walls, *gaps]))
 
     def _observe(self, snap: ObstacleSnapshot) -> NDArray[np.float32]:
@@ -284,7 +284,9 @@ class QuadcbfEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         obs[6:8] = self.goal.position - p
         table = snap.table
         if len(table) and self.max_obstacles:
-            gaps = np.array([shape_gap(p[0], p[1], row, self.radius) for row in table])
+            gaps = np.array(
+                [shape_gap(p[0], p[1], table, j, self.radius) for j in range(len(table))]
+            )
             order = np.argsort(gaps, kind="stable")[: self.max_obstacles]
             for slot, j in enumerate(order):
                 row = table[j]
