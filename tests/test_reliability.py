@@ -267,8 +267,10 @@ BAD_ARGS: dict[str, tuple[list[str], str]] = {
     "negative --scheduler-timeout": (
         ["campaign", "smoke", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "-1"],
         "--scheduler-timeout"),
-    "bench --backends none": (["bench", "--backends", "none", "--counts", "1", "--samples",
-                               "5", "--trials", "0", "--no-cvxpy"], "unknown QP backend"),
+    # `--backends none` now means "no other backends" (v0.1 crashed on it); a name that is
+    # no backend is the bad input
+    "bench --backends bogus": (["bench", "--backends", "bogus", "--counts", "1", "--samples",
+                                "5", "--trials", "0", "--no-cvxpy"], "bogus"),
 }
 
 

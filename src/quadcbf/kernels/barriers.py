@@ -34,67 +34,85 @@ from quadcbf.kernels import ellipse
 from quadcbf.kernels.layout import BarrierMode, Flag, Hit, Obstacle, Param, Shape, State
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def wall_geometry(side, params):  # type: ignore[no-untyped-def]
     """Inward normal ``(n_y, n_z)`` and offset ``e`` of arena side ``side`` (0 left, 1 right,
-    2 ground, 3 ceiling): inside is ``nᵀp >= e``."""
-    if side == 0:
-        return 1.0, 0.0, params[Param.Y_MIN]
-    if side == 1:
-        return -1.0, 0.0, -params[Param.Y_MAX]
-    if side == 2:
-        return 0.0, 1.0, params[Param.Z_MIN]
-    return 0.0, -1.0, -params[Param.Z_MAX]
+    2 ground, 3 ceiling): inside is ``nᵀp >= e`` (arithmetic, no branches: it inlines)."""
+    vertical = 1.0 if side >= 2 else 0.0
+    sign = 1.0 - 2.0 * (side % 2)
+    lower_side = params[Param.Y_MIN] * (1.0 - vertical) + params[Param.Z_MIN] * vertical
+    upper_side = params[Param.Y_MAX] * (1.0 - vertical) + params[Param.Z_MAX] * vertical
+    offset = lower_side if sign > 0.0 else -upper_side
+    return sign * (1.0 - vertical), sign * vertical, offset
 
 
 @njit(cache=True, error_model="numpy")
-def obstacle_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
-    """``(h, G_y, G_z, c, gap, closing, |ö|, |G|)`` of obstacle ``j``'s row at state ``x``
-    (the table and an index, not a row view: a view costs a reference count in the loop).
+def _ellipse_row(x, obstacles, j, wy, wz, ay, az, alpha, beta, inflation):  # type: ignore[no-untyped-def]
+    """``(h, n_y, n_z, c, ḣ)`` of ellipse ``j`` (module docstring), apart so that the disc
+    path of :func:`obstacle_row` stays small enough to inline in the row loop."""
+    dist, ny, nz, kappa = ellipse.distance(
+        x[State.Y], x[State.Z], obstacles[j, Obstacle.CENTRE_Y], obstacles[j, Obstacle.CENTRE_Z],
+        obstacles[j, Obstacle.SIZE_A], obstacles[j, Obstacle.SIZE_B], obstacles[j, Obstacle.ANGLE],
+    )
+    h = dist - inflation
+    hdot = ny * wy + nz * wz
+    tangential = -nz * wy + ny * wz
+    spread = 1.0 + kappa * dist
+    bend = kappa / spread if spread > 0.0 else 0.0
+    c = (ny * ay + nz * az) - bend * tangential * tangential - beta * hdot - alpha * h
+    return h, ny, nz, c, hdot
 
-    ``gap`` is the distance left to the safety boundary and ``closing`` the speed at which
-    it shrinks (for constraint selection)."""
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _relative(x, obstacles, j, time_varying):  # type: ignore[no-untyped-def]
+    """``(d, w, ö)`` of obstacle ``j``: ``d = p - o``, ``w = v - ȯ`` (``ȯ = ö = 0`` for the
+    time-invariant baseline: a factor, not a branch, so that the row loop compiles tight)."""
+    moving = 1.0 if time_varying else 0.0
     dy = x[State.Y] - obstacles[j, Obstacle.CENTRE_Y]
     dz = x[State.Z] - obstacles[j, Obstacle.CENTRE_Z]
-    if time_varying:
-        wy = x[State.VY] - obstacles[j, Obstacle.VELOCITY_Y]
-        wz = x[State.VZ] - obstacles[j, Obstacle.VELOCITY_Z]
-        ay = obstacles[j, Obstacle.ACCEL_Y]
-        az = obstacles[j, Obstacle.ACCEL_Z]
-    else:
-        wy = x[State.VY]
-        wz = x[State.VZ]
-        ay = 0.0
-        az = 0.0
+    wy = x[State.VY] - moving * obstacles[j, Obstacle.VELOCITY_Y]
+    wz = x[State.VZ] - moving * obstacles[j, Obstacle.VELOCITY_Z]
+    ay = moving * obstacles[j, Obstacle.ACCEL_Y]
+    az = moving * obstacles[j, Obstacle.ACCEL_Z]
+    return dy, dz, wy, wz, ay, az
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _disc_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
+    """:func:`obstacle_row` of a disc."""
+    dy, dz, wy, wz, ay, az = _relative(x, obstacles, j, time_varying)
     alpha = params[Param.CBF_ALPHA]
     beta = params[Param.CBF_BETA]
-    inflation = params[Param.INFLATION]
-    obstacle_accel = math.sqrt(ay * ay + az * az)
-    if obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value:
-        dist, ny, nz, kappa = ellipse.distance(
-            x[State.Y],
-            x[State.Z],
-            obstacles[j, Obstacle.CENTRE_Y],
-            obstacles[j, Obstacle.CENTRE_Z],
-            obstacles[j, Obstacle.SIZE_A],
-            obstacles[j, Obstacle.SIZE_B],
-            obstacles[j, Obstacle.ANGLE],
-        )
-        h = dist - inflation
-        hdot = ny * wy + nz * wz
-        tangential = -nz * wy + ny * wz
-        spread = 1.0 + kappa * dist
-        bend = kappa / spread if spread > 0.0 else 0.0
-        c = (ny * ay + nz * az) - bend * tangential * tangential - beta * hdot - alpha * h
-        return h, ny, nz, c, h, -hdot, obstacle_accel, 1.0
-    R = obstacles[j, Obstacle.SIZE_A] + inflation
+    R = obstacles[j, Obstacle.SIZE_A] + params[Param.INFLATION]
     dd = dy * dy + dz * dz
     h = dd - R * R
     hdot = 2.0 * (dy * wy + dz * wz)
     c = (2.0 * (dy * ay + dz * az) - 2.0 * (wy * wy + wz * wz)) - beta * hdot - alpha * h
     dist = math.sqrt(dd)
     closing = -(dy * wy + dz * wz) / dist if dist > 0.0 else math.inf
-    return h, 2.0 * dy, 2.0 * dz, c, dist - R, closing, obstacle_accel, 2.0 * dist
+    return h, 2.0 * dy, 2.0 * dz, c, dist - R, closing, math.sqrt(ay * ay + az * az), 2.0 * dist
+
+
+@njit(cache=True, error_model="numpy")
+def _ellipse_obstacle_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
+    """:func:`obstacle_row` of an ellipse (``|G| = 1``: the row is in m/s²)."""
+    _dy, _dz, wy, wz, ay, az = _relative(x, obstacles, j, time_varying)
+    h, ny, nz, c, hdot = _ellipse_row(
+        x, obstacles, j, wy, wz, ay, az, params[Param.CBF_ALPHA], params[Param.CBF_BETA],
+        params[Param.INFLATION],
+    )
+    return h, ny, nz, c, h, -hdot, math.sqrt(ay * ay + az * az), 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def obstacle_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
+    """``(h, G_y, G_z, c, gap, closing, |ö|, |G|)`` of obstacle ``j``'s row at state ``x``.
+
+    ``gap`` is the distance left to the safety boundary and ``closing`` the speed at which
+    it shrinks (for constraint selection)."""
+    if obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value:
+        return _ellipse_obstacle_row(x, obstacles, j, params, time_varying)
+    return _disc_row(x, obstacles, j, params, time_varying)
 
 
 @njit(cache=True, error_model="numpy")
@@ -117,9 +135,16 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
     if mode != BarrierMode.NONE.value:
         time_varying = mode == BarrierMode.TIME_VARYING.value
         for j in range(obstacles.shape[0]):
-            hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = obstacle_row(
-                x, obstacles, j, params, time_varying
-            )
+            # the shape dispatch here, each branch unpacked: the disc path calls nothing
+            # that is not inlined, and compiles tight
+            if obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value:
+                hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _ellipse_obstacle_row(
+                    x, obstacles, j, params, time_varying
+                )
+            else:
+                hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _disc_row(
+                    x, obstacles, j, params, time_varying
+                )
             G[k, 0] = gy
             G[k, 1] = gz
             c[k] = cj
