@@ -40,6 +40,8 @@ nav:
       - Scenario schema: schema.md
       - Scenario template: template.md
   - Safety filter and Gym environment: filter-and-gym.md
+  - Planner: planner.md
+  - Sensing and estimation: sensing.md
   - Maths: maths.md
   - Architecture: architecture.md
   - Experiments: experiments.md

@@ -13,7 +13,7 @@ from quadcbf.filter import FilterResult, SafetyFilter
 from quadcbf.runner import RunResult, run
 from quadcbf.scenarios import Scenario, builtin_names, load_scenario
 
-__version__ = "0.1.0"
+__version__ = "0.2.0.dev0"
 
 __all__ = [
     "FilterResult",
