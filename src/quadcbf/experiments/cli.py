@@ -19,7 +19,9 @@ from typing import Any
 from quadcbf.engine import add_engine_argument
 from quadcbf.errors import QuadcbfError
 
-EXIT_EXECUTION_FAILED = 1
+#: An executor that failed (a lost scheduler, a pool that cannot run a trial): one line, exit 2
+#: as for bad input; the finished trials are kept, and a rerun resumes.
+EXIT_EXECUTION_FAILED = 2
 DEFAULT_ROOT = Path("results")
 
 

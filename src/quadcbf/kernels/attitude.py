@@ -69,23 +69,8 @@ def wrap_angle(angle):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, error_model="numpy")
 def assemble(  # type: ignore[no-untyped-def]
-    x,
-    memory,
-    params,
-    flags,
-    n_rows,
-    G,
-    c,
-    keep,
-    hess,
-    cost,
-    A,
-    lower,
-    upper,
-    lb,
-    ub,
-    row_kind,
-    row_index,
+    x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
+    row_index
 ):
     """The QP of the module docstring (barrier rows only if the attitude layer imposes them);
     writes the row-layout descriptor and returns ``(m, V_o, h_tilt)``."""

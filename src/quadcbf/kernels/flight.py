@@ -35,21 +35,8 @@ from quadcbf.kernels.step import step_in
 
 @njit(cache=True, error_model="numpy")
 def record(  # type: ignore[no-untyped-def]
-    k,
-    t,
-    x,
-    u1,
-    u2,
-    saturated,
-    memory,
-    step_time,
-    log,
-    obstacles,
-    values,
-    obs_y,
-    obs_z,
-    h_obstacle,
-    h_wall,
+    k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y, obs_z,
+    h_obstacle, h_wall
 ):
     """Write row ``k`` of the log (:class:`~quadcbf.kernels.layout.LogColumn`) and of the
     per-obstacle and per-wall columns."""

@@ -51,23 +51,8 @@ from quadcbf.kernels.layout import (
 
 @njit(cache=True, error_model="numpy")
 def assemble(  # type: ignore[no-untyped-def]
-    x,
-    memory,
-    params,
-    flags,
-    n_rows,
-    G,
-    c,
-    keep,
-    hess,
-    cost,
-    A,
-    lower,
-    upper,
-    lb,
-    ub,
-    row_kind,
-    row_index,
+    x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
+    row_index
 ):
     """The QP of the module docstring over the kept barrier rows, with the slack mode and
     weight of ``memory[QP_SLACK_MODE]``, ``memory[QP_SLACK_WEIGHT]``; writes the row-layout
@@ -171,7 +156,7 @@ def barrier_rows_in_qp(m, flags):  # type: ignore[no-untyped-def]
 @njit(cache=True, error_model="numpy")
 def assemble_relaxed(  # type: ignore[no-untyped-def]
     x, obstacles, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb,
-    ub, row_kind, row_index,
+    ub, row_kind, row_index
 ):
     """The QP of a stage of the prioritised relaxation (:mod:`.relax`): :func:`assemble`'s,
     with every barrier row divided by ``|G|`` (m/s²); stage 1 (``memory[RELAX_STAGE]``)
@@ -277,24 +262,8 @@ def brake(x, params, memory):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, error_model="numpy")
 def digest(  # type: ignore[no-untyped-def]
-    status,
-    x,
-    obstacles,
-    memory,
-    params,
-    flags,
-    n_rows,
-    G,
-    c,
-    keep,
-    qp_x,
-    duals,
-    n,
-    m,
-    row_kind,
-    row_index,
-    active_kind,
-    active_index,
+    status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x, duals, n, m,
+    row_kind, row_index, active_kind, active_index
 ):
     """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
     again (a re-solve or the relaxed retry), ``False`` when the layer's answer is written
