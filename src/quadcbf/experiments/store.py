@@ -36,12 +36,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.plan import Trial
 from quadcbf.experiments.trial import ID_COLUMNS, nondeterministic, relabel
 from quadcbf.results.atomic import atomic_target, atomic_write_bytes, clean_temporaries, fsync_dir
+from quadcbf.results.run_dir import json_default
 
 PARTS = "parts"
 TABLE = "results.parquet"
@@ -51,16 +50,6 @@ LOCK = ".lock"
 REJECTED = "rejected"
 METADATA_KEY = b"quadcbf"
 FORMAT = 1
-
-
-def _json_default(x: Any) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
-
-
-def _fsync_dir(path: Path) -> None:
-    fsync_dir(path)
 
 
 def atomic_write(path: Path, data: bytes) -> None:
@@ -122,7 +111,7 @@ class ResultsFolder:
 
     def write_part(self, row: dict[str, Any]) -> None:
         """Record one finished trial, durably and atomically."""
-        text = json.dumps(row, default=_json_default, sort_keys=True)
+        text = json.dumps(row, default=json_default, sort_keys=True)
         atomic_write(self.parts / f"{row['trial_id']}.json", text.encode())
 
     def finished(self, quarantine: bool = False) -> dict[str, dict[str, Any]]:
@@ -223,7 +212,7 @@ def rows_to_table(rows: list[dict[str, Any]]) -> Any:
             arrays[col] = pa.array(values)
         except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError, OverflowError):
             arrays[col] = pa.array(
-                [None if v is None else json.dumps(v, default=_json_default) for v in values],
+                [None if v is None else json.dumps(v, default=json_default) for v in values],
                 type=pa.string(),
             )
     if not rows:
@@ -236,7 +225,7 @@ def write_table(table: Any, meta: dict[str, Any], folder: Path) -> None:
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
-    text = json.dumps(meta, default=_json_default, sort_keys=True)
+    text = json.dumps(meta, default=json_default, sort_keys=True)
     with_meta = table.replace_schema_metadata({METADATA_KEY: text.encode()})
     with atomic_target(folder / TABLE) as tmp:
         pq.write_table(with_meta, tmp)
@@ -245,9 +234,9 @@ def write_table(table: Any, meta: dict[str, Any], folder: Path) -> None:
     ) if table.num_columns else table
     with atomic_target(folder / CSV) as tmp:
         pacsv.write_csv(csv_table, tmp)
-    atomic_write(folder / SIDECAR, (json.dumps(meta, indent=2, default=_json_default,
+    atomic_write(folder / SIDECAR, (json.dumps(meta, indent=2, default=json_default,
                                                sort_keys=True) + "\n").encode())
-    _fsync_dir(folder)
+    fsync_dir(folder)
 
 
 def read_results(source: str | Path) -> tuple[Any, dict[str, Any], Path]:

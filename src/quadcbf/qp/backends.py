@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -209,26 +210,11 @@ def buffer_solver(name: str) -> BufferSolve:
     if name == "daqp":
         return _daqp_buffers
 
-    def solve_held(
-        hess: np.ndarray,
-        cost: np.ndarray,
-        A: np.ndarray,
-        lower: np.ndarray,
-        upper: np.ndarray,
-        lb: np.ndarray,
-        ub: np.ndarray,
-        n: int,
-        m: int,
-    ) -> tuple[np.ndarray, QPStatus, np.ndarray | None]:
-        qp = QP(
-            np.diag(hess[:n]),
-            cost[:n].copy(),
-            A[:m, :n].copy(),
-            lower[:m].copy(),
-            upper[:m].copy(),
-            lb[:n].copy(),
-            ub[:n].copy(),
-        )
+    def solve_held(*buffers: Any) -> tuple[np.ndarray, QPStatus, np.ndarray | None]:
+        """``buffers = (hess, cost, A, lower, upper, lb, ub, n, m)``."""
+        hess, cost, A, lower, upper, lb, ub, n, m = buffers
+        qp = QP(np.diag(hess[:n]), cost[:n].copy(), A[:m, :n].copy(), lower[:m].copy(),
+                upper[:m].copy(), lb[:n].copy(), ub[:n].copy())
         result = solve(qp, name)
         return result.x, result.status, None
 

@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 
 from quadcbf.errors import QuadcbfError
+from quadcbf.results.atomic import fsync_dir
 from quadcbf.results.log import RunLog
 
 LOG_FILE = "log.npz"
@@ -59,7 +60,8 @@ def run_record(
     return rec
 
 
-def _json_default(x: Any) -> Any:
+def json_default(x: Any) -> Any:
+    """JSON for numpy scalars (``json.dumps(..., default=json_default)``)."""
     if isinstance(x, np.generic):
         return x.item()
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
@@ -175,10 +177,10 @@ def write_run(
         try:
             log.save(tmp / LOG_FILE)
             _write_text(tmp / METRICS_FILE,
-                        json.dumps(metrics, indent=2, default=_json_default) + "\n")
+                        json.dumps(metrics, indent=2, default=json_default) + "\n")
             _write_text(tmp / SCENARIO_FILE, yaml.safe_dump(scenario, sort_keys=False))
             _write_text(tmp / RECORD_FILE, json.dumps(record, indent=2) + "\n")
-            _fsync_dir(tmp)
+            fsync_dir(tmp)
             old = None
             if out_dir.exists():
                 check_out(out_dir, force)  # still a run folder, after the flight
@@ -188,7 +190,7 @@ def write_run(
                 else:
                     out_dir.rmdir()
             tmp.rename(out_dir)
-            _fsync_dir(parent)
+            fsync_dir(parent)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -205,15 +207,6 @@ def _write_text(path: Path, text: str) -> None:
         fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
-
-
-def _fsync_dir(path: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
 
 
 def read_run(run_dir: Path) -> tuple[RunLog, dict[str, Any], dict[str, Any]]:
