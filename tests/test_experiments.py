@@ -150,11 +150,15 @@ def test_dask_cluster_matches_serial(
 
 
 def test_dask_refuses_workers_of_another_version(dask_cluster: Any, monkeypatch: Any) -> None:
+    import re
+
     import quadcbf
 
     # this process claims another version than the one the workers import
+    installed = re.escape(quadcbf.__version__)
     monkeypatch.setattr(quadcbf, "__version__", "0.0.0-other")
-    with pytest.raises(QuadcbfError, match=r"runs quadcbf 0\.1.* this process 0\.0\.0-other"):
+    expected = rf"runs quadcbf {installed}.* this process 0\.0\.0-other"
+    with pytest.raises(QuadcbfError, match=expected):
         DaskExecutor(dask_cluster.scheduler_address)
 
 
