@@ -6,6 +6,7 @@ Bad input ends with one line on stderr naming the field and the problem, and exi
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -106,6 +107,31 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"  written to {out}")
     if args.plot:
         _plot(out)
+    return 0
+
+
+def cmd_avoidability(args: argparse.Namespace) -> int:
+    from quadcbf.results.avoidability import assess_run
+
+    verdict = assess_run(Path(args.run_dir))
+    if verdict is None:
+        print(f"{args.run_dir}: no collision")
+        return 0
+    if args.json:
+        print(json.dumps(verdict.metrics()))
+        return 0
+    print(f"collision at t = {verdict.t_hit:.3f} s; {verdict.family_size} manoeuvres per start")
+    for r in verdict.leads:
+        word = "escape" if r.escaped else "no escape found"
+        print(f"  from t = {r.t0:7.3f} s ({r.lead_s:5.3f} s before): best clearance "
+              f"{r.margin_m:+.3f} m  {word}  plan {r.plan}")
+    if verdict.avoidable:
+        print(f"avoidable (the controller's fault): an escape from {verdict.escape_lead_s:.3f} s "
+              f"before the hit, best clearance {verdict.escape_margin_m:+.3f} m")
+    elif verdict.unavoidable_from_s is not None:
+        print(f"no escape found in the family from t = {verdict.unavoidable_from_s:.3f} s on")
+    else:
+        print("no start time to search from")
     return 0
 
 
@@ -329,6 +355,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="gif (pillow) or mp4 (needs ffmpeg); default: from --out, else gif")
     p.add_argument("--out", help="file to write (default: RUN/animation.gif or .mp4)")
     p.set_defaults(func=cmd_animate)
+
+    p = sub.add_parser(
+        "avoidability",
+        help="was a run's collision avoidable? (search escapes against the true obstacle motion)",
+    )
+    p.add_argument("run_dir", metavar="RUN", help="a run folder")
+    p.add_argument("--json", action="store_true", help="print the metric keys as JSON")
+    p.set_defaults(func=cmd_avoidability)
 
     from quadcbf.bench.cli import add_commands as add_bench
     from quadcbf.experiments.cli import add_commands as add_experiments

@@ -93,6 +93,11 @@ def run(
     sim = run_flight(setup.simulator, resolved.start_state(), engine, progress)
     metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
     metrics["collided_with"] = sim.collided_with or None
+    if metrics.get("collision"):
+        # issue 8's avoidability oracle: searched for collisions only (safe flights pay nothing)
+        from quadcbf.results.avoidability import collision_metrics
+
+        metrics.update(collision_metrics(sim.log, resolved))
     metrics.update(planner_metrics(resolved, setup.controller.reference, metrics))
     return RunResult(resolved, sim, metrics)
 
