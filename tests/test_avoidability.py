@@ -54,9 +54,12 @@ def test_trivially_avoidable_collision_is_avoidable() -> None:
     r = run(validate(_static_hit()))
     assert r.metrics["collision"]
     assert r.metrics["collision_avoidable"] is True
-    assert r.metrics["collision_unavoidable_from_s"] is None
     assert r.metrics["collision_escape_margin_m"] > 0.3
-    assert r.metrics["collision_escape_lead_s"] == pytest.approx(0.1, abs=2e-3)
+    # head-on at 3.1 m/s: from 0.1 s before the hit the family has no escape (a 0.28 m stop
+    # at 50° tilt is borderline against ~0.3 m to go), from 0.25 s it has
+    assert r.metrics["collision_escape_lead_s"] == pytest.approx(0.25, abs=2e-3)
+    t_hit = r.metrics["collision_time_s"]
+    assert r.metrics["collision_unavoidable_from_s"] == pytest.approx(t_hit - 0.1, abs=2e-3)
     # the metrics' hit time is the log's first negative clearance
     assert r.metrics["collision_time_s"] == pytest.approx(r.metrics["min_clearance_time"])
     v = assess(r.log, r.scenario)

@@ -373,7 +373,8 @@ def assess(log: RunLog, scenario: Any, family: Family | None = None) -> Avoidabi
         starts.append(k0)
         t0 = float(t[k0])
         margin, plan = oracle.best(logged_state(log, k0), t0, t_end)
-        out.leads.append(LeadResult(float(t_hit - t0), t0, margin, [int(c) for c in plan]))
+        lead = round(t_hit - t0, 9)
+        out.leads.append(LeadResult(lead, t0, margin, [int(c) for c in plan]))
     return out
 
 
