@@ -176,3 +176,23 @@ def test_command_on_a_run_folder(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert v.metrics() == {k: r.metrics[k] for k in v.metrics()}
     assert main(["avoidability", str(out)]) == 0
     assert "avoidable (the controller's fault)" in capsys.readouterr().out
+
+
+def test_report_counts_the_verdicts() -> None:
+    import pandas as pd
+
+    from quadcbf.experiments.report import summary_rows
+
+    # 6 trials: 3 collisions avoidable, 1 not found, 1 without a verdict, 1 safe
+    verdicts = [True, True, True, False, None, None]
+    collided = [True, True, True, True, True, False]
+    df = pd.DataFrame({
+        "family": "f", "setting": "s", "status": "ok",
+        "collision": collided, "collision_avoidable": pd.Series(verdicts, dtype=object),
+        "goal_reached": [False] * 5 + [True],
+    })
+    outcomes, _ = summary_rows(df)
+    assert outcomes[0]["collisions avoidable / no escape found"] == "3 / 1 (1 unclassified)"
+    # a table from before the oracle: every collision unclassified
+    outcomes, _ = summary_rows(df.drop(columns="collision_avoidable"))
+    assert outcomes[0]["collisions avoidable / no escape found"] == "0 / 0 (5 unclassified)"

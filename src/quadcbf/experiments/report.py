@@ -189,7 +189,15 @@ def group_stats(g: Any) -> dict[str, Any]:
     tick99 = _finite(_col(ok, "step_time_p99_us"))
     solve99 = _finite(_col(ok, "position_solve_time_p99_us"))
     total_solves = float(solves.sum())
+    # the avoidability oracle's verdicts (issue 8): collided rows only; older tables have none
+    hit = _col(ok, "collision").fillna(False).astype(bool)
+    verdict = _col(ok, "collision_avoidable")
+    known = verdict.notna() & hit
+    avoidable = int(verdict[known].astype(bool).sum())
     return {
+        "collision_avoidable": avoidable,
+        "collision_not_found": int(known.sum()) - avoidable,
+        "collision_unclassified": int(hit.sum()) - int(known.sum()),
         "n": n,
         "errors": errors,
         "success": succ,
@@ -232,6 +240,11 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
                 f"{_num(s['clearance_median'], '.3f')}"
             ),
             "min clearance m, walls too": _num(s["clearance_all_min"], ".3f"),
+            "collisions avoidable / no escape found": (
+                f"{s['collision_avoidable']} / {s['collision_not_found']}"
+                + (f" ({s['collision_unclassified']} unclassified)"
+                   if s["collision_unclassified"] else "")
+            ),
         })
         solver.append({
             "family": fam, "setting": setting,
