@@ -27,7 +27,15 @@ Verdicts beside the paper's claims carry their uncertainty: rates their 95% Wils
 bootstrap interval; comparisons of two settings pair the trials that flew the same field
 (same family and field, or seed) and use McNemar's exact test for rates and the Wilcoxon
 signed-rank test for values, at the 5% level. Under ``MIN_TRIALS`` trials (or pairs) there
-is no verdict: "too few trials".
+is no verdict: "too few trials" (:func:`low_n_verdict`, applied to every verdict row).
+
+Every summary table gives its ``n`` (``†`` under ``MIN_TRIALS``), rates with their 95%
+Wilson interval and medians with a 95% bootstrap interval; every heat-map cell shows its
+``n`` (low-n cells marked and outlined). A clearance ECDF per setting shows the near-zero
+tail; *collisions × relaxation* splits the collisions by whether the trial had relaxed or
+fallback steps (:data:`RELAXATION_COLUMNS`) or feasible QPs throughout; *worst trials*
+lists the lowest-clearance trials with their seeds and a ``quadcbf run`` command on each
+trial's resolved scenario (written to ``trials/ID.yaml`` next to the report).
 """
 
 
@@ -197,10 +205,12 @@ def group_stats(g: Any) -> dict[str, Any]:
         "safe": wilson(n - coll.k, n),
         "error_mean": _mean(err),
         "error_median": _median(err),
+        "error_median_ci": bootstrap_median(err),
         "error_p95": _pctl(err, 95),
         "clearance_min": float(np.min(clr)) if len(clr) else math.nan,
         "clearance_p5": _pctl(clr, 5),
         "clearance_median": _median(clr),
+        "clearance_median_ci": bootstrap_median(clr),
         "clearance_all_min": float(np.min(clr_all)) if len(clr_all) else math.nan,
         "qp_fail": wilson(int((fails > 0).sum()), n),
         "qp_fail_per_1k": 1000.0 * float(fails.sum()) / total_solves if total_solves else math.nan,
@@ -209,6 +219,7 @@ def group_stats(g: Any) -> dict[str, Any]:
         "slack_attitude": wilson(int((slack_o > 0).sum()), n),
         "emergency": wilson(int((emerg > 0).sum()), n),
         "period_ms_median": _median(period),
+        "period_ms_median_ci": bootstrap_median(period),
         "period_ms_p99": _pctl(period, 99),
         "tick_us_p50": _median(tick50),
         "tick_us_p99": _pctl(tick99, 99),
@@ -218,39 +229,197 @@ def group_stats(g: Any) -> dict[str, Any]:
     }
 
 
+#: marks a group of fewer than ``MIN_TRIALS`` trials in every table and heat-map cell
+LOW_N_MARK = "†"
+
+
+def n_cell(n: int) -> str:
+    """A table's ``n``: ``"12 †"`` under ``MIN_TRIALS`` trials (low n), else ``"40"``."""
+    return f"{n} {LOW_N_MARK}" if n < MIN_TRIALS else str(n)
+
+
+def _ci_text(ci: tuple[float, float, float], fmt: str) -> str:
+    med, low, high = ci
+    return "-" if math.isnan(med) else f"{med:{fmt}} [{low:{fmt}}, {high:{fmt}}]"
+
+
 def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """Two tables per family × setting: outcomes, and solver health and timing."""
+    """Two tables per family × setting: outcomes, and solver health and timing. Each row
+    has its ``n`` (marked under ``MIN_TRIALS``), rates with their 95% Wilson interval and
+    medians with their 95% bootstrap interval."""
     outcomes, solver = [], []
     for fam, setting, g in _groups(df):
         s = group_stats(g)
         outcomes.append({
-            "family": fam, "setting": setting, "n": s["n"], "errors": s["errors"],
+            "family": fam, "setting": setting, "n": n_cell(s["n"]), "errors": s["errors"],
             "success": s["success"].pct(), "collision": s["collision"].pct(),
-            "final error % mean / median": f"{_num(s['error_mean'])} / {_num(s['error_median'])}",
-            "min clearance m: min / p5 / median": (
-                f"{_num(s['clearance_min'], '.3f')} / {_num(s['clearance_p5'], '.3f')} / "
-                f"{_num(s['clearance_median'], '.3f')}"
+            "final error % mean": _num(s["error_mean"]),
+            "final error % median [95% CI]": _ci_text(s["error_median_ci"], ".2f"),
+            "min clearance m: min / p5": (
+                f"{_num(s['clearance_min'], '.3f')} / {_num(s['clearance_p5'], '.3f')}"
             ),
+            "min clearance m median [95% CI]": _ci_text(s["clearance_median_ci"], ".3f"),
             "min clearance m, walls too": _num(s["clearance_all_min"], ".3f"),
         })
         solver.append({
-            "family": fam, "setting": setting,
-            "QP failure trials": s["qp_fail"].pct(ci=False),
+            "family": fam, "setting": setting, "n": n_cell(s["n"]),
+            "QP failure trials": s["qp_fail"].pct(),
             "QP failures / 1k solves": _num(s["qp_fail_per_1k"], ".2f"),
-            "barrier slack trials: position / attitude": (
-                f"{s['slack_position'].pct(ci=False)} / {s['slack_attitude'].pct(ci=False)}"
-            ),
-            "emergency trials": s["emergency"].pct(ci=False),
+            "barrier slack trials: position": s["slack_position"].pct(),
+            "barrier slack trials: attitude": s["slack_attitude"].pct(),
+            "emergency trials": s["emergency"].pct(),
             "roll-rate RMS rad/s": _num(s["roll_rate_rms"], ".3f"),
-            "control step ms p50 / p99": (
-                f"{_num(s['period_ms_median'], '.2f')} / {_num(s['period_ms_p99'], '.2f')}"
-            ),
+            "control step ms median [95% CI]": _ci_text(s["period_ms_median_ci"], ".2f"),
+            "control step ms p99": _num(s["period_ms_p99"], ".2f"),
             "tick us p50 / p99": (
                 f"{_num(s['tick_us_p50'], '.0f')} / {_num(s['tick_us_p99'], '.0f')}"
             ),
             "position solve us p99": _num(s["solve_us_p99"], ".0f"),
         })
     return outcomes, solver
+
+
+# ---------------------------------------------------------------------------- collisions
+
+
+#: the trial metrics that say a layer left its plain, feasible QP at least once: the
+#: position layer's RELAXED fallback, barrier rows that gave (walls among them), re-solve
+#: caps that sent a layer to its full QP, the emergency fallback and failed QPs
+RELAXATION_COLUMNS: dict[str, tuple[str, ...]] = {
+    "relaxed fallback": ("position_relaxed", "attitude_relaxed"),
+    "rows gave": ("position_rows_gave_steps", "attitude_rows_gave_steps"),
+    "walls gave": ("position_wall_gave_steps", "attitude_wall_gave_steps"),
+    "full QP": ("position_full_qp_steps", "attitude_full_qp_steps"),
+    "emergency": ("position_emergency", "attitude_emergency"),
+    "QP failed": ("position_qp_failures", "attitude_qp_failures"),
+}
+
+
+def _any_positive(df: Any, columns: Sequence[str]) -> Any:
+    out = np.zeros(len(df), dtype=bool)
+    for c in columns:
+        out |= _col(df, c).fillna(0).astype(float).to_numpy() > 0
+    return out
+
+
+def relaxed_trials(df: Any) -> Any:
+    """Per row: whether the trial had any relaxed or fallback step
+    (:data:`RELAXATION_COLUMNS`); the others had feasible QPs throughout."""
+    return _any_positive(df, [c for cols in RELAXATION_COLUMNS.values() for c in cols])
+
+
+def relaxation_rows(df: Any) -> list[dict[str, Any]]:
+    """Collisions × relaxation per family × setting (and all trials): the collisions of
+    trials that had relaxed or fallback steps (a flight ends at contact, so those steps
+    came before it) against those whose QPs were feasible throughout, the collision rate
+    in each kind of trial (95% Wilson) and the collisions by kind of step."""
+    rows = []
+    ok = _ok(df)
+    groups = [*_groups(ok)]
+    if len(groups) > 1:
+        groups.append(("all", "all", ok))
+    for fam, setting, g in groups:
+        relaxed = relaxed_trials(g)
+        hit = _col(g, "collision").fillna(False).astype(bool).to_numpy()
+        n_rel, n_feas = int(relaxed.sum()), int((~relaxed).sum())
+        row: dict[str, Any] = {
+            "family": fam, "setting": setting, "n": n_cell(len(g)),
+            "collisions": int(hit.sum()),
+            "after relaxed/fallback steps": int((hit & relaxed).sum()),
+            "with feasible QPs": int((hit & ~relaxed).sum()),
+            "collision rate, relaxed trials": (
+                f"{wilson(int((hit & relaxed).sum()), n_rel).pct()} of {n_rel}"),
+            "collision rate, feasible trials": (
+                f"{wilson(int((hit & ~relaxed).sum()), n_feas).pct()} of {n_feas}"),
+        }
+        kinds = [f"{name} {int((hit & _any_positive(g, cols)).sum())}"
+                 for name, cols in RELAXATION_COLUMNS.items()]
+        row["collisions by step kind"] = ", ".join(kinds)
+        rows.append(row)
+    return rows
+
+
+# ---------------------------------------------------------------------------- worst trials
+
+
+WORST_TRIALS = 10
+
+
+def _clearance_key(df: Any) -> str:
+    return "min_clearance_all_m" if "min_clearance_all_m" in df.columns else "min_clearance_m"
+
+
+def worst_rows(df: Any, k: int = WORST_TRIALS) -> Any:
+    """The ``k`` trials of lowest clearance (obstacles and walls; ties by trial id)."""
+    ok = _ok(df)
+    key = _clearance_key(ok)
+    if key not in ok.columns or not len(ok):
+        return ok.iloc[:0]
+    ok = ok[np.isfinite(_col(ok, key).astype(float))]
+    return ok.sort_values([key, "trial_id"], kind="stable").head(k)
+
+
+def resolved_scenarios(meta: dict[str, Any], ids: Sequence[str],
+                       folder: Path | None = None) -> tuple[dict[str, dict[str, Any]], str]:
+    """The resolved scenarios (as a trial flies them) of trials ``ids``, re-planned from
+    the spec in the results' metadata; and why not, when the spec cannot be re-planned."""
+    from quadcbf.errors import QuadcbfError
+    from quadcbf.experiments.plan import plan
+    from quadcbf.experiments.spec import CampaignSpec, SweepSpec
+
+    spec = meta.get("spec")
+    if not spec:
+        return {}, "the results carry no spec"
+    model = SweepSpec if meta.get("kind") == "sweep" else CampaignSpec
+    try:
+        trials = plan(model.model_validate(spec), folder).trials
+    except (QuadcbfError, ValueError, OSError) as exc:
+        return {}, f"the spec could not be re-planned ({' '.join(str(exc).split())[:200]})"
+    want = set(ids)
+    found = {t.trial_id: t.scenario for t in trials if t.trial_id in want}
+    missing = len(want - set(found))
+    return found, (f"{missing} trials are not in today's plan of the spec" if missing else "")
+
+
+def worst_trials_rows(df: Any, meta: dict[str, Any], dest: Path | None,
+                      folder: Path | None = None,
+                      k: int = WORST_TRIALS) -> tuple[list[dict[str, Any]], str]:
+    """The worst trials (lowest clearance) with their seeds and the command that re-flies
+    each: ``quadcbf run`` on the trial's resolved scenario, written to
+    ``dest/trials/ID.yaml`` (``dest`` None: nothing written, no command)."""
+    import yaml
+
+    from quadcbf.results.atomic import atomic_write_text
+
+    worst = worst_rows(df, k)
+    if not len(worst):
+        return [], ""
+    ids = [str(t) for t in worst["trial_id"]]
+    scenarios, why = resolved_scenarios(meta, ids, folder) if dest is not None else ({}, "")
+    relaxed = relaxed_trials(worst)
+    key = _clearance_key(worst)
+    rows = []
+    for rank, (i, (_, r)) in enumerate(zip(range(len(worst)), worst.iterrows(),
+                                           strict=True), start=1):
+        tid = str(r["trial_id"])
+        command = "-"
+        if dest is not None and tid in scenarios:
+            path = dest / "trials" / f"{tid[:16]}.yaml"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(path, yaml.safe_dump(scenarios[tid], sort_keys=False))
+            command = f"`quadcbf run {path} --out runs/trial_{tid[:16]}`"
+        clear_obs = r.get("min_clearance_m")
+        rows.append({
+            "rank": rank, "trial": tid[:16], "family": r["family"], "setting": r["setting"],
+            "seed": int(r["seed"]) if r.get("seed") is not None else "-",
+            "min clearance m": _num(float(r[key]), ".4f"),
+            "obstacles only": _num(float(clear_obs) if clear_obs is not None else math.nan,
+                                   ".4f"),
+            "collision": "yes" if bool(r.get("collision")) else "no",
+            "relaxed/fallback steps": "yes" if relaxed[i] else "no",
+            "re-fly": command,
+        })
+    return rows, why
 
 
 def error_rows(df: Any) -> list[dict[str, Any]]:
@@ -336,6 +505,71 @@ def histogram_figure(df: Any, column: str, xlabel: str, path: Path,
     return _save(fig, path)
 
 
+def ecdf(x: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The empirical CDF of the finite values of ``x``: sorted values and ``P(X <= x_i)``
+    (ties share the highest fraction)."""
+    data = np.sort(np.asarray(x, dtype=float)[np.isfinite(np.asarray(x, dtype=float))])
+    n = data.size
+    if not n:
+        return data, np.zeros(0)
+    # for ties, the fraction of values <= the value itself
+    frac = np.searchsorted(data, data, side="right") / n
+    return data, frac
+
+
+MAX_ECDF_FIGURES = 12
+
+
+def ecdf_figure(df: Any, setting: str, path: Path,
+                column: str = "min_clearance_m") -> Path | None:
+    """The ECDF of the trials' min clearance under one ``setting``, one line per family
+    (n in the legend): the whole distribution, and its near-zero tail on a log scale
+    (down to ``1/n``, one trial)."""
+    fig = _ecdf_fig(df, setting, column)
+    return None if fig is None else _save(fig, path)
+
+
+def _ecdf_fig(df: Any, setting: str, column: str = "min_clearance_m") -> Any:
+    ok = _ok(df)
+    if column not in ok.columns:
+        return None
+    ok = ok[ok["setting"] == setting]
+    lines = []
+    for fam in dict.fromkeys(ok["family"]):
+        x, p = ecdf(_finite(ok[ok["family"] == fam][column]))
+        if len(x):
+            lines.append((fam, x, p))
+    if not lines:
+        return None
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    full, tail = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    allx = np.concatenate([x for _, x, _ in lines])
+    lo = float(np.min(allx))
+    hi_tail = max(float(np.quantile(allx, 0.25)), lo + 0.02)
+    for fam, x, p in lines[:MAX_OVERLAYS]:
+        mark = f" {LOW_N_MARK}" if len(x) < MIN_TRIALS else ""
+        label = f"{fam} (n = {len(x)}{mark})"
+        for ax in (full, tail):
+            ax.step(np.r_[x[0], x], np.r_[0.0, p], where="post", label=label)
+    for ax in (full, tail):
+        ax.axvline(0.0, color="tab:red", linestyle="--", linewidth=1)
+        ax.set_xlabel("min clearance [m] (negative: contact)")
+        ax.grid(alpha=0.3)
+    full.set_ylabel("fraction of trials ≤ x")
+    full.set_title(f"{setting}: min clearance ECDF")
+    tail.set_yscale("log")
+    n_min = min(len(x) for _, x, _ in lines)
+    tail.set_ylim(0.5 / max(n_min, 1), 1.05)
+    tail.set_xlim(min(lo, 0.0) - 0.01, hi_tail)
+    tail.set_title("near-zero tail (log scale)")
+    full.legend(fontsize="small")
+    if any(len(x) < MIN_TRIALS for _, x, _ in lines):
+        fig.suptitle(f"{LOW_N_MARK} fewer than {MIN_TRIALS} trials", fontsize=9)
+    return fig
+
+
 def _rate_by(ok: Any, by: str, col: str) -> tuple[list[float], list[Rate]]:
     xs, rates = [], []
     for x, g in ok.groupby(by, sort=True):
@@ -387,30 +621,55 @@ HEAT_PANELS: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def heatmap_figure(g: Any, title: str, path: Path) -> Path | None:
-    """Safety, smoothness and success over the (α, β) grid of one family and setting;
-    grid cells refused by validation (β² < 4α) are hatched."""
+def heatmap_cells(g: Any, key: str) -> tuple[list[float], list[float], Any, Any]:
+    """``(alphas, betas, values, counts)`` of one heat-map panel: per (β, α) cell the
+    number (``key`` of :data:`HEAT_PANELS`: a rate in %, or the mean roll-rate RMS) and
+    ``n``, the trials it stands on (NaN and 0 for an empty cell)."""
     ok = _ok(g)
     alphas = sorted(set(_finite(_col(g, "cfg.alpha"))) | set(_finite(_col(ok, "cfg.alpha"))))
     betas = sorted(set(_finite(_col(g, "cfg.beta"))))
+    grid = np.full((len(betas), len(alphas)), np.nan)
+    counts = np.zeros((len(betas), len(alphas)), dtype=int)
+    for i, b in enumerate(betas):
+        for j, a in enumerate(alphas):
+            cell = ok[(ok["cfg.alpha"] == a) & (ok["cfg.beta"] == b)]
+            if not len(cell):
+                continue
+            counts[i, j] = len(cell)
+            if key == "roll_rate_rms":
+                grid[i, j] = _mean(_finite(cell["roll_rate_rms"]))
+            else:
+                grid[i, j] = 100 * group_stats(cell)[key].value
+    return alphas, betas, grid, counts
+
+
+def heat_label(value: float, n: int, key: str) -> str:
+    """A heat-map cell's text: the number, then ``n = 12``, with the low-n mark under
+    ``MIN_TRIALS`` trials."""
+    head = f"{value:.2f}" if key == "roll_rate_rms" else f"{value:.0f}"
+    return f"{head}\nn = {n}" + (f" {LOW_N_MARK}" if n < MIN_TRIALS else "")
+
+
+def heatmap_figure(g: Any, title: str, path: Path) -> Path | None:
+    """Safety, smoothness and success over the (α, β) grid of one family and setting;
+    each cell shows its n, low-n cells are marked (and outlined, dashed); grid cells
+    refused by validation (β² < 4α) are hatched."""
+    fig = _heatmap_fig(g, title)
+    return None if fig is None else _save(fig, path)
+
+
+def _heatmap_fig(g: Any, title: str) -> Any:
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    alphas, betas, _, _ = heatmap_cells(g, HEAT_PANELS[0][0])
     if len(alphas) < 2 or len(betas) < 2:
         return None
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(5.0 * len(HEAT_PANELS), 0.45 * len(betas) + 3.2), layout="constrained")
+    fig = Figure(figsize=(5.0 * len(HEAT_PANELS), 0.55 * len(betas) + 3.4), layout="constrained")
+    low_any = False
     for k, (key, label, cmap) in enumerate(HEAT_PANELS):
         ax = fig.add_subplot(1, len(HEAT_PANELS), k + 1)
-        grid = np.full((len(betas), len(alphas)), np.nan)
-        for i, b in enumerate(betas):
-            for j, a in enumerate(alphas):
-                cell = ok[(ok["cfg.alpha"] == a) & (ok["cfg.beta"] == b)]
-                if not len(cell):
-                    continue
-                if key == "roll_rate_rms":
-                    grid[i, j] = _mean(_finite(cell["roll_rate_rms"]))
-                else:
-                    s = group_stats(cell)
-                    grid[i, j] = 100 * s[key].value
+        _, _, grid, counts = heatmap_cells(g, key)
         masked = np.ma.masked_invalid(grid)
         vmin, vmax = (0.0, 100.0) if key != "roll_rate_rms" else (None, None)
         im = ax.imshow(masked, origin="lower", cmap=cmap, aspect="auto", vmin=vmin, vmax=vmax)
@@ -418,8 +677,13 @@ def heatmap_figure(g: Any, title: str, path: Path) -> Path | None:
         for i, b in enumerate(betas):
             for j, a in enumerate(alphas):
                 if not math.isnan(grid[i, j]):
-                    ax.text(j, i, f"{grid[i, j]:.0f}" if key != "roll_rate_rms"
-                            else f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=8)
+                    n = int(counts[i, j])
+                    ax.text(j, i, heat_label(grid[i, j], n, key), ha="center", va="center",
+                            fontsize=7)
+                    if n < MIN_TRIALS:
+                        low_any = True
+                        ax.add_patch(Rectangle((j - 0.48, i - 0.48), 0.96, 0.96, fill=False,
+                                               linestyle="--", edgecolor="0.15", linewidth=1))
                 elif b * b < 4 * a:
                     ax.add_patch(_hatch(j, i))
                     ax.text(j, i, "β²<4α", ha="center", va="center", fontsize=7, color="0.3")
@@ -428,8 +692,9 @@ def heatmap_figure(g: Any, title: str, path: Path) -> Path | None:
         ax.set_xlabel("α")
         ax.set_ylabel("β")
         ax.set_title(label, fontsize=9)
-    fig.suptitle(title)
-    return _save(fig, path)
+    note = f" ({LOW_N_MARK}, dashed: fewer than {MIN_TRIALS} trials)" if low_any else ""
+    fig.suptitle(title + note)
+    return fig
 
 
 def _hatch(j: int, i: int) -> Any:
@@ -484,6 +749,15 @@ def paired_verdict(test: PairedTest, a_more: bool, expected_a_more: bool) -> str
     return f"{'consistent' if a_more == expected_a_more else 'opposite'} ({test.text()})"
 
 
+def low_n_verdict(n: int, verdict: str) -> str:
+    """The low-n rule, for every verdict of a report: under ``MIN_TRIALS`` trials the
+    verdict is "too few trials" whatever was computed (a row that gives no verdict, "—",
+    stays so)."""
+    if verdict in ("—", ""):
+        return verdict
+    return too_few(n) or verdict
+
+
 def paper_rows(df: Any) -> list[dict[str, Any]]:
     """The paper's §III/§IV claims beside our numbers (the ``paper`` campaign's names:
     families ``sparse``, ``dense``, ``dynamic`` and ``dynamic_N``; settings ``tuned``,
@@ -492,7 +766,7 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
 
     def add(claim: str, paper: str, ours: str, n: int, verdict: str) -> None:
         rows.append({"claim": claim, "paper": paper, "ours": ours, "trials": n,
-                     "verdict": verdict if n else "not measured"})
+                     "verdict": low_n_verdict(n, verdict) if n else "not measured"})
 
     main = _subset(df, MAIN_FAMILIES, ["tuned"])
     s = group_stats(main) if len(main) else None
@@ -647,12 +921,34 @@ def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
 
     outcomes, solver = summary_rows(df)
     tables["outcomes"], tables["solver"] = outcomes, solver
+    low = (f"{LOW_N_MARK}: fewer than {MIN_TRIALS} trials (wide intervals, no verdict).")
     md += ["## Outcomes per family and setting", "",
            "Success = goal reached; collision = the vehicle's disc touched an obstacle or a "
-           "wall; rates with 95% Wilson intervals.", "", markdown_table(outcomes), ""]
+           "wall; rates with 95% Wilson intervals, medians with 95% bootstrap intervals. "
+           + low, "", markdown_table(outcomes), ""]
     md += ["## Solver health and timing", "",
-           "Wall-clock times depend on the machine and its load.", "",
+           "Rates of trials with 95% Wilson intervals, medians with 95% bootstrap intervals. "
+           "Wall-clock times depend on the machine and its load. " + low, "",
            markdown_table(solver), ""]
+    relax = relaxation_rows(df)
+    if relax:
+        tables["relaxation"] = relax
+        md += ["## Collisions × relaxation", "",
+               "A trial had relaxed or fallback steps when a layer used its RELAXED fallback, "
+               "a barrier row gave (walls among them), a re-solve cap sent a layer to its full "
+               "QP, the emergency fallback ran or a QP failed, at least once; the other trials "
+               "had feasible QPs throughout. A flight ends at contact, so those steps came "
+               "before the collision. Rates with 95% Wilson intervals. " + low, "",
+               markdown_table(relax), ""]
+    worst, why = worst_trials_rows(df, meta, out)
+    if worst:
+        tables["worst"] = worst
+        md += ["## Worst trials", "",
+               f"The {len(worst)} trials of lowest clearance (to obstacles and walls; "
+               "negative: contact). Each re-flies exactly with `quadcbf run` on its resolved "
+               "scenario (written next to this report, in `trials/`)."
+               + (f" No re-fly command: {why}." if why else ""), "",
+               markdown_table(worst), ""]
 
     if spec.get("paper_comparison"):
         rows = paper_rows(df)
@@ -697,6 +993,10 @@ def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
     figs.append(("minimum clearance to obstacles",
                  histogram_figure(df, "min_clearance_m", "min clearance [m]",
                                   out / "clearance_hist.png", marker=0.0)))
+    settings = [x for x in dict.fromkeys(ok["setting"])]
+    for setting in settings[:MAX_ECDF_FIGURES]:
+        figs.append((f"min clearance ECDF: {setting}",
+                     ecdf_figure(df, setting, out / f"clearance_ecdf_{_slug(setting)}.png")))
     figs.append(("final error",
                  histogram_figure(df, "final_error_pct", "final error [% of start-goal]",
                                   out / "error_hist.png")))
@@ -755,6 +1055,7 @@ def _console(tables: dict[str, list[dict[str, Any]]]) -> str:
     parts = []
     titles: dict[str, str] = {"outcomes": "Outcomes", "solver": "Solver health and timing",
                               "paper": "The paper's claims beside ours",
+                              "relaxation": "Collisions x relaxation", "worst": "Worst trials",
                               "skipped": "Sweep points not flown", "errors": "Trials that raised"}
     for key, title in titles.items():
         if key in tables:
