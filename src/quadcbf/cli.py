@@ -246,6 +246,16 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from quadcbf.viewer import write_view
+
+    if args.max_frames < 2:
+        raise QuadcbfError("--max-frames: must be at least 2")
+    path = write_view(Path(args.run_dir), Path(args.out) if args.out else None, args.max_frames)
+    print(f"  viewer {path}")
+    return 0
+
+
 def _frames_progress() -> tuple[Callable[[int, int], None], Callable[[], None]]:
     from tqdm import tqdm
 
@@ -329,6 +339,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="gif (pillow) or mp4 (needs ffmpeg); default: from --out, else gif")
     p.add_argument("--out", help="file to write (default: RUN/animation.gif or .mp4)")
     p.set_defaults(func=cmd_animate)
+
+    p = sub.add_parser(
+        "view", help="write an interactive HTML viewer of a run (time slider; one offline file)"
+    )
+    p.add_argument("run_dir")
+    p.add_argument("--out", help="file to write (default: RUN/view.html)")
+    p.add_argument("--max-frames", type=int, default=4000,
+                   help="most log rows in the page; longer logs are thinned (default 4000)")
+    p.set_defaults(func=cmd_view)
 
     from quadcbf.bench.cli import add_commands as add_bench
     from quadcbf.experiments.cli import add_commands as add_experiments
