@@ -678,8 +678,10 @@ def _heatmap_fig(g: Any, title: str) -> Any:
             for j, a in enumerate(alphas):
                 if not math.isnan(grid[i, j]):
                     n = int(counts[i, j])
+                    r, g_, b_, _ = im.cmap(im.norm(grid[i, j]))
+                    dark = 0.299 * r + 0.587 * g_ + 0.114 * b_ < 0.45
                     ax.text(j, i, heat_label(grid[i, j], n, key), ha="center", va="center",
-                            fontsize=7)
+                            fontsize=7, color="white" if dark else "black")
                     if n < MIN_TRIALS:
                         low_any = True
                         ax.add_patch(Rectangle((j - 0.48, i - 0.48), 0.96, 0.96, fill=False,
@@ -1009,6 +1011,9 @@ def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
     drawn = [(t, p) for t, p in figs if p is not None]
     if drawn:
         md += ["## Figures", ""]
+        if len(settings) > MAX_ECDF_FIGURES:
+            md += [f"Clearance ECDFs of the first {MAX_ECDF_FIGURES} of {len(settings)} "
+                   "settings only.", ""]
         for title, p in drawn:
             figures.append(p)
             md += [f"### {title[0].upper() + title[1:]}", "", f"![{title}]({p.name})", ""]
