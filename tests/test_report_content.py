@@ -206,7 +206,7 @@ def test_worst_trials_sorted_with_re_fly_scenarios(tmp_path: Path) -> None:
         assert r["seed"] == t.seed
         assert r["min clearance m"] == f"{clear[trials.index(t)]:.4f}"
         assert r["relaxed/fallback steps"] == ("yes" if clear[trials.index(t)] < 0.2 else "no")
-        path = tmp_path / "rep" / "trials" / f"{r['trial']}.yaml"
+        path = tmp_path / "rep" / f"trial_{r['trial']}.yaml"
         assert r["re-fly"] == f"`quadcbf run {path} --out runs/trial_{r['trial']}`"
         # the written scenario is the trial's own flight: the same identity once validated
         data = yaml.safe_load(path.read_text())

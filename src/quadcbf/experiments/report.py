@@ -35,7 +35,7 @@ Wilson interval and medians with a 95% bootstrap interval; every heat-map cell s
 tail; *collisions × relaxation* splits the collisions by whether the trial had relaxed or
 fallback steps (:data:`RELAXATION_COLUMNS`) or feasible QPs throughout; *worst trials*
 lists the lowest-clearance trials with their seeds and a ``quadcbf run`` command on each
-trial's resolved scenario (written to ``trials/ID.yaml`` next to the report).
+trial's resolved scenario (written to ``trial_ID.yaml`` next to the report).
 """
 
 
@@ -386,7 +386,7 @@ def worst_trials_rows(df: Any, meta: dict[str, Any], dest: Path | None,
                       k: int = WORST_TRIALS) -> tuple[list[dict[str, Any]], str]:
     """The worst trials (lowest clearance) with their seeds and the command that re-flies
     each: ``quadcbf run`` on the trial's resolved scenario, written to
-    ``dest/trials/ID.yaml`` (``dest`` None: nothing written, no command)."""
+    ``dest/trial_ID.yaml`` (``dest`` None: nothing written, no command)."""
     import yaml
 
     from quadcbf.results.atomic import atomic_write_text
@@ -404,7 +404,7 @@ def worst_trials_rows(df: Any, meta: dict[str, Any], dest: Path | None,
         tid = str(r["trial_id"])
         command = "-"
         if dest is not None and tid in scenarios:
-            path = dest / "trials" / f"{tid[:16]}.yaml"
+            path = dest / f"trial_{tid[:16]}.yaml"
             path.parent.mkdir(parents=True, exist_ok=True)
             atomic_write_text(path, yaml.safe_dump(scenarios[tid], sort_keys=False))
             command = f"`quadcbf run {path} --out runs/trial_{tid[:16]}`"
@@ -948,7 +948,7 @@ def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
         md += ["## Worst trials", "",
                f"The {len(worst)} trials of lowest clearance (to obstacles and walls; "
                "negative: contact). Each re-flies exactly with `quadcbf run` on its resolved "
-               "scenario (written next to this report, in `trials/`)."
+               "scenario (written next to this report as `trial_ID.yaml`)."
                + (f" No re-fly command: {why}." if why else ""), "",
                markdown_table(worst), ""]
 
