@@ -231,6 +231,10 @@ class SensedSimulator:
             extra["est_obs_vz"][k] = table[:, Obstacle.VELOCITY_Z]
             extra["rotor_left"][k] = x[STATE_SIZE]
             extra["rotor_right"][k] = x[STATE_SIZE + 1]
+            if not (finite_state(x_hat) and np.all(np.isfinite(table))):
+                # the estimate diverged: the flight stops here, logged as non-finite
+                outcome, hit, hit_index = OutcomeCode.NON_FINITE, Hit.NONE, -1
+                break
             cmd = controller.step(t, x_hat, ObstacleSnapshot.from_table(table))
             # -- actuation latency: the command of tick k acts at tick k + act
             commands[k] = cmd.memory[Memory.U1], cmd.memory[Memory.U2]
