@@ -33,6 +33,7 @@ from quadcbf.world import Obstacle, ObstacleField
 FIXTURES = Path(__file__).parent / "fixtures" / "v0_1_0"
 FIXTURE_COLUMNS = ("t", "y", "vy", "z", "vz", "phi", "omega", "u1", "u2")
 UNIFORM = "controller.position.relaxation=uniform"  # v0.2's relaxation (issue 8's opt-out)
+REACTIVE = "planner.kind=none"  # the paper's controller (the trap built-ins fly a planner)
 FIXTURE_TOL = 1e-9  # m: the engines vs v0.1.0
 POSITION_TOL = 1e-6  # m: the compiled solver vs DAQP on flights v0.1.0 never flew
 
@@ -82,14 +83,14 @@ def test_every_v0_1_0_scenario_is_still_built_in() -> None:
 
 @pytest.mark.parametrize("name", builtin_names())
 def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
-    python, compiled = flight(name, "python"), flight(name, "compiled")
+    python, compiled = flight(name, "python", REACTIVE), flight(name, "compiled", REACTIVE)
     assert_identical(python.simulation, compiled.simulation)
     if name not in V0_1_0:  # a built-in added since (no v0.1.0 log to hold it to)
         return
     # issue 8 changed the default relaxation on purpose (the attitude layer re-weights its
     # relaxed rows in m/s²); `uniform` is the opt-out that flies v0.1.0's flights
-    python = flight(name, "python", UNIFORM)
-    compiled = flight(name, "compiled", UNIFORM)
+    python = flight(name, "python", UNIFORM, REACTIVE)
+    compiled = flight(name, "compiled", UNIFORM, REACTIVE)
     assert_identical(python.simulation, compiled.simulation)
     old = fixture(name)
     for result in (python, compiled):
@@ -107,7 +108,7 @@ def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
 @pytest.mark.parametrize("name", V0_1_0)
 def test_daqp_on_the_python_engine_is_v0_1_0(name: str) -> None:
     old = fixture(name)
-    result = flight(name, "python", "controller.solver=daqp", UNIFORM)
+    result = flight(name, "python", "controller.solver=daqp", UNIFORM, REACTIVE)
     assert str(result.simulation.outcome) == str(old["outcome"])
     assert len(result.log) == len(old["t"])
     for col in FIXTURE_COLUMNS:  # measured: bit for bit

@@ -630,3 +630,35 @@ def test_figures_only_read_logs() -> None:
                 names = [node.module]
             for name in names:
                 assert not name.startswith(("quadcbf.scenarios", "quadcbf.simulator")), source
+
+
+def test_replans_are_drawn_and_the_animation_shows_the_current_plan(tmp_path: Path) -> None:
+    """The ``gate`` built-in replans (a mover opens and closes its gap): the run folder keeps
+    every plan, the trajectory figure draws the superseded ones, and each animation frame
+    shows the plan made last before its time."""
+    from quadcbf.figures.animation import _FlightFrames
+    from quadcbf.results.run_dir import read_run
+
+    assert main(["run", "gate", "--out", str(tmp_path / "run")]) == 0
+    log, metrics, scenario = read_run(tmp_path / "run")
+    plans = metrics["planner_plans"]
+    assert len(plans) >= 2 and [p["t"] for p in plans] == sorted(p["t"] for p in plans)
+    assert plans[-1]["path"] == metrics["planner_path"]
+    sc = _scene(scenario, metrics)
+    assert len(sc.replans) == len(plans)
+    fig = trajectory_figure(log, sc)
+    for k, plan in enumerate(plans[:-1]):
+        (line,) = _gid(fig, f"replan-{k}")
+        np.testing.assert_allclose(np.column_stack(line.get_data()), plan["path"])
+    assert not _gid(fig, f"replan-{len(plans) - 1}")  # the last one is the reference path
+    play = playback(log["t"], 10, 1.0, 40)
+    with _FlightFrames(log, sc, play, (6.0, 7.5), 50, None) as frames:
+        for k in range(len(play.frames)):
+            frames.update(k)
+            t = float(log["t"][int(play.frames[k])])
+            made = [p for p in plans if p["t"] <= t + 1e-9]
+            drawn = np.column_stack(frames.plan_line.get_data())
+            if made:
+                np.testing.assert_allclose(drawn, made[-1]["path"])
+            else:
+                assert drawn.size == 0

@@ -13,7 +13,17 @@ import numpy as np
 import pytest
 
 from oracle.geometry import boundary, min_gap
-from quadcbf.planning import Blend, Grid, Hold, Polyline, World, grid_path, path_length, shortcut
+from quadcbf.planning import (
+    Blend,
+    Grid,
+    Hold,
+    Polyline,
+    SmoothPath,
+    World,
+    grid_path,
+    path_length,
+    shortcut,
+)
 from quadcbf.planning.planner import PlannedReference, PlannerOptions, shortest_static_path
 from quadcbf.runner import run
 from quadcbf.scenarios import validate
@@ -225,3 +235,108 @@ def test_moving_obstacle_conflict_is_replanned_without_collision() -> None:
     # every plan was checked against the mover's predicted path: none left a conflict
     assert m["planner_replans"] >= 1 and m["planner_conflicts_unresolved"] == 0
     assert m["planner_checks"] > 10
+
+
+def _smooth_checks(path: SmoothPath, speed: float, accel: float) -> None:
+    """Continuity (dense samples), v ≈ dp/dt, a ≈ dv/dt, and the limits."""
+    times = np.arange(path.t0 - 0.1, path.t_end + 0.1, 1e-3)
+    states = [path.state(float(t)) for t in times]
+    p = np.array([s[0] for s in states])
+    v = np.array([s[1] for s in states])
+    a = np.array([s[2] for s in states])
+    # no jumps between samples 1 ms apart (a jump would show as a step >> a·dt)
+    assert np.abs(np.diff(p, axis=0)).max() < 2 * speed * 1e-3
+    assert np.abs(np.diff(v, axis=0)).max() < 3 * accel * 1e-3
+    assert np.abs(np.diff(a, axis=0)).max() < 0.05
+    mid = 0.5 * (v[1:] + v[:-1])
+    np.testing.assert_allclose(np.diff(p, axis=0) / 1e-3, mid, atol=0.02)
+    np.testing.assert_allclose(np.diff(v, axis=0) / 1e-3, 0.5 * (a[1:] + a[:-1]), atol=0.1)
+    assert np.linalg.norm(v, axis=1).max() <= speed * 1.01
+    assert np.linalg.norm(a, axis=1).max() <= accel * np.sqrt(2) * 1.05
+    assert np.allclose(p[0], path.points[0]) and np.allclose(p[-1], path.points[-1])
+    assert not v[0].any() and not v[-1].any()
+
+
+def test_smooth_path_keeps_speed_through_corners_and_is_continuous() -> None:
+    pts = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0], [6.0, 4.0]])
+    path = SmoothPath(pts, 0.5, 1.0, 1.0)
+    _smooth_checks(path, 1.0, 1.0)
+    stop = Polyline(pts, 0.5, 1.0, 1.0)
+    # the stop law is at rest at each corner, the smooth law is not, and it is faster
+    for corner in pts[1:-1]:
+        k = int(np.argmin(np.linalg.norm(path.sample(np.linspace(0.5, path.t_end, 4000))
+                                         - corner, axis=1)))
+        t = np.linspace(0.5, path.t_end, 4000)[k]
+        assert np.linalg.norm(path.state(float(t))[1]) > 0.4
+    assert path.t_end < stop.t_end - 1.5
+    # lateral acceleration at the corner within the budget: v²κ ≤ accel
+    curv = np.linalg.norm(path.kap, axis=1)
+    assert curv.max() > 0.5  # the corners are blended, not straight
+
+
+def test_smooth_path_blends_are_checked_against_the_true_geometry() -> None:
+    # a disc inside a corner: the blend cuts the inside of the corner, towards the disc
+    disc, c = Disc(0.4), np.array([2.4, 2.4])
+    world = World((disc,), c[None], (0.0, 10.0, 0.0, 10.0))
+    pts = np.array([[0.8, 3.0], [3.0, 3.0], [3.0, 0.8]])  # legs 0.2 off the disc
+    free = SmoothPath(pts, 0.0, 1.0, 1.0, corner=2.0)
+    checked = SmoothPath(pts, 0.0, 1.0, 1.0, corner=2.0, world=world, clearance=0.15)
+    assert world.clearance(free.p).min() < 0.1  # the unchecked blend cuts in
+    assert world.clearance(checked.p).min() >= 0.15
+    assert checked.t_end < Polyline(pts, 0.0, 1.0, 1.0).t_end  # still faster than stopping
+    _smooth_checks(checked, 1.0, 1.0)
+
+
+TRAPS = ("u_trap", "symmetric_trap", "gate")
+
+
+@pytest.mark.parametrize("name", TRAPS)
+def test_trap_builtins_reactive_stalls_planned_reaches_goal(name: str) -> None:
+    from quadcbf.scenarios import load_scenario
+
+    planned_s = load_scenario(name)
+    assert planned_s.planner.kind == "grid_astar"  # the built-in flies the planner
+    reactive = run(load_scenario(name, ["planner.kind=none"]))
+    planned = run(planned_s)
+    assert reactive.metrics["outcome"] == "time_limit" and not reactive.metrics["collision"]
+    m = planned.metrics
+    assert m["outcome"] == "goal_reached" and not m["collision"]
+    assert min_gap(planned.scenario, planned.log) > 0.0
+    assert m["planner_failures"] == 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_stamped_discs_match_a_grid_built_from_scratch(seed: int) -> None:
+    """``Grid.with_discs`` (the movers' discs stamped into the static grid) against the
+    grid of the whole world computed from scratch: the same free cells and costs; and
+    the grid's lower bound never exceeds the true gap (brute force on random points)."""
+    world = _random_world(seed)
+    clearance, h = 0.15, 0.1
+    grid = Grid(world, h, clearance)
+    rng = np.random.default_rng(100 + seed)
+    centres = rng.uniform([0.0, 0.0], [5.0, 4.0], (6, 2))
+    radii = rng.uniform(0.1, 0.5, 6)
+    full_world = world
+    for c, r in zip(centres, radii, strict=True):
+        full_world = full_world.with_discs(c, float(r))
+    stamped = grid.with_discs(full_world, centres, radii)
+    scratch = Grid(full_world, h, clearance)
+    np.testing.assert_array_equal(stamped.free, scratch.free)
+    goal = np.array([4.6, 3.6])
+    a, b = stamped.cost_to_go(goal), scratch.cost_to_go(goal)
+    assert a is not None and b is not None
+    np.testing.assert_array_equal(a[0], b[0])
+    pts = rng.uniform([-0.2, -0.2], [5.2, 4.2], (4000, 2))
+    true = full_world.clearance(pts)
+    assert np.all(scratch.lower_bound(pts) <= true + 1e-12)  # a true lower bound
+    assert np.all(grid.lower_bound(pts) <= world.clearance(pts) + 1e-12)
+    # stamped: exact for the question asked of it (is the gap at least the clearance?)
+    proven = stamped.lower_bound(pts) >= clearance
+    assert proven.any() and np.all(true[proven] >= clearance)
+    # the grid-accelerated shortcut gives the same path as the true-geometry one
+    path = grid_path(scratch, b, np.array([0.4, 0.4]), goal)
+    if path is not None:
+        np.testing.assert_array_equal(
+            shortcut(full_world, path, clearance, h / 3),
+            shortcut(full_world, path, clearance, h / 3, stamped),
+        )

@@ -152,6 +152,10 @@ def _scene(data: dict[str, Any], metrics: dict[str, Any] | None = None) -> Any:
     metrics = metrics or {}
     if metrics.get("planner_path"):  # the planner's last plan (issue 10)
         path, times = np.asarray(metrics["planner_path"], dtype=float), None
+    replans = tuple(  # every plan the planner made, with when it made it
+        (float(p["t"]), np.asarray(p["path"], dtype=float))
+        for p in metrics.get("planner_plans") or () if len(p.get("path") or ()) >= 2
+    )
     attitude = scenario.controller.attitude
     f_max = scenario.vehicle.max_rotor_force
     return Scene(
@@ -164,6 +168,7 @@ def _scene(data: dict[str, Any], metrics: dict[str, Any] | None = None) -> Any:
         vehicle_radius=r_v,
         reference_path=path,
         reference_times=times,
+        replans=replans,
         title=f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name,
         obstacle_names=tuple(o.name or f"obs {j}" for j, o in enumerate(scenario.obstacles)),
         cbf_alpha=position.cbf.alpha,

@@ -115,6 +115,7 @@ def planner_metrics(
         "planner_time_p50_ms": None,
         "planner_time_max_ms": None,
         "planner_path": None,
+        "planner_plans": None,
         "planner_path_length_m": None,
     }
     if isinstance(reference, PlannedReference):

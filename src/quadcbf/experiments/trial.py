@@ -108,6 +108,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         row["cfg.n_obstacles"] = len(obstacles)
         metrics = dict(result.metrics)
         metrics.pop("planner_path", None)  # the plan stays in the run folder, not the table
+        metrics.pop("planner_plans", None)  # so do the replans
         if metrics.get("collided_with") == "":
             metrics["collided_with"] = None
         row.update(metrics)

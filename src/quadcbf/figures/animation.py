@@ -356,6 +356,9 @@ class _FlightFrames:
         )
         (self.trail_line,) = ax.plot([], [], color=VEHICLE_COLOR, linewidth=1.5, alpha=0.8,
                                      zorder=5)
+        # the planner's plan current at each frame (issue 10; empty without replans)
+        (self.plan_line,) = ax.plot([], [], color="tab:purple", linewidth=1.6, alpha=0.8,
+                                    zorder=3, gid="current-plan")
         r = scene.vehicle_radius
         self.disc = Circle((0, 0), r, fill=False, edgecolor="0.3", linestyle="--",
                            linewidth=0.8, zorder=6)
@@ -476,6 +479,11 @@ class _FlightFrames:
         t, y, z = self.t, self.y, self.z
         first = 0 if self.trail is None else int(np.searchsorted(t, t[i] - self.trail))
         self.trail_line.set_data(y[first : i + 1], z[first : i + 1])
+        plan = scene.plan_at(float(t[i]))
+        if plan is None:
+            self.plan_line.set_data([], [])
+        else:
+            self.plan_line.set_data(plan[:, 0], plan[:, 1])
         r = scene.vehicle_radius
         body, left, right = vehicle_outline(float(y[i]), float(z[i]), float(self.phi[i]), r)
         self.body.set_xy(body)

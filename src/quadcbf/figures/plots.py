@@ -127,6 +127,9 @@ class Scene:
         position_max_tilt: Tilt bound of the position layer's ``φ_d`` (rad), if any.
         outcome: The flight's outcome (``goal_reached``, ``collision``, ...), if known.
         collided_with: What a collision hit (``obstacle[j]``, ``ground``, ...), if any.
+        replans: The planner's plans in the order it made them, ``(t, K×2 vertices)``
+            each (the last is the plan flown to the end); drawn faint, and the animation
+            shows the one current at each frame.
     """
 
     arena: tuple[float, float, float, float] | None = (0.0, 10.0, 0.0, 10.0)
@@ -148,6 +151,7 @@ class Scene:
     position_max_tilt: float | None = None
     outcome: str = ""
     collided_with: str = ""
+    replans: tuple[tuple[float, Array], ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         if self.obstacle_shapes and not self.obstacle_radii:
@@ -185,6 +189,22 @@ class Scene:
             if self.reference_path is None or times.shape != (len(self.reference_path),):
                 raise ValueError("reference_times needs a reference_path with one point per time")
             object.__setattr__(self, "reference_times", times)
+        plans = []
+        for t, pts in self.replans:
+            arr = np.asarray(pts, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 2:
+                raise ValueError(f"a replan must be K×2, got shape {arr.shape}")
+            plans.append((float(t), arr))
+        object.__setattr__(self, "replans", tuple(plans))
+
+    def plan_at(self, t: float) -> Array | None:
+        """The planner's plan current at ``t`` (the last one made by then; ``None``: no
+        replans, or none made yet)."""
+        current = None
+        for t_k, pts in self.replans:
+            if t_k <= t + 1e-9:
+                current = pts
+        return current
 
     @property
     def n_obstacles(self) -> int:
@@ -597,6 +617,9 @@ def draw_markers(ax: Axes, scene: Scene) -> None:
     if scene.reference_path is not None:
         ref = scene.reference_path
         ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.2, zorder=2, gid="reference-path")
+    for k, (_, pts) in enumerate(scene.replans[:-1]):  # superseded plans (the last: above)
+        ax.plot(pts[:, 0], pts[:, 1], color="tab:purple", linestyle=":", linewidth=1.0,
+                alpha=0.6, zorder=2, gid=f"replan-{k}")
     ax.plot(*scene.start, marker="o", color="tab:green", markersize=9, markeredgecolor="black",
             linestyle="none", zorder=6, gid="start")
     ax.plot(*scene.goal, marker="*", color="gold", markersize=15, markeredgecolor="black",

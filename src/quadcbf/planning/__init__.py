@@ -10,7 +10,7 @@ from quadcbf.planning.planner import (
     PlannerStats,
     shortest_static_path,
 )
-from quadcbf.planning.trajectory import Blend, Hold, Polyline, minimum_jerk
+from quadcbf.planning.trajectory import Blend, Hold, Polyline, SmoothPath, minimum_jerk
 
 __all__ = [
     "Blend",
@@ -20,6 +20,7 @@ __all__ = [
     "PlannerOptions",
     "PlannerStats",
     "Polyline",
+    "SmoothPath",
     "World",
     "grid_path",
     "minimum_jerk",

@@ -92,6 +92,47 @@ class Grid:
         self.free = self.gap >= self.clearance
         self._graph = self._edges(self.free)
 
+    def with_discs(self, world: World, centres: Array, radii: Array) -> Grid:
+        """This grid for ``world`` = this grid's world plus discs of ``radii`` at
+        ``centres``, without recomputing the gaps of the old shapes: each disc lowers the
+        cell gaps only within ``radius + clearance + h`` of its centre (beyond, its gap
+        exceeds the clearance by more than a cell, so neither the free cells nor the lower
+        bound of :meth:`lower_bound` change)."""
+        out = object.__new__(Grid)
+        out.__dict__.update(self.__dict__)
+        out.world = world
+        gap = self.gap.copy()
+        y0, z0 = self.origin
+        for c, r in zip(np.asarray(centres, float).reshape(-1, 2), np.ravel(radii), strict=True):
+            reach = float(r) + self.clearance + self.h
+            j0 = max(0, int(np.floor((c[0] - reach - y0) / self.h)))
+            j1 = min(self.ny, int(np.ceil((c[0] + reach - y0) / self.h)) + 1)
+            i0 = max(0, int(np.floor((c[1] - reach - z0) / self.h)))
+            i1 = min(self.nz, int(np.ceil((c[1] + reach - z0) / self.h)) + 1)
+            if j0 >= j1 or i0 >= i1:
+                continue
+            yy = y0 + (np.arange(j0, j1) + 0.5) * self.h
+            zz = z0 + (np.arange(i0, i1) + 0.5) * self.h
+            d = np.hypot(yy[None, :] - c[0], zz[:, None] - c[1]) - float(r)
+            np.minimum(gap[i0:i1, j0:j1], d, out=gap[i0:i1, j0:j1])
+        out.gap = gap
+        out.free = gap >= self.clearance
+        out._graph = out._edges(out.free)
+        return out
+
+    def lower_bound(self, points: Array) -> Array:
+        """A lower bound of each point's gap (the gap is 1-Lipschitz: the gap of the
+        nearest cell centre minus the distance to it); ``-inf`` off the grid. On a grid
+        made by :meth:`with_discs` it is a lower bound where it is below the clearance +
+        half a cell, so ``lower_bound >= clearance`` still proves a point free."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        jj, ii = np.floor((p - self.origin) / self.h).astype(int).T
+        inside = (jj >= 0) & (jj < self.ny) & (ii >= 0) & (ii < self.nz)
+        jj, ii = np.clip(jj, 0, self.ny - 1), np.clip(ii, 0, self.nz - 1)
+        c = self.origin + (np.column_stack([jj, ii]) + 0.5) * self.h
+        lb = self.gap[ii, jj] - np.linalg.norm(p - c, axis=1)
+        return np.where(inside, lb, -np.inf)
+
     def index(self, p: Array) -> tuple[int, int]:
         """``(i, j)`` of the cell holding ``p`` (clipped into the grid)."""
         j, i = np.floor((np.asarray(p) - self.origin) / self.h).astype(int)
@@ -154,12 +195,15 @@ def grid_path(
     return np.vstack([np.asarray(start, float), pts, np.asarray(goal, float)])
 
 
-def shortcut(world: World, path: Array, clearance: float, step: float) -> Array:
+def shortcut(
+    world: World, path: Array, clearance: float, step: float, grid: Grid | None = None
+) -> Array:
     """Line-of-sight shortcutting: from each kept vertex, jump to the farthest later vertex
     the straight segment to which keeps ``clearance`` of the true geometry (sampled every
     ``step``; all candidate segments of a vertex are checked in one batch). Where no
     segment is free (the exact start or goal inside the inflation) the next vertex is
-    kept."""
+    kept. With the ``grid`` of ``world``, samples its gap field already proves free
+    (:meth:`Grid.lower_bound`) skip the true-geometry check (same answer, faster)."""
     out = [path[0]]
     i, n = 0, len(path)
     while i < n - 1:
@@ -172,7 +216,13 @@ def shortcut(world: World, path: Array, clearance: float, step: float) -> Array:
             starts = np.repeat(np.cumsum(counts) - counts, counts)
             s = (np.arange(seg.size) - starts) / np.repeat(counts - 1, counts)
             pts = path[i] + s[:, None] * d[seg]
-            bad = world.clearance(pts) < clearance
+            if grid is None:
+                bad = world.clearance(pts) < clearance
+            else:
+                bad = np.zeros(len(pts), dtype=bool)
+                unsure = np.flatnonzero(grid.lower_bound(pts) < clearance)
+                if unsure.size:
+                    bad[unsure] = world.clearance(pts[unsure]) < clearance
             blocked = np.zeros(cand.size, dtype=bool)
             np.logical_or.at(blocked, seg, bad)
             ok = np.flatnonzero(~blocked)

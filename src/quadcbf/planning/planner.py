@@ -41,11 +41,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.planning.grid import Grid, World, grid_path, path_length, shortcut
-from quadcbf.planning.trajectory import Blend, Hold, Polyline, TimedPath
+from quadcbf.planning.trajectory import Blend, Hold, Polyline, SmoothPath, TimedPath
 from quadcbf.world.geometry import gaps
 from quadcbf.world.obstacles import Disc, Ellipse, ObstacleField
 
 Array = NDArray[np.float64]
+Plan = Polyline | SmoothPath
 _WAITS = (0.5, 1.0, 2.0, 3.0)
 
 
@@ -66,6 +67,9 @@ class PlannerOptions:
     escape_time: float = 6.0
     blend: float = 0.5
     timeout: float = 0.5
+    time_law: str = "smooth"  # smooth (through the corners) | stop (at rest at each vertex)
+    corner: float = 1.0  # m, longest corner blend (smooth)
+    smooth: float = 0.4  # s, window of the speed profile's average (smooth)
 
 
 @dataclass
@@ -100,7 +104,7 @@ def shortest_static_path(
     path = grid_path(grid, f, np.asarray(start, float), np.asarray(goal, float))
     if path is None:
         return None
-    return shortcut(world, path, clearance, resolution / 4)
+    return shortcut(world, path, clearance, resolution / 4, grid)
 
 
 class PlannedReference:
@@ -143,7 +147,7 @@ class PlannedReference:
         """Start a new flight: forget the plan and the statistics."""
         self.stats = PlannerStats()
         self.current: TimedPath | None = None
-        self.plan: Polyline | None = None
+        self.plan: Plan | None = None
         self.next_check = -np.inf
         self.best_progress = np.inf
         self.t_progress = 0.0
@@ -206,52 +210,64 @@ class PlannedReference:
         if not self.movers:
             return float("inf")
         times, cy, cz = pred if pred is not None else self._predicted(t)
-        p = np.array([path.state(float(tk))[0] for tk in times])
+        sample = getattr(path, "sample", None)
+        p = sample(times) if sample is not None else np.array(
+            [path.state(float(tk))[0] for tk in times])
         g = gaps(self.mover_shapes, cy, cz, p[:, 0], p[:, 1], self.safe)
         bad = np.flatnonzero(g.min(axis=1) < self.options.mover_inflation)
         bad = bad[times[bad] > t + 0.2]  # the first instants are the CBF's business
         return float(times[bad[0]]) if bad.size else float("inf")
 
-    def _search(self, world: World | None, p: Array) -> Array | None:
-        """A shortcut path from ``p`` to the goal (``None``: no path); ``world``: ``None``
-        for the static field (cost-to-go reused), else a grid is built over it."""
-        if world is None:
+    def _search(self, extra: tuple[World, Array, Array] | None, p: Array) -> Array | None:
+        """A shortcut path from ``p`` to the goal (``None``: no path); ``extra``: ``None``
+        for the static field (cost-to-go reused), else ``(world, centres, radii)``: the
+        static field plus discs, whose grid is the static one with the discs stamped in
+        (:meth:`Grid.with_discs`) and searched anew."""
+        if extra is None:
             grid, cost = self.grid, self.cost
             base = self.world
         else:
-            grid = Grid(world, self.options.resolution, self.clearance)
+            base, centres, radii = extra
+            grid = self.grid.with_discs(base, centres, radii)
             cost = grid.cost_to_go(self.goal)
-            base = world
         if cost is None:
             return None
         path = grid_path(grid, cost, p, self.goal)
         if path is None:
             return None
-        return shortcut(base, path, self.clearance, self.options.resolution / 3)
+        return shortcut(base, path, self.clearance, self.options.resolution / 3, grid)
 
-    def _mover_world(self, t: float, extra: list[Array]) -> World:
+    def _mover_world(self, t: float, extra: list[Array]) -> tuple[World, Array, Array]:
         """The static field plus the movers' predicted discs over the next 2 s and the
-        ``extra`` (taboo) discs."""
-        world = self.world
+        ``extra`` (taboo) discs: ``(world, disc centres, disc radii)``."""
+        centres, radii = [], []
         for tk in np.arange(0.0, 2.01, 0.5):
-            pos = self.field.at(t + float(tk)).position[self.movers]
-            for c, r in zip(pos, self.mover_bounds, strict=True):
-                world = world.with_discs(c, float(r) + self.options.mover_inflation)
+            centres.append(self.field.at(t + float(tk)).position[self.movers])
+            radii.append(self.mover_bounds + self.options.mover_inflation)
         for c in extra:
-            world = world.with_discs(c, self.options.escape_radius)
-        return world
+            centres.append(np.asarray(c, float).reshape(1, 2))
+            radii.append(np.array([self.options.escape_radius]))
+        return self._with_discs(np.vstack(centres), np.concatenate(radii))
+
+    def _with_discs(self, centres: Array, radii: Array) -> tuple[World, Array, Array]:
+        world = World(
+            self.world.shapes + tuple(Disc(float(r)) for r in radii),
+            np.vstack([self.world.centres.reshape(-1, 2), centres]),
+            self.world.arena,
+        )
+        return world, centres, radii
 
     def _replan(self, t: float, p: Array, reason: str, taboo: list[Array] | None = None) -> None:
         started = time.perf_counter()
         o = self.options
-        candidates: list[Polyline] = []
+        candidates: list[Plan] = []
         pred = self._predicted(t) if self.movers else None
-        chosen: Polyline | None = None
+        chosen: Plan | None = None
         best, best_at = None, -np.inf
         if taboo is None:
             static = self._search(None, p)
             if static is not None:
-                first = Polyline(static, t, o.speed, o.accel)
+                first = self._timed(static, t)
                 if self._first_conflict(first, t, pred) == np.inf:
                     chosen = first
                 candidates.append(first)
@@ -259,10 +275,9 @@ class PlannedReference:
             around = self._search(self._mover_world(t, taboo or []) if self.movers else
                                   self._taboo_world(taboo or []), p)
             if around is not None:
-                candidates.append(Polyline(around, t, o.speed, o.accel))
+                candidates.append(self._timed(around, t))
             if taboo is None and candidates:
-                candidates += [Polyline(candidates[0].points, t + w, o.speed, o.accel)
-                               for w in _WAITS]
+                candidates += [self._later(candidates[0], t + w) for w in _WAITS]
             for c in candidates:
                 at = self._first_conflict(c, t, pred)
                 if at == np.inf:
@@ -275,7 +290,7 @@ class PlannedReference:
                 self.stats.conflicts_unresolved += 1
         if chosen is None and taboo is not None:
             static = self._search(None, p)  # no way round the taboo: the static path
-            chosen = Polyline(static, t, o.speed, o.accel) if static is not None else None
+            chosen = self._timed(static, t) if static is not None else None
         elapsed = time.perf_counter() - started
         self.stats.plan_times.append(elapsed)
         if chosen is None or elapsed > o.timeout:
@@ -291,13 +306,27 @@ class PlannedReference:
         })
         self._switch(t, chosen, chosen)
 
-    def _taboo_world(self, taboo: list[Array]) -> World:
-        world = self.world
-        for c in taboo:
-            world = world.with_discs(c, self.options.escape_radius)
-        return world
+    def _timed(self, points: Array, t0: float) -> Plan:
+        """The time law over a shortcut path: through the corners (``smooth``, the blends
+        checked against the static field at the safe distance + half the inflation) or at
+        rest at every vertex (``stop``)."""
+        o = self.options
+        if o.time_law == "stop":
+            return Polyline(points, t0, o.speed, o.accel)
+        return SmoothPath(points, t0, o.speed, o.accel, corner=o.corner, smooth=o.smooth,
+                          world=self.world, clearance=self.safe + 0.5 * o.inflation)
 
-    def _switch(self, t: float, new: TimedPath, plan: Polyline | None) -> None:
+    def _later(self, plan: Plan, t0: float) -> Plan:
+        """``plan`` started at ``t0`` instead (the same geometry and time law)."""
+        if isinstance(plan, SmoothPath):
+            return plan.shifted(t0)
+        return self._timed(plan.points, t0)
+
+    def _taboo_world(self, taboo: list[Array]) -> tuple[World, Array, Array]:
+        c = np.asarray(taboo, float).reshape(-1, 2)
+        return self._with_discs(c, np.full(len(c), self.options.escape_radius))
+
+    def _switch(self, t: float, new: TimedPath, plan: Plan | None) -> None:
         old = self.current if self.current is not None else Hold(self.last_position)
         self.current = Blend(old, new, t, self.options.blend) if self.options.blend > 0 else new
         self.plan = plan
@@ -349,5 +378,9 @@ class PlannedReference:
             "planner_time_p50_ms": float(np.median(times) * 1e3) if times.size else None,
             "planner_time_max_ms": float(times.max() * 1e3) if times.size else None,
             "planner_path": None if self.plan is None else self.plan.points.round(4).tolist(),
+            "planner_plans": [
+                {"t": e["t"], "kind": e["kind"], "path": e["path"]}
+                for e in s.events if "path" in e
+            ],
             "planner_path_length_m": None if self.plan is None else path_length(self.plan.points),
         }

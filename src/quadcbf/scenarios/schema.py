@@ -317,6 +317,9 @@ class PlannerSpec(Strict):
     escape_time: PositiveFloat = 6.0
     blend: NonNegFloat = 0.5
     timeout: PositiveFloat = 0.5
+    time_law: Literal["smooth", "stop"] = "smooth"
+    corner: PositiveFloat = 1.0
+    smooth: NonNegFloat = 0.4
 
 
 class Scenario(Strict):
