@@ -332,6 +332,8 @@ def test_stamped_discs_match_a_grid_built_from_scratch(seed: int) -> None:
     assert np.all(grid.lower_bound(pts) <= world.clearance(pts) + 1e-12)
     # stamped: exact for the question asked of it (is the gap at least the clearance?)
     proven = stamped.lower_bound(pts) >= clearance
+    for g in (scratch, stamped):  # the upper bound holds on both
+        assert np.all(g.bounds(pts)[1] >= true - 1e-12)
     assert proven.any() and np.all(true[proven] >= clearance)
     # the grid-accelerated shortcut gives the same path as the true-geometry one
     path = grid_path(scratch, b, np.array([0.4, 0.4]), goal)

@@ -19,3 +19,8 @@ settings:
     set: {controller.position.cbf.alpha: 1.0, controller.position.cbf.beta: 2.5, planner.kind: grid_astar}
   - name: tuned_planner
     set: {controller.position.cbf.alpha: 3.0, controller.position.cbf.beta: 4.0, planner.kind: grid_astar}
+  # the first version of the planner (at rest at every vertex, inflation 0.1, peak 1 m/s)
+  - name: lenient_planner_v1
+    set: {controller.position.cbf.alpha: 1.0, controller.position.cbf.beta: 2.5, planner.kind: grid_astar, planner.time_law: stop, planner.inflation: 0.1, planner.speed: 1.0}
+  - name: tuned_planner_v1
+    set: {controller.position.cbf.alpha: 3.0, controller.position.cbf.beta: 4.0, planner.kind: grid_astar, planner.time_law: stop, planner.inflation: 0.1, planner.speed: 1.0}

@@ -120,6 +120,22 @@ class Grid:
         out._graph = out._edges(out.free)
         return out
 
+    def bounds(self, points: Array) -> tuple[Array, Array]:
+        """Lower and upper bounds of each point's gap: the nearest cell centre's gap minus
+        and plus the distance to it (the gap is 1-Lipschitz). The lower bound is ``-inf``
+        and the upper ``+inf`` off the grid. On a grid made by :meth:`with_discs` the
+        stored gap is never below the true one, so the upper bound holds, and the lower
+        bound holds where it is below the clearance + half a cell, so
+        ``lower >= clearance`` still proves a point free."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        jj, ii = np.floor((p - self.origin) / self.h).astype(int).T
+        inside = (jj >= 0) & (jj < self.ny) & (ii >= 0) & (ii < self.nz)
+        jj, ii = np.clip(jj, 0, self.ny - 1), np.clip(ii, 0, self.nz - 1)
+        c = self.origin + (np.column_stack([jj, ii]) + 0.5) * self.h
+        g = self.gap[ii, jj]
+        d = np.linalg.norm(p - c, axis=1)
+        return np.where(inside, g - d, -np.inf), np.where(inside, g + d, np.inf)
+
     def lower_bound(self, points: Array) -> Array:
         """A lower bound of each point's gap (the gap is 1-Lipschitz: the gap of the
         nearest cell centre minus the distance to it); ``-inf`` off the grid. On a grid
@@ -218,9 +234,12 @@ def shortcut(
             pts = path[i] + s[:, None] * d[seg]
             if grid is None:
                 bad = world.clearance(pts) < clearance
-            else:
-                bad = np.zeros(len(pts), dtype=bool)
-                unsure = np.flatnonzero(grid.lower_bound(pts) < clearance)
+            else:  # proven free / proven blocked by the grid; exact checks for the rest
+                lo, hi = grid.bounds(pts)
+                bad = hi < clearance
+                gone = np.zeros(cand.size, dtype=bool)
+                np.logical_or.at(gone, seg, bad)
+                unsure = np.flatnonzero((lo < clearance) & ~bad & ~gone[seg])
                 if unsure.size:
                     bad[unsure] = world.clearance(pts[unsure]) < clearance
             blocked = np.zeros(cand.size, dtype=bool)

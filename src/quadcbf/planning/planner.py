@@ -55,9 +55,9 @@ class PlannerOptions:
     """The planner's settings (the scenario's ``planner:`` block, see the schema)."""
 
     resolution: float = 0.1
-    inflation: float = 0.1
+    inflation: float = 0.2
     replan_hz: float = 2.0
-    speed: float = 1.0
+    speed: float = 0.8
     accel: float = 1.0
     horizon: float = 4.0
     mover_inflation: float = 0.2

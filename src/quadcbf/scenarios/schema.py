@@ -301,13 +301,15 @@ class PlannerSpec(Strict):
     static obstacles (cell size ``resolution``, extra clearance ``inflation`` beyond the
     vehicle radius and the safety margin), checks the plan against the moving obstacles'
     predicted paths and its progress every ``1 / replan_hz`` s, replans or escapes a
-    deadlock, and flies the path with a minimum-jerk law at peak ``speed`` and ``accel``."""
+    deadlock, and flies the path through its corners (``time_law: smooth``: corner blends
+    of up to ``corner`` m, speed limited by ``speed``, the curvature and ``accel``) or at
+    rest at every vertex (``stop``: minimum-jerk legs, the first version's law)."""
 
     kind: Literal["none", "grid_astar"] = "none"
     resolution: Annotated[float, Field(gt=0.01, le=1.0, allow_inf_nan=False)] = 0.1
-    inflation: NonNegFloat = 0.1
+    inflation: NonNegFloat = 0.2
     replan_hz: Annotated[float, Field(ge=2.0, le=100.0, allow_inf_nan=False)] = 2.0
-    speed: PositiveFloat = 1.0
+    speed: PositiveFloat = 0.8
     accel: PositiveFloat = 1.0
     horizon: PositiveFloat = 4.0
     mover_inflation: NonNegFloat = 0.2
