@@ -1,0 +1,14 @@
+name: planner_dynamic
+description: >-
+  Issue 10: the 15-mover dynamic field (built-in dynamic15), reactive against the grid
+  planner with its default settings, on the same seeded fields.
+trials: 8
+seed: 0
+families:
+  - name: dynamic15
+    scenario: dynamic15
+settings:
+  - name: reactive
+    set: {planner.kind: none}
+  - name: planner
+    set: {planner.kind: grid_astar}
