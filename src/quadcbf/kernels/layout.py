@@ -309,6 +309,7 @@ class Flag(Ordered):
     SOLVER_COMPILED = auto()  # 1: the compiled solver runs inside the step
     OBJECTIVE = auto()  # Objective of the position QP
     RELAXATION = auto()  # Relaxation of both layers
+    SPATIAL_INDEX = auto()  # selection decides far rows by grid cells (kernels/spatial.py)
 
 
 FLAG_SIZE = len(Flag)

@@ -21,7 +21,8 @@ from quadcbf.scenarios.schema import (
     SinusoidMotion,
 )
 
-MAX_TRIES = 20000
+MAX_TRIES = 20000  # rejection-sampling attempts per field, at least (see _tries)
+TRIES_PER_OBSTACLE = 20  # ... and per obstacle asked for, for large fields
 CROSS_LEAD = 15.0  # s: how long before reaching its arena point a crossing obstacle starts
 
 
@@ -29,7 +30,7 @@ def _place(field: RandomField, draw: Callable[[], ObstacleSpec | None]) -> list[
     """Call ``draw`` (one rejection-sampling attempt: an obstacle or ``None``) until the
     field has ``field.count`` obstacles, or fail after ``MAX_TRIES`` attempts."""
     out: list[ObstacleSpec] = []
-    for _ in range(MAX_TRIES):
+    for _ in range(max(MAX_TRIES, TRIES_PER_OBSTACLE * field.count)):
         if len(out) >= field.count:
             return out
         spec = draw()
@@ -41,6 +42,31 @@ def _place(field: RandomField, draw: Callable[[], ObstacleSpec | None]) -> list[
         f"random_obstacles.count: could not place {field.count} {field.kind} obstacles "
         f"(placed {len(out)}); lower the count, the radius or the clearance"
     )
+
+
+class _Placed:
+    """The discs placed so far, hashed into square cells of side ``cell`` (at least the
+    largest centre distance that can clash), so that a draw is checked against the discs of
+    its 3 × 3 cells only: the same test as against every disc, in the same arithmetic."""
+
+    def __init__(self, cell: float) -> None:
+        self.cell = max(cell, 1e-9)
+        self.cells: dict[tuple[int, int], list[tuple[np.ndarray, float]]] = {}
+
+    def _key(self, c: np.ndarray) -> tuple[int, int]:
+        return math.floor(float(c[0]) / self.cell), math.floor(float(c[1]) / self.cell)
+
+    def clashes(self, c: np.ndarray, radius: float, spacing: float) -> bool:
+        ky, kz = self._key(c)
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                for q, rq in self.cells.get((ky + dy, kz + dz), ()):
+                    if np.linalg.norm(c - q) < radius + rq + spacing:
+                        return True
+        return False
+
+    def add(self, c: np.ndarray, radius: float) -> None:
+        self.cells.setdefault(self._key(c), []).append((c, radius))
 
 
 def _keepout(scenario: Scenario, field: RandomField) -> list[tuple[np.ndarray, float]]:
@@ -64,7 +90,7 @@ def _static_field(
     length = float(np.linalg.norm(axis))
     unit = axis / length if length > 0 else np.array([1.0, 0.0])
     normal = np.array([-unit[1], unit[0]])
-    placed: list[tuple[np.ndarray, float]] = []
+    placed = _Placed(field.radius[1] * 2.0 + field.spacing)
 
     def draw() -> ObstacleSpec | None:
         radius = float(rng.uniform(*field.radius))
@@ -81,9 +107,9 @@ def _static_field(
             c = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
         if any(np.linalg.norm(c - p) < radius + m for p, m in keep):
             return None
-        if any(np.linalg.norm(c - q) < radius + rq + field.spacing for q, rq in placed):
+        if placed.clashes(c, radius, field.spacing):
             return None
-        placed.append((c, radius))
+        placed.add(c, radius)
         return ObstacleSpec(radius=radius, position=(float(c[0]), float(c[1])))
 
     return _place(field, draw)

@@ -162,6 +162,11 @@ class ObstacleSpec(Strict):
         return m.points[0]
 
 
+#: the most obstacles a random field may ask for (issue 13: large fields with the spatial
+#: index; the loader also bounds a flight's log, see ``loader.MAX_LOG_VALUES``)
+MAX_RANDOM_OBSTACLES = 100_000
+
+
 class RandomField(Strict):
     """A seeded random obstacle field (expanded with the scenario's seed when built).
 
@@ -176,7 +181,7 @@ class RandomField(Strict):
     """
 
     kind: Literal["sparse", "dense", "dynamic"]
-    count: Annotated[int, Field(ge=0, le=1000)]
+    count: Annotated[int, Field(ge=0, le=MAX_RANDOM_OBSTACLES)]
     radius: Range = (0.3, 0.6)
     speed: Range = (0.3, 1.0)
     clearance: NonNegFloat = 0.5

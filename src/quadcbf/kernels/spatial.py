@@ -1,0 +1,143 @@
+"""A uniform grid over the obstacle table (a spatial hash with one bucket per cell).
+
+:func:`build` bins every obstacle by its centre with a counting sort: ``order`` lists the
+obstacles cell by cell, ``starts[cell] : starts[cell + 1]`` is a cell's slice of it, and
+``cell_of[j]`` is obstacle ``j``'s cell. Per cell it keeps the largest bounding radius
+(``Obstacle.BOUND``), the largest speed ``|ȯ|`` and the largest acceleration ``|ö|`` of its
+obstacles, so that a caller can bound every row of a cell at once from the nearest possible
+distance (:func:`nearest`) without visiting its obstacles. Moving obstacles are re-binned
+whenever the table changes (the barrier rows rebuild it at every step).
+
+The geometry of the grid is ``(y0, z0, cell, n_y, n_z)``: cell ``(iy, iz)`` (index
+``iy * n_z + iz``) covers ``[y0 + iy cell, y0 + (iy + 1) cell) × [z0 + iz cell, ...)``;
+obstacles beyond the last cell go into the border cells (clamped), which only widens their
+cell (the bounds use the cells' true extents: :func:`nearest` of a border cell is taken to
+infinity on its open side).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from quadcbf.kernels.layout import Obstacle
+
+CELL_STATS = 3  # per cell: largest bound, largest |ȯ|, largest |ö|
+
+
+@njit(cache=True, error_model="numpy")
+def geometry(table, per_cell):  # type: ignore[no-untyped-def]
+    """``(y0, z0, cell, n_y, n_z)`` of a grid over the centres of ``table`` with about
+    ``per_cell`` obstacles per cell on average (at least one cell)."""
+    n = table.shape[0]
+    if n == 0:
+        return 0.0, 0.0, 1.0, 1, 1
+    y_lo = y_hi = table[0, Obstacle.CENTRE_Y]
+    z_lo = z_hi = table[0, Obstacle.CENTRE_Z]
+    for j in range(1, n):
+        y = table[j, Obstacle.CENTRE_Y]
+        z = table[j, Obstacle.CENTRE_Z]
+        y_lo = min(y_lo, y)
+        y_hi = max(y_hi, y)
+        z_lo = min(z_lo, z)
+        z_hi = max(z_hi, z)
+    span_y = max(y_hi - y_lo, 1e-9)
+    span_z = max(z_hi - z_lo, 1e-9)
+    cells = max(1.0, n / max(per_cell, 1.0))
+    cell = math.sqrt(span_y * span_z / cells)
+    cell = max(cell, max(span_y, span_z) / 1024.0, 1e-9)
+    n_y = min(int(span_y / cell) + 1, 1024)
+    n_z = min(int(span_z / cell) + 1, 1024)
+    return y_lo, z_lo, cell, n_y, n_z
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def cell_index(y, z, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
+    """The (clamped) cell of point ``(y, z)``."""
+    iy = math.floor((y - y0) / cell)
+    iz = math.floor((z - z0) / cell)
+    iy = min(max(iy, 0), n_y - 1)
+    iz = min(max(iz, 0), n_z - 1)
+    return iy * n_z + iz
+
+
+@njit(cache=True, error_model="numpy")
+def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats):  # type: ignore[no-untyped-def]
+    """Bin ``table``'s obstacles into the grid (counting sort; see the module docstring).
+    ``starts`` has ``n_y n_z + 1`` entries, ``order`` and ``cell_of`` one per obstacle,
+    ``stats`` is ``(n_y n_z, CELL_STATS)``."""
+    n_cells = n_y * n_z
+    n = table.shape[0]
+    for q in range(n_cells + 1):
+        starts[q] = 0
+    for q in range(n_cells):
+        for s in range(CELL_STATS):
+            stats[q, s] = 0.0
+    for j in range(n):
+        q = cell_index(table[j, Obstacle.CENTRE_Y], table[j, Obstacle.CENTRE_Z], y0, z0, cell,
+                       n_y, n_z)
+        cell_of[j] = q
+        starts[q + 1] += 1
+        vy = table[j, Obstacle.VELOCITY_Y]
+        vz = table[j, Obstacle.VELOCITY_Z]
+        ay = table[j, Obstacle.ACCEL_Y]
+        az = table[j, Obstacle.ACCEL_Z]
+        stats[q, 0] = max(stats[q, 0], table[j, Obstacle.BOUND])
+        stats[q, 1] = max(stats[q, 1], math.sqrt(vy * vy + vz * vz))
+        stats[q, 2] = max(stats[q, 2], math.sqrt(ay * ay + az * az))
+    for q in range(n_cells):
+        starts[q + 1] += starts[q]
+    fill = starts[:n_cells].copy()
+    for j in range(n):
+        q = cell_of[j]
+        order[fill[q]] = j
+        fill[q] += 1
+
+
+@njit(cache=True, error_model="numpy")
+def nearest(py, pz, q, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
+    """The smallest distance from ``(py, pz)`` to any point that cell ``q`` can hold (border
+    cells extend to infinity on their open sides, where clamped obstacles go)."""
+    iy = q // n_z
+    iz = q - iy * n_z
+    lo_y = y0 + iy * cell if iy > 0 else -math.inf
+    hi_y = y0 + (iy + 1) * cell if iy < n_y - 1 else math.inf
+    lo_z = z0 + iz * cell if iz > 0 else -math.inf
+    hi_z = z0 + (iz + 1) * cell if iz < n_z - 1 else math.inf
+    dy = max(lo_y - py, 0.0, py - hi_y)
+    dz = max(lo_z - pz, 0.0, pz - hi_z)
+    return math.sqrt(dy * dy + dz * dz)
+
+
+@njit(cache=True, error_model="numpy")
+def within(py, pz, radius, table, y0, z0, cell, n_y, n_z, starts, order, out):  # type: ignore[no-untyped-def]
+    """The obstacles whose centre is within ``radius`` of ``(py, pz)``, into ``out`` (cell by
+    cell, visiting only the cells whose nearest point is that close); returns how many."""
+    count = 0
+    r2 = radius * radius
+    for q in range(n_y * n_z):
+        if nearest(py, pz, q, y0, z0, cell, n_y, n_z) > radius:
+            continue
+        for s in range(starts[q], starts[q + 1]):
+            j = order[s]
+            dy = table[j, Obstacle.CENTRE_Y] - py
+            dz = table[j, Obstacle.CENTRE_Z] - pz
+            if dy * dy + dz * dz <= r2:
+                out[count] = j
+                count += 1
+    return count
+
+
+def make(table: np.ndarray, per_cell: float = 4.0):  # type: ignore[no-untyped-def]
+    """A built grid of ``table`` (for tests and tools): ``(geometry, starts, order, cell_of,
+    stats)``."""
+    y0, z0, cell, n_y, n_z = geometry(table, per_cell)
+    n = table.shape[0]
+    starts = np.zeros(n_y * n_z + 1, dtype=np.int64)
+    order = np.zeros(n, dtype=np.int64)
+    cell_of = np.zeros(n, dtype=np.int64)
+    stats = np.zeros((n_y * n_z, CELL_STATS))
+    build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats)
+    return (y0, z0, cell, n_y, n_z), starts, order, cell_of, stats
