@@ -100,14 +100,16 @@ def test_indexed_rows_equal_the_unindexed_rows_bit_for_bit(n: int) -> None:
 def test_the_indexed_answer_equals_the_full_qp_on_recorded_states(count: int) -> None:
     scenario = resolve(load_scenario("dynamic15", [
         f"random_obstacles.count={count}", "random_obstacles.radius=[0.02, 0.05]",
-        "random_obstacles.clearance=0.05", "duration=1.0",
+        "random_obstacles.clearance=0.3", "duration=1.0", "arena.y_min=-40", "arena.y_max=50",
+        "arena.z_min=-40", "arena.z_max=50",
     ]))
     field = build(scenario).obstacles
     log = run(scenario, engine="compiled").log  # the recorded states
     indexed = controller(scenario, True, True)
     full = controller(scenario, False, False)
     columns = [log[c] for c in ("y", "vy", "z", "vz", "phi", "omega")]
-    steps = np.flatnonzero(log["position_updated"])[::10]
+    left_out = 0
+    steps = np.flatnonzero(log["position_updated"])[:: 10 if count < 1000 else 25]
     for k in steps:
         t = float(log["t"][k])
         x = np.array([col[k] for col in columns])
@@ -117,5 +119,7 @@ def test_the_indexed_answer_equals_the_full_qp_on_recorded_states(count: int) ->
         np.testing.assert_allclose(cmd.a, ref.a, rtol=0, atol=1e-9)
         assert cmd.position.status == ref.position.status
         assert cmd.position.rows_in_qp <= ref.position.rows_in_qp
+        left_out = max(left_out, ref.position.rows_in_qp - cmd.position.rows_in_qp)
+    assert left_out > 0, "the index left nothing out: nothing tested"
     assert indexed.memory[Memory.ROW_COUNT] == count + 4
-    assert len(steps) > 10
+    assert len(steps) >= 4

@@ -14,8 +14,13 @@ from pathlib import Path
 from typing import Any
 
 from quadcbf.errors import QuadcbfError
+from quadcbf.scenarios.schema import MAX_RANDOM_OBSTACLES
 
 BENCH_ENGINES = ("compiled", "python", "both")
+
+
+#: the largest obstacle count ``--counts`` takes (the random fields' cap, issue 13)
+MAX_COUNT = MAX_RANDOM_OBSTACLES
 
 
 def _counts(text: str) -> tuple[int, ...]:
@@ -25,8 +30,8 @@ def _counts(text: str) -> tuple[int, ...]:
         raise QuadcbfError(
             f"--counts: '{text}' is not a comma-separated list of integers"
         ) from None
-    if not counts or any(c < 1 or c > 2000 for c in counts):
-        raise QuadcbfError("--counts: each obstacle count must be between 1 and 2000")
+    if not counts or any(c < 1 or c > MAX_COUNT for c in counts):
+        raise QuadcbfError(f"--counts: each obstacle count must be between 1 and {MAX_COUNT}")
     return counts
 
 

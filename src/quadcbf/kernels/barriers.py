@@ -328,6 +328,37 @@ def shape_gap(py, pz, obstacles, j, radius):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
+def collision_clearance(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
+    """:func:`collision`'s ``(Hit, index)``, then the smallest gap to any obstacle's true
+    shape and its obstacle (``inf, -1`` without obstacles), from the same one pass."""
+    py = x[State.Y]
+    pz = x[State.Z]
+    n = obstacles.shape[0]
+    j_min = -1
+    gap_min = math.inf
+    for j in range(n):
+        gap = shape_gap(py, pz, obstacles, j, radius)
+        if j == 0 or gap < gap_min:
+            gap_min = gap
+            j_min = j
+    if n and gap_min < 0.0:
+        return Hit.OBSTACLE.value, j_min, gap_min, j_min
+    sides = (
+        (py - arena[0]) - radius,
+        (arena[1] - py) - radius,
+        (pz - arena[2]) - radius,
+        (arena[3] - pz) - radius,
+    )
+    worst = 0
+    for side in range(1, 4):
+        if sides[side] < sides[worst]:
+            worst = side
+    if sides[worst] < 0.0:
+        return Hit.WALL.value, worst, gap_min, j_min
+    return Hit.NONE.value, -1, gap_min, j_min
+
+
+@njit(cache=True, error_model="numpy")
 def collision(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
     """``(Hit, index)`` of what the vehicle's disc of ``radius`` overlaps at state ``x``:
     the obstacle with the smallest gap if any gap is negative, else the arena side

@@ -14,7 +14,7 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels.barriers import collision
+from quadcbf.kernels.barriers import collision_clearance
 from quadcbf.kernels.clock import cycles
 from quadcbf.kernels.layout import (
     STATE_SIZE,
@@ -82,7 +82,7 @@ def record(  # type: ignore[no-untyped-def]
     row[LogColumn.full_qp_p] = memory[Memory.POS_FULL_QP]
     row[LogColumn.full_qp_o] = memory[Memory.ATT_FULL_QP]
     n = obstacles.shape[0]
-    for j in range(n):
+    for j in range(min(n, obs_y.shape[1])):  # the recorder may keep none (results/log.py)
         obs_y[k, j] = obstacles[j, Obstacle.CENTRE_Y]
         obs_z[k, j] = obstacles[j, Obstacle.CENTRE_Z]
         h_obstacle[k, j] = values[j]
@@ -125,7 +125,9 @@ def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world,
     log, obs_y, obs_z, h_obstacle, h_wall = recorder
     record(k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y,
            obs_z, h_obstacle, h_wall)
-    hit, hit_index = collision(x, obstacles, world[4], world[0:4])
+    hit, hit_index, gap, nearest = collision_clearance(x, obstacles, world[4], world[0:4])
+    log[k, LogColumn.clearance] = gap
+    log[k, LogColumn.clearance_obstacle] = nearest
     if hit != Hit.NONE.value:
         return u1, u2, Outcome.COLLISION.value, hit, hit_index
     if world[9] != 0.0 and goal_reached(x, world[5:9]):

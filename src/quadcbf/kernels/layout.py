@@ -428,6 +428,8 @@ class LogColumn(Ordered):
     relax_row_o = auto()
     full_qp_p = auto()  # 1: the position re-solve cap sent the layer to the full QP
     full_qp_o = auto()
+    clearance = auto()  # the smallest true-geometry gap to any obstacle (inf: none)
+    clearance_obstacle = auto()  # its obstacle (-1: none)
 
 
 LOG_WIDTH = len(LogColumn)

@@ -32,6 +32,16 @@ SCALAR_COLUMNS: dict[str, Any] = {
 OBSTACLE_COLUMNS = ("h_obstacle", "obs_y", "obs_z")
 WALL_COLUMNS = ("h_wall",)
 TIMING_COLUMNS = ("solve_time_p", "solve_time_o", "step_time")
+#: the most per-obstacle values (rows × obstacles) a log keeps in each per-obstacle column;
+#: above it (e.g. 10⁴ obstacles for more than 0.4 s at 1 kHz) the log keeps none of them
+#: (``obs_y``, ``obs_z``, ``h_obstacle`` have no columns) and the metrics read the
+#: per-step true-geometry ``clearance`` / ``clearance_obstacle`` the kernel logs instead
+MAX_OBSTACLE_VALUES = 4_000_000
+
+
+def logged_obstacles(capacity: int, n_obstacles: int) -> int:
+    """How many obstacles' columns a log of ``capacity`` rows keeps: all or none."""
+    return n_obstacles if capacity * n_obstacles <= MAX_OBSTACLE_VALUES else 0
 
 
 class Recorder:
@@ -39,10 +49,11 @@ class Recorder:
     scalar columns as one float matrix, and the per-obstacle and per-wall columns."""
 
     def __init__(self, capacity: int, n_obstacles: int) -> None:
+        kept = logged_obstacles(capacity, n_obstacles)
         self.matrix = np.full((capacity, LOG_WIDTH), np.nan)
-        self.obs_y = np.full((capacity, n_obstacles), np.nan)
-        self.obs_z = np.full((capacity, n_obstacles), np.nan)
-        self.h_obstacle = np.full((capacity, n_obstacles), np.nan)
+        self.obs_y = np.full((capacity, kept), np.nan)
+        self.obs_z = np.full((capacity, kept), np.nan)
+        self.h_obstacle = np.full((capacity, kept), np.nan)
         self.h_wall = np.full((capacity, 4), np.nan)
         self.n_obstacles = n_obstacles
         self.length = 0

@@ -52,7 +52,7 @@ def _percentiles(x: NDArray[np.float64]) -> dict[str, float]:
 
 def clearances(log: RunLog, geometry: Geometry) -> NDArray[np.float64]:
     """``T × N`` gaps between the vehicle's disc and each obstacle's true shape."""
-    if not geometry.obstacle_radii:
+    if not geometry.obstacle_radii or log["obs_y"].shape[1] < len(geometry.obstacle_radii):
         return np.zeros((len(log), 0))
     return gaps(
         geometry.shapes, log["obs_y"], log["obs_z"], log["y"], log["z"], geometry.vehicle_radius
@@ -85,7 +85,15 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
         "max_abs_roll": float(np.max(np.abs(log["phi"]))),
     }
     gaps = clearances(log, geometry)
-    if gaps.shape[1]:
+    if geometry.obstacle_radii and not gaps.shape[1] and "clearance" in log.columns:
+        # a log without per-obstacle columns (results/log.py): the kernel's per-step
+        # smallest true-geometry gap stands for them
+        gaps = log["clearance"][:, None]
+        worst = int(np.argmin(gaps[:, 0]))
+        m["min_clearance_m"] = float(gaps[worst, 0])
+        m["min_clearance_obstacle"] = int(log["clearance_obstacle"][worst])
+        m["min_clearance_time"] = float(t[worst])
+    elif gaps.shape[1]:
         k, j = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
         m["min_clearance_m"] = float(gaps[k, j])
         m["min_clearance_obstacle"] = int(j)
