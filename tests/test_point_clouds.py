@@ -90,3 +90,31 @@ def test_occupancy_png_round_trip_and_boundary_points(tmp_path: Path) -> None:
     # brute force: every occupied pixel centre is covered by its own disc
     snap = snapshot(everything, 0.5)
     assert np.allclose(snap.table[:, Obstacle.SIZE_A], 0.5 / math.sqrt(2.0))
+
+
+@pytest.mark.parametrize(("name", "at_least"), [("forest", 2000), ("corridor_map", 200)])
+def test_the_map_built_ins_reach_the_goal_without_touching_anything(
+    name: str, at_least: int
+) -> None:
+    from quadcbf.runner import run
+    from quadcbf.scenarios import load_scenario, resolve
+
+    scenario = resolve(load_scenario(name))
+    assert len(scenario.obstacles) >= at_least
+    metrics = run(scenario, engine="compiled").metrics
+    assert metrics["outcome"] == "goal_reached"
+    assert not metrics["collision"] and metrics["min_clearance_all_m"] > 0.0
+
+
+def test_a_map_block_resolves_to_the_png_boundary_points(tmp_path: Path) -> None:
+    from quadcbf.scenarios import load_scenario, resolve
+
+    grid = np.zeros((20, 20), dtype=bool)
+    grid[8:12, 12:16] = True
+    write_png(grid, tmp_path / "m.png")
+    scenario = resolve(load_scenario("dense6", [
+        "obstacles=[]", f"map.image={tmp_path / 'm.png'}", "map.resolution=0.5",
+    ]))
+    expected = occupied_points(grid, 0.5)
+    got = np.array([o.position for o in scenario.obstacles])
+    np.testing.assert_array_equal(got, expected)

@@ -193,13 +193,34 @@ def generate(scenario: Scenario) -> list[ObstacleSpec]:
     return _static_field(scenario, field, rng)
 
 
+def map_obstacles(scenario: Scenario) -> list[ObstacleSpec]:
+    """The static discs of ``scenario.map`` (see :class:`~.schema.MapSpec`)."""
+    spec = scenario.map
+    if spec is None:
+        return []
+    from pathlib import Path
+
+    from quadcbf.world.occupancy import occupied_points, read_grid
+
+    path = Path(spec.image)
+    if not path.is_absolute() and not path.exists():
+        path = Path(__file__).parent / "builtin" / spec.image
+    if not path.exists():
+        raise QuadcbfError(f"map.image: '{spec.image}' not found")
+    grid = read_grid(path, spec.threshold)
+    points = occupied_points(grid, spec.resolution, spec.origin)
+    radius = spec.resolution / math.sqrt(2.0)
+    return [ObstacleSpec(radius=radius, position=(float(p[0]), float(p[1]))) for p in points]
+
+
 def resolve(scenario: Scenario) -> Scenario:
-    """The scenario with its random field expanded into explicit obstacles (``seed`` kept),
-    so that the resolved file alone reproduces the run."""
-    if scenario.random_obstacles is None:
+    """The scenario with its random field and its map expanded into explicit obstacles
+    (``seed`` kept), so that the resolved file alone reproduces the run."""
+    if scenario.random_obstacles is None and scenario.map is None:
         return scenario
-    extra = generate(scenario)
+    extra = generate(scenario) + map_obstacles(scenario)
     data = scenario.model_dump()
+    data["map"] = None
     data["obstacles"] = [o.model_dump() for o in scenario.obstacles] + [
         o.model_dump() for o in extra
     ]

@@ -324,6 +324,19 @@ class PlannerSpec(Strict):
     timeout: PositiveFloat = 0.5
 
 
+class MapSpec(Strict):
+    """A static map from an occupancy image (issue 13): the PNG at ``image`` (relative paths
+    from the working directory, else from the built-in scenarios' folder), ``resolution``
+    m/pixel, its bottom-left corner at ``origin``; pixels darker than ``threshold`` are
+    occupied. Resolved into static discs, one per boundary pixel
+    (:mod:`quadcbf.world.occupancy`), appended to ``obstacles``."""
+
+    image: str
+    resolution: Annotated[float, Field(gt=0, le=10.0, allow_inf_nan=False)]
+    origin: Vec2 = (0.0, 0.0)
+    threshold: Annotated[int, Field(ge=1, le=255)] = 128
+
+
 class Scenario(Strict):
     """One flight: world, task, vehicle, controller, rates, duration and seed."""
 
@@ -341,6 +354,7 @@ class Scenario(Strict):
     seed: Annotated[int, Field(ge=0)] = 0
     obstacles: list[ObstacleSpec] = Field(default_factory=list)
     random_obstacles: RandomField | None = None
+    map: MapSpec | None = None
     vehicle: VehicleParams = VehicleParams()
     controller: ControllerSettings = ControllerSettings()
     rates: Rates = Rates()
