@@ -162,6 +162,11 @@ class ObstacleSpec(Strict):
         return m.points[0]
 
 
+#: the most obstacles a random field may ask for (issue 13: large fields with the spatial
+#: index; the loader also bounds a flight's log, see ``loader.MAX_LOG_VALUES``)
+MAX_RANDOM_OBSTACLES = 100_000
+
+
 class RandomField(Strict):
     """A seeded random obstacle field (expanded with the scenario's seed when built).
 
@@ -176,7 +181,7 @@ class RandomField(Strict):
     """
 
     kind: Literal["sparse", "dense", "dynamic"]
-    count: Annotated[int, Field(ge=0, le=1000)]
+    count: Annotated[int, Field(ge=0, le=MAX_RANDOM_OBSTACLES)]
     radius: Range = (0.3, 0.6)
     speed: Range = (0.3, 1.0)
     clearance: NonNegFloat = 0.5
@@ -324,6 +329,19 @@ class PlannerSpec(Strict):
     smooth: NonNegFloat = 0.4
 
 
+class MapSpec(Strict):
+    """A static map from an occupancy image (issue 13): the PNG at ``image`` (relative paths
+    from the working directory, else from the built-in scenarios' folder), ``resolution``
+    m/pixel, its bottom-left corner at ``origin``; pixels darker than ``threshold`` are
+    occupied. Resolved into static discs, one per boundary pixel
+    (:mod:`quadcbf.world.occupancy`), appended to ``obstacles``."""
+
+    image: str
+    resolution: Annotated[float, Field(gt=0, le=10.0, allow_inf_nan=False)]
+    origin: Vec2 = (0.0, 0.0)
+    threshold: Annotated[int, Field(ge=1, le=255)] = 128
+
+
 class Scenario(Strict):
     """One flight: world, task, vehicle, controller, rates, duration and seed."""
 
@@ -341,6 +359,7 @@ class Scenario(Strict):
     seed: Annotated[int, Field(ge=0)] = 0
     obstacles: list[ObstacleSpec] = Field(default_factory=list)
     random_obstacles: RandomField | None = None
+    map: MapSpec | None = None
     vehicle: VehicleParams = VehicleParams()
     controller: ControllerSettings = ControllerSettings()
     rates: Rates = Rates()
