@@ -192,7 +192,10 @@ def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-
         if keep[j] == 0:
             continue
         lhs = (G[j, 0] * by + G[j, 1] * bz) / mass * u1
-        s = (c[j] + g * G[j, 1] - lhs) / relax.norm(G, j)
+        short = c[j] + g * G[j, 1] - lhs
+        if short <= 0.0:  # met: no shortfall (and no |G| to compute)
+            continue
+        s = short / relax.norm(G, j)
         if s > RELAX_TOL and s > worst:
             worst = s
             row = j
@@ -279,9 +282,12 @@ def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x
             for j in range(n_rows):
                 keep[j] = 1
         return True
-    worst, row = shortfall(
-        n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY], qp_x[0]
-    ) if barriers else (0.0, -1)
+    worst = 0.0
+    row = -1
+    if barriers:
+        worst, row = shortfall(
+            n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY], qp_x[0]
+        )
     if (
         stage == 0
         and worst > 0.0

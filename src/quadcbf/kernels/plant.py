@@ -14,48 +14,63 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from quadcbf.kernels.layout import STATE_SIZE, PlantParam, State
 
 
 @njit(cache=True, error_model="numpy")
+def rates(vy, vz, phi, omega, u1, u2, plant):  # type: ignore[no-untyped-def]
+    """``ẋ = f(x, u)`` as a tuple in :class:`~quadcbf.kernels.layout.State` order (it
+    needs only the velocities and the roll of ``x``)."""
+    mass = plant[PlantParam.MASS]
+    return (
+        vy,
+        -(u1 / mass) * math.sin(phi),
+        vz,
+        -plant[PlantParam.GRAVITY] + (u1 / mass) * math.cos(phi),
+        omega,
+        u2 / plant[PlantParam.INERTIA],
+    )
+
+
+@njit(cache=True, error_model="numpy")
 def derivative(x, u1, u2, plant, out):  # type: ignore[no-untyped-def]
     """``out = ẋ = f(x, u)``."""
-    mass = plant[PlantParam.MASS]
-    phi = x[State.PHI]
-    out[State.Y] = x[State.VY]
-    out[State.VY] = -(u1 / mass) * math.sin(phi)
-    out[State.Z] = x[State.VZ]
-    out[State.VZ] = -plant[PlantParam.GRAVITY] + (u1 / mass) * math.cos(phi)
-    out[State.PHI] = x[State.OMEGA]
-    out[State.OMEGA] = u2 / plant[PlantParam.INERTIA]
+    d = rates(x[State.VY], x[State.VZ], x[State.PHI], x[State.OMEGA], u1, u2, plant)
+    for i in range(STATE_SIZE):
+        out[i] = d[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _stage(x, k, h, u1, u2, plant):  # type: ignore[no-untyped-def]
+    """``f(x + h k)`` (the trial state of an RK4 stage, without storing it); ``k`` is a
+    :func:`rates` tuple (a tuple takes no enum index: 1, 3, 4, 5 are ``State.VY``, ``VZ``,
+    ``PHI``, ``OMEGA``)."""
+    return rates(
+        x[State.VY] + h * k[1],
+        x[State.VZ] + h * k[3],
+        x[State.PHI] + h * k[4],
+        x[State.OMEGA] + h * k[5],
+        u1,
+        u2,
+        plant,
+    )
 
 
 @njit(cache=True, error_model="numpy")
 def integrate(x, u1, u2, step, substeps, plant):  # type: ignore[no-untyped-def]
     """Advance ``x`` in place by ``substeps`` classical Runge-Kutta steps of ``step`` s
     with ``u`` held: ``k1 = f(x)``, ``k2 = f(x + h/2 k1)``, ``k3 = f(x + h/2 k2)``,
-    ``k4 = f(x + h k3)``, ``x⁺ = x + h/6 (k1 + 2k2 + 2k3 + k4)`` (local error ``O(h⁵)``)."""
-    k1 = np.empty(STATE_SIZE)
-    k2 = np.empty(STATE_SIZE)
-    k3 = np.empty(STATE_SIZE)
-    k4 = np.empty(STATE_SIZE)
-    trial = np.empty(STATE_SIZE)
+    ``k4 = f(x + h k3)``, ``x⁺ = x + h/6 (k1 + 2k2 + 2k3 + k4)`` (local error ``O(h⁵)``).
+    The stages live in registers: no allocation."""
     half = 0.5 * step
     sixth = step / 6.0
     for _ in range(substeps):
-        derivative(x, u1, u2, plant, k1)
-        for i in range(STATE_SIZE):
-            trial[i] = x[i] + half * k1[i]
-        derivative(trial, u1, u2, plant, k2)
-        for i in range(STATE_SIZE):
-            trial[i] = x[i] + half * k2[i]
-        derivative(trial, u1, u2, plant, k3)
-        for i in range(STATE_SIZE):
-            trial[i] = x[i] + step * k3[i]
-        derivative(trial, u1, u2, plant, k4)
+        k1 = rates(x[State.VY], x[State.VZ], x[State.PHI], x[State.OMEGA], u1, u2, plant)
+        k2 = _stage(x, k1, half, u1, u2, plant)
+        k3 = _stage(x, k2, half, u1, u2, plant)
+        k4 = _stage(x, k3, step, u1, u2, plant)
         for i in range(STATE_SIZE):
             x[i] = x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 

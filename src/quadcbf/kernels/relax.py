@@ -131,7 +131,10 @@ def shortfall(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     for j in range(n_rows):
         if keep[j] == 0:
             continue
-        s = (c[j] - (G[j, 0] * ay + G[j, 1] * az)) / norm(G, j)
+        short = c[j] - (G[j, 0] * ay + G[j, 1] * az)
+        if short <= 0.0:  # met: no shortfall (and no |G| to compute)
+            continue
+        s = short / norm(G, j)
         if s > RELAX_TOL:
             count += 1
             if s > worst:
