@@ -47,7 +47,7 @@ from quadcbf.kernels.layout import (
 )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def mapping(params, flags, memory, phi):  # type: ignore[no-untyped-def]
     """``(u1d, φ_d)`` of the held virtual acceleration at roll ``φ`` into memory."""
     fy = memory[Memory.ACCEL_Y]
@@ -67,7 +67,7 @@ def wrap_angle(angle):  # type: ignore[no-untyped-def]
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def assemble(  # type: ignore[no-untyped-def]
     x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
     row_index
@@ -180,7 +180,7 @@ def reweight(x, obstacles, params, flags, n_rows, G, keep, A, lower, m, row_kind
         A[i, 3] = relax.factor(x, obstacles, params, flags, n_rows, j, w_max)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-def]
     """``(largest shortfall in m/s², its row or -1)`` of the kept barrier rows at thrust
     ``u1`` along the current thrust axis (the rows without their slack)."""
@@ -202,7 +202,7 @@ def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-
     return worst, row
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def violated_rows(n_rows, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[no-untyped-def]
     """Put back every left-out barrier row that ``(u1, δ_CBF)`` violates; returns how many."""
     by = -math.sin(phi)
@@ -219,7 +219,7 @@ def violated_rows(n_rows, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[
     return added
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def start(memory):  # type: ignore[no-untyped-def]
     """Begin the layer: no re-solve yet."""
     memory[Memory.QP_FIRST] = 1.0
@@ -231,7 +231,7 @@ def start(memory):  # type: ignore[no-untyped-def]
     memory[Memory.ATT_FULL_QP] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def roll_pd(x, params, memory):  # type: ignore[no-untyped-def]
     """The emergency command: roll PD law with the CLF's LQR gains at ``u1d``."""
     e = wrap_angle(x[State.PHI] - memory[Memory.PHI_D])
@@ -243,7 +243,7 @@ def roll_pd(x, params, memory):  # type: ignore[no-untyped-def]
     memory[Memory.U2] = roll_accel * params[Param.INERTIA]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # type: ignore[no-untyped-def]
     """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
     again (a re-solve after selection), ``False`` when the input ``u`` is written."""

@@ -44,7 +44,7 @@ from quadcbf.kernels.regions import views
 from quadcbf.qp.compiled import multipliers, solve_qp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _refuse(t, x, memory):  # type: ignore[no-untyped-def]
     """The :class:`StepError` of this input (``NONE`` when it can be used); the obstacle
     table is checked where it is made (:class:`quadcbf.world.obstacles.ObstacleSnapshot`)."""
@@ -58,29 +58,30 @@ def _refuse(t, x, memory):  # type: ignore[no-untyped-def]
     return StepError.NONE.value
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untyped-def]
     """Assemble the QP of the current phase into the buffers of regions ``r``."""
     n_rows = int(memory[Memory.ROW_COUNT])
-    buffers = (r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub)
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         if memory[Memory.RELAX_STAGE] != 0.0:
             n, m, lyapunov = position.assemble_relaxed(
                 x, obstacles, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep,
-                *buffers, r.qp_row_kind, r.qp_row_index,
+                r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub,
+                r.qp_row_kind, r.qp_row_index,
             )
         else:
             n, m, lyapunov = position.assemble(
-                x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, *buffers,
-                r.qp_row_kind, r.qp_row_index,
+                x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess,
+                r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind,
+                r.qp_row_index,
             )
         memory[Memory.QP_N] = n
         memory[Memory.QP_M] = m
         memory[Memory.POS_V] = lyapunov
         return
     m, lyapunov, tilt_h = attitude.assemble(
-        x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, *buffers,
-        r.qp_row_kind, r.qp_row_index,
+        x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess, r.qp_cost,
+        r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind, r.qp_row_index,
     )
     if memory[Memory.ATT_STAGE] != 0.0:
         attitude.reweight(
@@ -93,7 +94,7 @@ def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untype
     memory[Memory.ATT_TILT_H] = tilt_h
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _start_attitude(x, memory, params, flags):  # type: ignore[no-untyped-def]
     """Map the held virtual acceleration and begin the attitude layer."""
     attitude.mapping(params, flags, memory, x[State.PHI])
@@ -101,7 +102,7 @@ def _start_attitude(x, memory, params, flags):  # type: ignore[no-untyped-def]
     memory[Memory.PHASE] = Phase.ATTITUDE_QP.value
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _finish(x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
     """The barrier values of this step; the step is done."""
     barrier_values(x, obstacles, params, flags, int(memory[Memory.ROW_COUNT]), r.rows_h, r.values)
@@ -109,7 +110,7 @@ def _finish(x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-
     return Phase.DONE.value
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def begin_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
     """:func:`begin` on the :class:`~quadcbf.kernels.regions.Regions` ``r``."""
     error = _refuse(t, x, memory)
@@ -141,7 +142,7 @@ def begin_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-unty
     return int(memory[Memory.PHASE])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def advance_in(status, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
     """:func:`advance` on the :class:`~quadcbf.kernels.regions.Regions` ``r``."""
     n_rows = int(memory[Memory.ROW_COUNT])
