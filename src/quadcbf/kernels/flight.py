@@ -33,7 +33,7 @@ from quadcbf.kernels.regions import views
 from quadcbf.kernels.step import step_in
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def record(  # type: ignore[no-untyped-def]
     k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y, obs_z,
     h_obstacle, h_wall
@@ -90,7 +90,7 @@ def record(  # type: ignore[no-untyped-def]
         h_wall[k, side] = values[n + side]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def goal_reached(x, goal):  # type: ignore[no-untyped-def]
     """Whether ``x`` is within the goal region ``goal = (y, z, tolerance², speed²)``:
     ``|p - goal|² <= tolerance²`` and ``|v|² <= speed²``."""
@@ -100,7 +100,7 @@ def goal_reached(x, goal):  # type: ignore[no-untyped-def]
     return gy * gy + gz * gz <= goal[2] and speed2 <= goal[3]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def finite_state(x):  # type: ignore[no-untyped-def]
     """Whether every entry of the state is finite."""
     for i in range(STATE_SIZE):  # noqa: SIM110 (a loop numba compiles)
@@ -113,7 +113,7 @@ def finite_state(x):  # type: ignore[no-untyped-def]
 FLYING = -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world, recorder):  # type: ignore[no-untyped-def]
     """Everything after the control step of tick ``k``: saturate the rotors, log the row,
     test the stop conditions on the true geometry. Returns ``(u1, u2, outcome, Hit, hit

@@ -167,7 +167,7 @@ def advance_in(status, x, obstacles, params, flags, memory, r):  # type: ignore[
     return int(memory[Memory.PHASE])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
     """:func:`control_step` on the :class:`~quadcbf.kernels.regions.Regions` ``r``: the
     compiled solver (DAQP-compatible primal tolerance) solves every QP of the step."""
