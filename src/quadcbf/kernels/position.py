@@ -49,7 +49,7 @@ from quadcbf.kernels.layout import (
 )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def assemble(  # type: ignore[no-untyped-def]
     x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
     row_index
@@ -146,7 +146,7 @@ def assemble(  # type: ignore[no-untyped-def]
     return n, m, V
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def barrier_rows_in_qp(m, flags):  # type: ignore[no-untyped-def]
     """How many of the position QP's ``m`` rows are barrier rows (the rest: the CLF row,
     unless the objective is a nominal acceleration, and the two tilt-cone rows)."""
@@ -196,7 +196,7 @@ def assemble_relaxed(  # type: ignore[no-untyped-def]
     return n, w, V
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def violated_rows(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     """Put back every left-out row that ``a`` violates; returns how many."""
     added = 0
@@ -207,7 +207,7 @@ def violated_rows(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     return added
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def record_active(n, m, duals, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]
     """Copy the constraints with a non-zero multiplier (the CLF row, each barrier row, the
     tilt cone once, the thrust bounds once) into ``active_*``; returns how many."""
@@ -230,7 +230,7 @@ def record_active(n, m, duals, row_kind, row_index, active_kind, active_index): 
     return count
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def start(memory, params, flags):  # type: ignore[no-untyped-def]
     """Begin the layer: the configured slack mode, no fallback, no re-solve yet."""
     memory[Memory.QP_SLACK_MODE] = flags[Flag.SLACK_MODE]
@@ -247,7 +247,7 @@ def start(memory, params, flags):  # type: ignore[no-untyped-def]
     memory[Memory.POS_FULL_QP] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def brake(x, params, memory):  # type: ignore[no-untyped-def]
     """The emergency command ``a = -k v``, clipped to the thrust bounds and the tilt cone."""
     g = params[Param.GRAVITY]
@@ -260,7 +260,7 @@ def brake(x, params, memory):  # type: ignore[no-untyped-def]
     memory[Memory.ACCEL_Z] = az
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def digest(  # type: ignore[no-untyped-def]
     status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x, duals, n, m,
     row_kind, row_index, active_kind, active_index
