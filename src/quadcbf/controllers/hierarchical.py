@@ -54,6 +54,11 @@ _REFUSALS = {
 
 _PARTS = {part.name.lower(): float(part.value) for part in StepPart}
 
+# plain ints: indexing numpy with an IntEnum member costs a Python call per access
+_STEP_PART = int(Memory.STEP_PART)
+_POSITION_UPDATED = int(Memory.POSITION_UPDATED)
+_POS_N_ACTIVE = int(Memory.POS_N_ACTIVE)
+
 
 class Command:
     """One control step's output: the input ``u = (u1, u2)`` and what produced it.
@@ -174,6 +179,7 @@ class HierarchicalController:
         self.scratch_i[0] = capacity
         self.regions = views(self.scratch_f, self.scratch_i)
         self.capacity = capacity
+        self._arrays = (self.params, self.flags, self.memory, self.scratch_f, self.scratch_i)
 
     def set_nominal(self, accel: Array) -> None:
         """The nominal virtual acceleration ``a_nom`` the position layer filters (with
@@ -214,34 +220,27 @@ class HierarchicalController:
         code = _PARTS.get(part)
         if code is None:
             raise QuadcbfError(f"part: unknown step part '{part}' (use one of {', '.join(_PARTS)})")
-        self.memory[Memory.STEP_PART] = code
+        self.memory[_STEP_PART] = code
         if not (isinstance(state, np.ndarray) and state.dtype == np.float64):
             state = np.asarray(state, dtype=float)
         if state.shape != (STATE_SIZE,):
             raise QuadcbfError(f"state: expected shape ({STATE_SIZE},), got {state.shape}")
         table = obstacles.table
         n = table.shape[0]
-        self.ensure_capacity(n)
+        if n + 4 > self.capacity:
+            self.ensure_capacity(n)
+        t = float(t)
         if self._external_reference:
-            self._write_reference(float(t))
+            self._write_reference(t)
         if self.compiled:
-            error = kernel.control_step(
-                float(t),
-                state,
-                table,
-                self.params,
-                self.flags,
-                self.memory,
-                self.scratch_f,
-                self.scratch_i,
-            )
+            error = kernel.control_step(t, state, table, *self._arrays)
         else:
-            error = self._drive(float(t), state, table)
+            error = self._drive(t, state, table)
         if error:
             raise QuadcbfError(_REFUSALS[StepError(error)])
         memory = self.memory.copy()
-        if memory[Memory.POSITION_UPDATED]:
-            count = int(memory[Memory.POS_N_ACTIVE])
+        if memory[_POSITION_UPDATED]:
+            count = int(memory[_POS_N_ACTIVE])
             self._active = (
                 self.regions.active_kind[:count].copy(),
                 self.regions.active_index[:count].copy(),

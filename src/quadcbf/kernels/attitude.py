@@ -45,6 +45,7 @@ from quadcbf.kernels.layout import (
     RowKind,
     State,
 )
+from quadcbf.kernels.regions import put_barrier_row
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -117,22 +118,14 @@ def assemble(  # type: ignore[no-untyped-def]
     if flags[Flag.ATTITUDE_OBSTACLES] != 0:
         by = -math.sin(phi)
         bz = math.cos(phi)
-        n_obstacle_rows = n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
+        n_obs = relax.n_obstacle_rows(n_rows, flags)
         for j in range(n_rows):
             if keep[j] == 0:
                 continue
-            A[m, 0] = (G[j, 0] * by + G[j, 1] * bz) / mass
-            A[m, 1] = 0.0
-            A[m, 2] = 0.0
-            A[m, 3] = 1.0
-            lower[m] = c[j] + g * G[j, 1]
-            upper[m] = math.inf
-            if j < n_obstacle_rows:
-                row_kind[m] = RowKind.OBSTACLE.value
-                row_index[m] = j
-            else:
-                row_kind[m] = RowKind.WALL.value
-                row_index[m] = j - n_obstacle_rows
+            put_barrier_row(
+                A, lower, upper, row_kind, row_index, m, j, n_obs,
+                (G[j, 0] * by + G[j, 1] * bz) / mass, 0.0, 0.0, 1.0, c[j] + g * G[j, 1],
+            )
             m += 1
     max_tilt = params[Param.ROLL_MAX_TILT]
     h_tilt = max_tilt * max_tilt - phi * phi

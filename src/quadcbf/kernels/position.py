@@ -47,6 +47,7 @@ from quadcbf.kernels.layout import (
     SlackMode,
     State,
 )
+from quadcbf.kernels.regions import put_barrier_row
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -115,22 +116,15 @@ def assemble(  # type: ignore[no-untyped-def]
         row_index[0] = 0
         m = 1
     shared = 1.0 if slack_mode == SlackMode.SHARED.value else 0.0
-    n_obstacle_rows = n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
+    n_obs = relax.n_obstacle_rows(n_rows, flags)
+    separate = 1.0 if n == 4 else 0.0
     for j in range(n_rows):
         if keep[j] == 0:
             continue
-        A[m, 0] = G[j, 0]
-        A[m, 1] = G[j, 1]
-        A[m, 2] = shared
-        A[m, 3] = 1.0 if n == 4 else 0.0
-        lower[m] = c[j]
-        upper[m] = math.inf
-        if j < n_obstacle_rows:
-            row_kind[m] = RowKind.OBSTACLE.value
-            row_index[m] = j
-        else:
-            row_kind[m] = RowKind.WALL.value
-            row_index[m] = j - n_obstacle_rows
+        put_barrier_row(
+            A, lower, upper, row_kind, row_index, m, j, n_obs, G[j, 0], G[j, 1], shared,
+            separate, c[j],
+        )
         m += 1
     for side in range(2):
         s = 1.0 if side == 0 else -1.0

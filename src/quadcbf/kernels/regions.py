@@ -17,10 +17,12 @@ buffers) and the solver's int workspace.
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 
 from numba import njit
 
+from quadcbf.kernels.layout import RowKind
 from quadcbf.qp.compiled import N_MAX, float_workspace_size, int_workspace_size
 
 #: The named regions of a controller's scratch arrays (module docstring).
@@ -121,3 +123,23 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
         active_index,
         solver_i,
     )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def put_barrier_row(  # type: ignore[no-untyped-def]
+    A, lower, upper, row_kind, row_index, m, j, n_obstacle_rows, a0, a1, a2, a3, low
+):
+    """QP row ``m``: ``a · x >= low`` for barrier row ``j`` (an obstacle's below
+    ``n_obstacle_rows``, else a wall's), with its row-layout descriptor."""
+    A[m, 0] = a0
+    A[m, 1] = a1
+    A[m, 2] = a2
+    A[m, 3] = a3
+    lower[m] = low
+    upper[m] = math.inf
+    if j < n_obstacle_rows:
+        row_kind[m] = RowKind.OBSTACLE.value
+        row_index[m] = j
+    else:
+        row_kind[m] = RowKind.WALL.value
+        row_index[m] = j - n_obstacle_rows
