@@ -45,9 +45,10 @@ from quadcbf.kernels.layout import (
     RowKind,
     State,
 )
+from quadcbf.kernels.regions import put_barrier_row
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def mapping(params, flags, memory, phi):  # type: ignore[no-untyped-def]
     """``(u1d, φ_d)`` of the held virtual acceleration at roll ``φ`` into memory."""
     fy = memory[Memory.ACCEL_Y]
@@ -67,7 +68,7 @@ def wrap_angle(angle):  # type: ignore[no-untyped-def]
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def assemble(  # type: ignore[no-untyped-def]
     x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
     row_index
@@ -117,22 +118,14 @@ def assemble(  # type: ignore[no-untyped-def]
     if flags[Flag.ATTITUDE_OBSTACLES] != 0:
         by = -math.sin(phi)
         bz = math.cos(phi)
-        n_obstacle_rows = n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
+        n_obs = relax.n_obstacle_rows(n_rows, flags)
         for j in range(n_rows):
             if keep[j] == 0:
                 continue
-            A[m, 0] = (G[j, 0] * by + G[j, 1] * bz) / mass
-            A[m, 1] = 0.0
-            A[m, 2] = 0.0
-            A[m, 3] = 1.0
-            lower[m] = c[j] + g * G[j, 1]
-            upper[m] = math.inf
-            if j < n_obstacle_rows:
-                row_kind[m] = RowKind.OBSTACLE.value
-                row_index[m] = j
-            else:
-                row_kind[m] = RowKind.WALL.value
-                row_index[m] = j - n_obstacle_rows
+            put_barrier_row(
+                A, lower, upper, row_kind, row_index, m, j, n_obs,
+                (G[j, 0] * by + G[j, 1] * bz) / mass, 0.0, 0.0, 1.0, c[j] + g * G[j, 1],
+            )
             m += 1
     max_tilt = params[Param.ROLL_MAX_TILT]
     h_tilt = max_tilt * max_tilt - phi * phi
@@ -180,7 +173,7 @@ def reweight(x, obstacles, params, flags, n_rows, G, keep, A, lower, m, row_kind
         A[i, 3] = relax.factor(x, obstacles, params, flags, n_rows, j, w_max)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-def]
     """``(largest shortfall in m/s², its row or -1)`` of the kept barrier rows at thrust
     ``u1`` along the current thrust axis (the rows without their slack)."""
@@ -192,14 +185,17 @@ def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-
         if keep[j] == 0:
             continue
         lhs = (G[j, 0] * by + G[j, 1] * bz) / mass * u1
-        s = (c[j] + g * G[j, 1] - lhs) / relax.norm(G, j)
+        short = c[j] + g * G[j, 1] - lhs
+        if short <= 0.0:  # met: no shortfall (and no |G| to compute)
+            continue
+        s = short / relax.norm(G, j)
         if s > RELAX_TOL and s > worst:
             worst = s
             row = j
     return worst, row
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def violated_rows(n_rows, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[no-untyped-def]
     """Put back every left-out barrier row that ``(u1, δ_CBF)`` violates; returns how many."""
     by = -math.sin(phi)
@@ -216,7 +212,7 @@ def violated_rows(n_rows, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[
     return added
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def start(memory):  # type: ignore[no-untyped-def]
     """Begin the layer: no re-solve yet."""
     memory[Memory.QP_FIRST] = 1.0
@@ -228,7 +224,7 @@ def start(memory):  # type: ignore[no-untyped-def]
     memory[Memory.ATT_FULL_QP] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def roll_pd(x, params, memory):  # type: ignore[no-untyped-def]
     """The emergency command: roll PD law with the CLF's LQR gains at ``u1d``."""
     e = wrap_angle(x[State.PHI] - memory[Memory.PHI_D])
@@ -240,7 +236,7 @@ def roll_pd(x, params, memory):  # type: ignore[no-untyped-def]
     memory[Memory.U2] = roll_accel * params[Param.INERTIA]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x, m):  # type: ignore[no-untyped-def]
     """Take a solve's outcome; returns ``True`` when the QP must be assembled and solved
     again (a re-solve after selection), ``False`` when the input ``u`` is written."""
@@ -279,9 +275,12 @@ def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x
             for j in range(n_rows):
                 keep[j] = 1
         return True
-    worst, row = shortfall(
-        n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY], qp_x[0]
-    ) if barriers else (0.0, -1)
+    worst = 0.0
+    row = -1
+    if barriers:
+        worst, row = shortfall(
+            n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY], qp_x[0]
+        )
     if (
         stage == 0
         and worst > 0.0

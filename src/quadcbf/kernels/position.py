@@ -47,9 +47,10 @@ from quadcbf.kernels.layout import (
     SlackMode,
     State,
 )
+from quadcbf.kernels.regions import put_barrier_row
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def assemble(  # type: ignore[no-untyped-def]
     x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
     row_index
@@ -115,22 +116,15 @@ def assemble(  # type: ignore[no-untyped-def]
         row_index[0] = 0
         m = 1
     shared = 1.0 if slack_mode == SlackMode.SHARED.value else 0.0
-    n_obstacle_rows = n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
+    n_obs = relax.n_obstacle_rows(n_rows, flags)
+    separate = 1.0 if n == 4 else 0.0
     for j in range(n_rows):
         if keep[j] == 0:
             continue
-        A[m, 0] = G[j, 0]
-        A[m, 1] = G[j, 1]
-        A[m, 2] = shared
-        A[m, 3] = 1.0 if n == 4 else 0.0
-        lower[m] = c[j]
-        upper[m] = math.inf
-        if j < n_obstacle_rows:
-            row_kind[m] = RowKind.OBSTACLE.value
-            row_index[m] = j
-        else:
-            row_kind[m] = RowKind.WALL.value
-            row_index[m] = j - n_obstacle_rows
+        put_barrier_row(
+            A, lower, upper, row_kind, row_index, m, j, n_obs, G[j, 0], G[j, 1], shared,
+            separate, c[j],
+        )
         m += 1
     for side in range(2):
         s = 1.0 if side == 0 else -1.0
@@ -146,7 +140,7 @@ def assemble(  # type: ignore[no-untyped-def]
     return n, m, V
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def barrier_rows_in_qp(m, flags):  # type: ignore[no-untyped-def]
     """How many of the position QP's ``m`` rows are barrier rows (the rest: the CLF row,
     unless the objective is a nominal acceleration, and the two tilt-cone rows)."""
@@ -196,7 +190,7 @@ def assemble_relaxed(  # type: ignore[no-untyped-def]
     return n, w, V
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def violated_rows(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     """Put back every left-out row that ``a`` violates; returns how many."""
     added = 0
@@ -207,7 +201,7 @@ def violated_rows(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     return added
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def record_active(n, m, duals, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]
     """Copy the constraints with a non-zero multiplier (the CLF row, each barrier row, the
     tilt cone once, the thrust bounds once) into ``active_*``; returns how many."""
@@ -230,7 +224,7 @@ def record_active(n, m, duals, row_kind, row_index, active_kind, active_index): 
     return count
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def start(memory, params, flags):  # type: ignore[no-untyped-def]
     """Begin the layer: the configured slack mode, no fallback, no re-solve yet."""
     memory[Memory.QP_SLACK_MODE] = flags[Flag.SLACK_MODE]
@@ -247,7 +241,7 @@ def start(memory, params, flags):  # type: ignore[no-untyped-def]
     memory[Memory.POS_FULL_QP] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def brake(x, params, memory):  # type: ignore[no-untyped-def]
     """The emergency command ``a = -k v``, clipped to the thrust bounds and the tilt cone."""
     g = params[Param.GRAVITY]
@@ -260,7 +254,7 @@ def brake(x, params, memory):  # type: ignore[no-untyped-def]
     memory[Memory.ACCEL_Z] = az
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def digest(  # type: ignore[no-untyped-def]
     status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x, duals, n, m,
     row_kind, row_index, active_kind, active_index
