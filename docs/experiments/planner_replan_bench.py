@@ -1,7 +1,13 @@
 """Planner time per replan at 15 movers + 12 static obstacles (median over 40 replans).
 
 Run: .venv/bin/python docs/experiments/planner_replan_bench.py  (add any argument: profile)."""
-import sys, time, cProfile, pstats
+import cProfile
+import os
+import pstats
+import sys
+import tempfile
+import time
+
 import numpy as np
 from quadcbf.scenarios import load_scenario, resolve, validate
 from quadcbf.scenarios.build import make_reference
@@ -25,7 +31,9 @@ def go():
         if ref.grid.nearest_free(p) is None: continue
         t0 = time.perf_counter(); ref._replan(t, p, "conflict"); times.append(time.perf_counter() - t0)
 if len(sys.argv) > 1:
-    cProfile.run("go()", "/tmp/p2_prof"); pstats.Stats("/tmp/p2_prof").sort_stats("cumulative").print_stats(25)
+    profile_file = os.path.join(tempfile.gettempdir(), "planner_replan.prof")
+    cProfile.run("go()", profile_file)
+    pstats.Stats(profile_file).sort_stats("cumulative").print_stats(25)
 else:
     go()
 print("replan ms p50 %.1f  p90 %.1f max %.1f" % tuple(np.percentile(np.array(times) * 1e3, [50, 90, 100])))
