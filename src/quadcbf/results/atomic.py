@@ -80,7 +80,8 @@ def _writer_pid(name: str) -> int | None:
     return int(digits) if digits.isdigit() else None
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether a process with id ``pid`` exists (one we may not signal counts as alive)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -99,6 +100,6 @@ def clean_temporaries(folder: Path, any_pid: bool = False) -> None:
             pid = _writer_pid(p.name)
             if pid is None or pid == os.getpid() or not p.is_file():
                 continue
-            if any_pid or not _alive(pid):
+            if any_pid or not process_alive(pid):
                 with contextlib.suppress(OSError):
                     p.unlink()

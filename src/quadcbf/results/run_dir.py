@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.results.atomic import fsync_dir
+from quadcbf.results.atomic import fsync_dir, process_alive
 from quadcbf.results.log import RunLog
 
 LOG_FILE = "log.npz"
@@ -86,16 +86,6 @@ def is_run_folder(path: Path) -> bool:
     return path.is_dir() and (path / RECORD_FILE).is_file()
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _leftovers(out_dir: Path) -> list[tuple[Path, str, int]]:
     """Temporary and replaced copies of ``out_dir`` left by a writer (``.NAME.tmp-PID``,
     ``.NAME.old-PID``): (path, kind, pid)."""
@@ -114,7 +104,7 @@ def clean_leftovers(out_dir: Path) -> None:
     """Remove what a killed writer of ``out_dir`` left (its temporary folder; a replaced
     run it had set aside, or put that run back if the new one never arrived)."""
     for p, kind, pid in _leftovers(out_dir):
-        if pid == os.getpid() or _pid_alive(pid):
+        if pid == os.getpid() or process_alive(pid):
             continue
         if kind == _OLD and not out_dir.exists() and is_run_folder(p):
             with contextlib.suppress(OSError):
