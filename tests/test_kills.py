@@ -127,8 +127,10 @@ def test_kill_9_report_then_rerun_writes_it_whole(
     assert done.returncode == 0, done.stderr
     report = out / "report"
     _kill_when([*CLI, "report", str(out), "--quiet"], report.exists, delay)
-    # no empty or half-written figure under its final name
-    for p in report.glob("*.png") if report.exists() else []:
+    # no empty or half-written figure under its final name (the writer's own temporary,
+    # a dot file, may be left by the kill: the rerun removes it)
+    finals = [p for p in report.glob("*.png") if not p.name.startswith(".")]
+    for p in finals if report.exists() else []:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", p
     done = subprocess.run([*CLI, "report", str(out), "--quiet"], capture_output=True,
                           text=True, env=ENV, timeout=300)
