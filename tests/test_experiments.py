@@ -221,11 +221,11 @@ def test_ctrl_c_saves_what_finished_and_writes_a_partial_table(
            "--workers", "2", "--trials", "6"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 240  # a cold numba cache compiles first
     while len(_parts(out)) < 3 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
-    _stdout, stderr = proc.communicate(timeout=60)
+    _stdout, stderr = proc.communicate(timeout=180)
     assert proc.returncode == 130, stderr
     assert "run the same command again" in stderr and "Traceback" not in stderr
     meta = json.loads((out / "results.json").read_text())
