@@ -2,7 +2,7 @@
 with Wilson 95 % intervals, measured on the true geometry.
 
 Usage: python scripts/sensing_trials.py TRIALS OUT.json [--set latency|issue9|all]
-       [--scenarios crossing,dynamic15] [--first-seed 0]
+       [--scenarios crossing,dynamic15] [--first-seed 0] [--override KEY=VALUE ...]
 
 ``--set latency``: the latency conditions of the first measurement; ``issue9``: perfect
 sensing, the issue's combined setting with and without the robust margin and the bias
@@ -18,6 +18,7 @@ import time
 from typing import Any
 
 from quadcbf.experiments.stats import wilson
+from quadcbf.runner import run
 from quadcbf.scenarios.loader import load_scenario
 from quadcbf.scenarios.schema import PlantSpec, SensingSpec
 from quadcbf.sensed import run_sensed
@@ -67,17 +68,25 @@ SETS = {"latency": LATENCY, "issue9": ISSUE9, "all": {**LATENCY, **ISSUE9}}
 
 
 def trial_rows(scenario_name: str, sensing: dict[str, Any] | None,
-               plant: dict[str, Any] | None, seeds: range) -> list[dict[str, Any]]:
-    """The metrics of one sensed flight per seed."""
-    base = load_scenario(scenario_name)
+               plant: dict[str, Any] | None, seeds: range,
+               overrides: list[str] | None = None) -> list[dict[str, Any]]:
+    """The metrics of one sensed flight per seed (``overrides``: ``KEY=VALUE`` settings
+    applied to the scenario first, as ``quadcbf run --set``)."""
+    base = load_scenario(scenario_name, overrides or [])
     rows = []
+    perfect = not sensing and not plant
     for seed in seeds:
         s = base.model_copy(update={
             "seed": seed,
             "sensing": SensingSpec(**sensing) if sensing is not None else None,
             "plant": PlantSpec(**plant) if plant is not None else None,
         })
-        rows.append(run_sensed(s).metrics)
+        if perfect:
+            # the plain flight (an empty block flies it bit for bit), on the compiled engine
+            flown = run(base.model_copy(update={"seed": seed}), engine="compiled")
+            rows.append({**flown.metrics, "estimation_rms_m": 0.0})
+        else:
+            rows.append(run_sensed(s).metrics)
     return rows
 
 
@@ -111,6 +120,8 @@ def main() -> None:
     parser.add_argument("--scenarios", default="crossing,dynamic15")
     parser.add_argument("--only", default="", help="condition labels separated by semicolons")
     parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
+                        help="a scenario setting applied before each condition (repeatable)")
     args = parser.parse_args()
     conditions = SETS[args.set]
     if args.only:
@@ -122,12 +133,13 @@ def main() -> None:
     seeds = range(args.first_seed, args.first_seed + args.trials)
     results: dict[str, Any] = {}
     for scenario_name in args.scenarios.split(","):
-        tilt = load_scenario(scenario_name).controller.attitude.max_tilt
+        tilt = load_scenario(scenario_name, args.override).controller.attitude.max_tilt
         for label, (sensing, plant) in conditions.items():
             started = time.perf_counter()
-            rows = trial_rows(scenario_name, sensing, plant, seeds)
+            rows = trial_rows(scenario_name, sensing, plant, seeds, args.override)
             key = f"{scenario_name} | {label}"
             results[key] = {**summary(rows, tilt), "seeds": [seeds.start, seeds.stop - 1],
+                            "overrides": args.override,
                             "seconds": round(time.perf_counter() - started, 1)}
             print(key, results[key], flush=True)
             with open(args.out, "w") as f:

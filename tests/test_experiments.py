@@ -698,3 +698,28 @@ def test_bad_spec_exit_code_from_a_real_process(tmp_path: Path) -> None:
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert done.stderr.strip().count("\n") == 0 and "quadcbf: error: spec" in done.stderr
+
+
+def test_sensing_sweep_flies_each_setting_sensed(tmp_path: Path) -> None:
+    """The built-in ``sensing`` campaign: every setting but ``perfect`` carries a sensing or
+    plant block, and one short trial per setting flies the sensed loop (an estimate that
+    differs from the truth where there is noise)."""
+    spec, folder = load_spec("sensing", "campaign")
+    plan = make_plan(spec, folder)
+    for t in plan.trials:
+        scenario = validate(t.scenario)
+        mismatched = scenario.sensing is not None or scenario.plant is not None
+        assert mismatched == (t.setting != "perfect"), t.setting
+    out = tmp_path / "sensing"
+    assert main(["campaign", "sensing", "--trials", "1", "--set", "duration=0.3",
+                 "--out", str(out), "--workers", "1"]) == 0
+    rows = pd.read_csv(out / "results.csv").to_dict("records")
+    by_setting = {(r["family"], r["setting"]): r for r in rows}
+    assert len(by_setting) == len(plan.trials) // spec.trials
+    for (family, setting), r in by_setting.items():
+        assert r["status"] == "ok", (family, setting)
+        # an estimator runs where there is noise or a bias state to estimate
+        noisy = setting.startswith(("noise", "latency", "combined")) or "bias" in setting
+        estimated = float(r["estimation_rms_m"]) > 0.0 if r["estimation_rms_m"] == r[
+            "estimation_rms_m"] else False
+        assert estimated == noisy, (family, setting)
