@@ -34,6 +34,7 @@ FIXTURES = Path(__file__).parent / "fixtures" / "v0_1_0"
 FIXTURE_COLUMNS = ("t", "y", "vy", "z", "vz", "phi", "omega", "u1", "u2")
 UNIFORM = "controller.position.relaxation=uniform"  # v0.2's relaxation (issue 8's opt-out)
 REACTIVE = "planner.kind=none"  # the paper's controller (the trap built-ins fly a planner)
+BRAKE = "controller.position.backup=brake"  # v0.1's fallback (issue 8's backup is the default)
 FIXTURE_TOL = 1e-9  # m: the engines vs v0.1.0
 POSITION_TOL = 1e-6  # m: the compiled solver vs DAQP on flights v0.1.0 never flew
 
@@ -89,8 +90,8 @@ def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
         return
     # issue 8 changed the default relaxation on purpose (the attitude layer re-weights its
     # relaxed rows in m/s²); `uniform` is the opt-out that flies v0.1.0's flights
-    python = flight(name, "python", UNIFORM, REACTIVE)
-    compiled = flight(name, "compiled", UNIFORM, REACTIVE)
+    python = flight(name, "python", UNIFORM, BRAKE, REACTIVE)
+    compiled = flight(name, "compiled", UNIFORM, BRAKE, REACTIVE)
     assert_identical(python.simulation, compiled.simulation)
     old = fixture(name)
     for result in (python, compiled):
@@ -108,7 +109,7 @@ def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
 @pytest.mark.parametrize("name", V0_1_0)
 def test_daqp_on_the_python_engine_is_v0_1_0(name: str) -> None:
     old = fixture(name)
-    result = flight(name, "python", "controller.solver=daqp", UNIFORM, REACTIVE)
+    result = flight(name, "python", "controller.solver=daqp", UNIFORM, BRAKE, REACTIVE)
     assert str(result.simulation.outcome) == str(old["outcome"])
     assert len(result.log) == len(old["t"])
     for col in FIXTURE_COLUMNS:  # measured: bit for bit

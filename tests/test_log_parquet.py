@@ -16,9 +16,10 @@ from quadcbf.kernels.layout import Fallback, LogColumn, QPStatus
 from quadcbf.results.log import RunLog
 from quadcbf.results.log_parquet import read_log_metadata, read_log_parquet, write_log_parquet
 
-#: a flight with relaxed steps and a collision (uniform relaxation, slow gains), so the
-#: coded columns hold more than their first code
+#: a flight with relaxed steps and a collision (v0.1's uniform relaxation and brake, slow
+#: gains), so the coded columns hold more than their first code
 FLIGHT = ["duration=4", "controller.position.relaxation=uniform",
+          "controller.position.backup=brake",
           "controller.position.cbf.alpha=0.5", "controller.position.cbf.beta=4",
           "seed=0", "random_obstacles={kind: dynamic, count: 6, radius: [0.3, 0.5], "
           "speed: [0.5, 1.0]}"]

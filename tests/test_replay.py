@@ -28,6 +28,7 @@ seed: 0
 set:
   duration: 4.0
   controller.position.relaxation: uniform
+  controller.position.backup: brake
   controller.position.cbf.alpha: 0.5
   controller.position.cbf.beta: 4
 families:

@@ -135,10 +135,11 @@ class PositionSettings(Strict):
     on the state predicted ``τ`` ahead (``τ``: the attitude loop's equivalent delay,
     measured on the kernels' own closed loop when the controller is built), so the barrier
     condition holds for the acceleration the vehicle will actually realise; ``none`` (the
-    default) is today's position layer. ``backup: escape`` replaces the brake of a failed
-    relaxed QP, and a relaxed answer that gives a row whose gap is below ``backup_gap`` (m),
-    by the best of a small family of escape manoeuvres (``kernels/escape.py``), when it is
-    predicted to keep more clearance; ``brake`` (the default) is today's behaviour.
+    default) is today's position layer. ``backup: escape`` (the default) replaces the brake
+    of a failed relaxed QP, and challenges a relaxed answer that gives a row whose gap is
+    below ``backup_gap`` (m), by the best of a small family of escape manoeuvres
+    (``kernels/escape.py``) when one is predicted to keep more clearance; ``brake`` is
+    v0.1's fallback (with ``relaxation: uniform`` it flies the v0.1.0 flights).
     """
 
     clf: CLFSettings = CLFSettings(gamma=1.0, q_pos=0.1, q_vel=0.2, r=0.1)
@@ -159,8 +160,8 @@ class PositionSettings(Strict):
     relaxation: Literal["prioritised", "uniform"] = "prioritised"
     # issue 8: the attitude loop's lag and the backup manoeuvre (docs/maths.md)
     lag_compensation: Literal["none", "predictive"] = "none"
-    backup: Literal["brake", "escape"] = "brake"
-    backup_gap: NonNegFloat = 0.05
+    backup: Literal["brake", "escape"] = "escape"
+    backup_gap: NonNegFloat = 1.0
 
 
 class AttitudeSettings(Strict):
