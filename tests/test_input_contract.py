@@ -190,3 +190,18 @@ def test_an_obstacle_that_overflows_mid_flight_stops_the_flight_as_non_finite(
     result = run_flight(setup.simulator, scenario.start_state(), engine)
     assert result.outcome.name == Outcome.NON_FINITE.name
     assert 1.7 < result.t_end < 1.9
+
+
+def test_plant_and_motion_inputs_are_refused_by_name() -> None:
+    from quadcbf.model.plant import PlanarQuadrotor
+    from quadcbf.world.motion import ConstantVelocity
+
+    plant = PlanarQuadrotor(SCENARIO.vehicle)
+    with pytest.raises(QuadcbfError, match=r"state: expected shape \(6,\), got \(4,\)"):
+        plant.dynamics(STATE[:4], np.zeros(2))
+    with pytest.raises(QuadcbfError, match="u: must be finite"):
+        plant.dynamics(STATE, np.array([math.nan, 0.0]))
+    with pytest.raises(QuadcbfError, match=r"velocity: expected shape \(2,\), got \(3,\)"):
+        ConstantVelocity([1.0, 2.0], [0.0, 0.0, 0.0])
+    with pytest.raises(QuadcbfError, match="t0: must be finite"):
+        ConstantVelocity([1.0, 2.0], [0.0, 0.0], t0=math.inf)

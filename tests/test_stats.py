@@ -88,3 +88,10 @@ def test_wilcoxon_approx_with_ties_matches_scipy(n: int) -> None:
 def test_too_few() -> None:
     assert too_few(5) is not None and "too few trials" in str(too_few(5))
     assert too_few(20) is None
+
+
+def test_paired_tests_refuse_samples_that_do_not_pair() -> None:
+    with pytest.raises(ValueError, match=r"mcnemar: \(3,\) and \(2,\) outcomes do not pair"):
+        mcnemar([True, False, True], [True, False])
+    with pytest.raises(ValueError, match=r"wilcoxon: \(2,\) and \(3,\) values do not pair"):
+        wilcoxon_signed_rank([1.0, 2.0], [1.0, 2.0, 3.0])

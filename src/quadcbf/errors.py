@@ -1,6 +1,9 @@
-"""The package's one exception type for bad input."""
+"""The package's one exception type for bad input, and the array check that raises it."""
 
 from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 
 class QuadcbfError(ValueError):
@@ -8,3 +11,14 @@ class QuadcbfError(ValueError):
 
     The CLI turns it into a one-line message on stderr and exit code 2.
     """
+
+
+def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``value`` as a float array of exactly ``shape`` with every entry finite, else a
+    :class:`QuadcbfError` naming ``name`` (``expected shape ...`` or ``must be finite``)."""
+    array = np.asarray(value, dtype=float)
+    if array.shape != shape:
+        raise QuadcbfError(f"{name}: expected shape {shape}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise QuadcbfError(f"{name}: must be finite")
+    return array

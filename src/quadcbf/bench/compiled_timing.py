@@ -14,6 +14,7 @@ a solve can be counted afterwards.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -73,22 +74,15 @@ def drive(first_part, ticks, times, states, tables, accel, params, flags, memory
                 k += 1
 
 
+@dataclass(frozen=True)
 class CompiledRun:
     """What :func:`time_compiled` measured: per-unit µs and the counts of :func:`drive`."""
 
-    def __init__(
-        self,
-        times_us: NDArray[np.float64],
-        updates: NDArray[np.float64],
-        position_solved: NDArray[np.int64],
-        attitude_solved: NDArray[np.int64],
-        errors: NDArray[np.int64],
-    ) -> None:
-        self.times_us = times_us
-        self.updates = updates
-        self.position_solved = position_solved
-        self.attitude_solved = attitude_solved
-        self.errors = errors
+    times_us: NDArray[np.float64]
+    updates: NDArray[np.float64]
+    position_solved: NDArray[np.int64]
+    attitude_solved: NDArray[np.int64]
+    errors: NDArray[np.int64]
 
 
 def time_compiled(

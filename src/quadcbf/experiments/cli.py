@@ -15,6 +15,7 @@ import dataclasses
 import os
 import sys
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -226,7 +227,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return EXIT_NOT_IDENTICAL
 
 
-def _run_options(p: argparse.ArgumentParser, kind: str) -> None:
+def _add_run_command(
+    sub: Any, kind: str, about: str, func: Callable[[argparse.Namespace], int]
+) -> None:
+    """Register ``kind`` (``campaign`` or ``sweep``): a spec flown as resumable trials."""
+    p = sub.add_parser(kind, help=about)
     p.add_argument("spec", nargs="?", help=f"{kind} spec: a built-in name or a YAML file")
     p.add_argument("--out", help="results folder (default: results/NAME); rerunning the same "
                    "command there runs only the missing trials")
@@ -250,21 +255,16 @@ def _run_options(p: argparse.ArgumentParser, kind: str) -> None:
     p.add_argument("--keep-logs", action="store_true",
                    help=f"also write each trial's run folder (step log, metrics, scenario) to "
                    f"OUT/{RUNS}/<first 16 digits of the trial id>")
+    p.add_argument("--list", action="store_true", help="list the built-in specs")
+    p.set_defaults(func=func)
 
 
 def add_commands(sub: Any) -> None:
     """Register the experiment subcommands on the CLI's subparsers."""
-    p = sub.add_parser("campaign", help="run seeded trials of scenario families under "
-                       "controller settings (resumable)")
-    _run_options(p, "campaign")
-    p.add_argument("--list", action="store_true", help="list the built-in specs")
-    p.set_defaults(func=cmd_campaign)
-
-    p = sub.add_parser("sweep", help="run a grid or random sweep of settings over the same "
-                       "seeded scenarios (resumable)")
-    _run_options(p, "sweep")
-    p.add_argument("--list", action="store_true", help="list the built-in specs")
-    p.set_defaults(func=cmd_sweep)
+    _add_run_command(sub, "campaign", "run seeded trials of scenario families under "
+                     "controller settings (resumable)", cmd_campaign)
+    _add_run_command(sub, "sweep", "run a grid or random sweep of settings over the same "
+                     "seeded scenarios (resumable)", cmd_sweep)
 
     p = sub.add_parser("report", help="summary tables and figures of a results folder")
     p.add_argument("results", help="a results folder or its results.parquet")

@@ -117,15 +117,19 @@ class PairedTest:
         return f"{self.name}, {self.n} pairs, p = {self.p_value:.3g}"
 
 
+def _paired(test: str, what: str, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, y)`` when they pair (one shape), else a ``ValueError`` naming ``test``."""
+    if x.shape != y.shape:
+        raise ValueError(f"{test}: {x.shape} and {y.shape} {what} do not pair")
+    return x, y
+
+
 def mcnemar(a: Sequence[bool] | np.ndarray, b: Sequence[bool] | np.ndarray) -> PairedTest:
     """McNemar's exact test of paired binary outcomes (e.g. collided under setting A and B
     on the same field): with ``n01`` pairs where only ``b`` holds and ``n10`` where only
     ``a`` does, the two-sided binomial p-value of ``min(n01, n10)`` among ``n01 + n10``
     draws with ``p = 1/2``. The statistic is ``n10 - n01``."""
-    x = np.asarray(a, dtype=bool)
-    y = np.asarray(b, dtype=bool)
-    if x.shape != y.shape:
-        raise ValueError(f"mcnemar: {x.shape} and {y.shape} outcomes do not pair")
+    x, y = _paired("mcnemar", "outcomes", np.asarray(a, dtype=bool), np.asarray(b, dtype=bool))
     n10 = int(np.sum(x & ~y))
     n01 = int(np.sum(~x & y))
     m = n10 + n01
@@ -158,10 +162,7 @@ def wilcoxon_signed_rank(
     ``σ² = n(n+1)(2n+1)/24 - Σ(t³ - t)/48``."""
     from scipy.stats import norm, rankdata
 
-    x = np.asarray(a, dtype=float)
-    y = np.asarray(b, dtype=float)
-    if x.shape != y.shape:
-        raise ValueError(f"wilcoxon: {x.shape} and {y.shape} values do not pair")
+    x, y = _paired("wilcoxon", "values", np.asarray(a, dtype=float), np.asarray(b, dtype=float))
     d = x - y
     d = d[np.isfinite(d) & (d != 0.0)]
     n = int(d.size)

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.controllers.params import plant_params
-from quadcbf.errors import QuadcbfError
+from quadcbf.errors import QuadcbfError, finite_array
 from quadcbf.kernels import plant as kernels
 from quadcbf.kernels.layout import STATE_SIZE, State
 from quadcbf.settings import VehicleParams
@@ -19,15 +19,6 @@ from quadcbf.settings import VehicleParams
 Vector = NDArray[np.float64]
 
 __all__ = ["PlanarQuadrotor", "State"]
-
-
-def _vector(name: str, value: Vector, size: int) -> Vector:
-    v = np.asarray(value, dtype=float)
-    if v.shape != (size,):
-        raise QuadcbfError(f"{name}: expected shape ({size},), got {v.shape}")
-    if not np.all(np.isfinite(v)):
-        raise QuadcbfError(f"{name}: must be finite")
-    return v
 
 
 class PlanarQuadrotor:
@@ -48,8 +39,8 @@ class PlanarQuadrotor:
 
     def dynamics(self, x: Vector, u: Vector) -> Vector:
         """``ẋ = f(x, u)`` for the state ``[y, ẏ, z, ż, φ, φ̇]``."""
-        x = _vector("state", x, STATE_SIZE)
-        u = _vector("u", u, 2)
+        x = finite_array("state", x, (STATE_SIZE,))
+        u = finite_array("u", u, (2,))
         out = np.empty(STATE_SIZE)
         kernels.derivative(x, float(u[0]), float(u[1]), self.packed, out)
         return out
@@ -60,24 +51,24 @@ class PlanarQuadrotor:
             raise QuadcbfError(f"dt: must be finite and positive, got {dt}")
         if substeps < 1:
             raise QuadcbfError(f"substeps: must be at least 1, got {substeps}")
-        out = _vector("state", x, STATE_SIZE).copy()
-        u = _vector("u", u, 2)
+        out = finite_array("state", x, (STATE_SIZE,)).copy()
+        u = finite_array("u", u, (2,))
         kernels.integrate(out, float(u[0]), float(u[1]), dt / substeps, int(substeps), self.packed)
         return out
 
     def rotor_forces(self, u: Vector) -> Vector:
         """``(F_l, F_r) = ((u1 - u2/l)/2, (u1 + u2/l)/2)``."""
-        u = _vector("u", u, 2)
+        u = finite_array("u", u, (2,))
         return np.array(kernels.rotor_forces(float(u[0]), float(u[1]), self.packed))
 
     def inputs_from_rotor_forces(self, forces: Vector) -> Vector:
         """``(u1, u2) = (F_l + F_r, l (F_r - F_l))``."""
-        f = _vector("forces", forces, 2)
+        f = finite_array("forces", forces, (2,))
         return np.array([f[0] + f[1], self.params.arm_length * (f[1] - f[0])])
 
     def saturate(self, u: Vector) -> tuple[Vector, bool]:
         """Clip each rotor force to ``[0, F_max]``; returns the applied input and whether it
         was clipped (an actuator saturation, which the simulator counts)."""
-        u = _vector("u", u, 2)
+        u = finite_array("u", u, (2,))
         u1, u2, clipped = kernels.saturate(float(u[0]), float(u[1]), self.packed)
         return np.array([u1, u2]), bool(clipped)

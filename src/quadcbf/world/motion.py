@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.errors import QuadcbfError
+from quadcbf.errors import QuadcbfError, finite_array
 from quadcbf.kernels.layout import OBSTACLE_COLUMNS, MotionKind
 from quadcbf.kernels.motion import MPAR_WIDTH, obstacle_states
 
@@ -28,15 +28,6 @@ class Motion(Protocol):
     def state(self, t: float) -> MotionState:
         """``(o(t), ȯ(t), ö(t))``, each a 2-vector ``(y, z)``."""
         ...
-
-
-def _finite(name: str, value: Vector, shape: tuple[int, ...]) -> Vector:
-    array = np.asarray(value, dtype=float)
-    if array.shape != shape:
-        raise QuadcbfError(f"{name}: expected shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise QuadcbfError(f"{name}: must be finite")
-    return array
 
 
 class BuiltinMotion:
@@ -74,7 +65,7 @@ class Static(BuiltinMotion):
 
     def __init__(self, position: Vector) -> None:
         super().__init__()
-        self.position = _finite("position", position, (2,))
+        self.position = finite_array("position", position, (2,))
         self.parameters[:2] = self.position
 
 
@@ -85,9 +76,9 @@ class ConstantVelocity(BuiltinMotion):
 
     def __init__(self, position: Vector, velocity: Vector, t0: float = 0.0) -> None:
         super().__init__()
-        self.position = _finite("position", position, (2,))
-        self.velocity = _finite("velocity", velocity, (2,))
-        self.t0 = float(_finite("t0", np.array(t0), ()))
+        self.position = finite_array("position", position, (2,))
+        self.velocity = finite_array("velocity", velocity, (2,))
+        self.t0 = float(finite_array("t0", np.array(t0), ()))
         self.parameters[:5] = (*self.position, *self.velocity, self.t0)
 
 
@@ -101,10 +92,10 @@ class Sinusoid(BuiltinMotion):
         self, center: Vector, amplitude: Vector, omega: Vector, phase: Vector | None = None
     ) -> None:
         super().__init__()
-        self.center = _finite("center", center, (2,))
-        self.amplitude = _finite("amplitude", amplitude, (2,))
-        self.omega = _finite("omega", omega, (2,))
-        self.phase = np.zeros(2) if phase is None else _finite("phase", phase, (2,))
+        self.center = finite_array("center", center, (2,))
+        self.amplitude = finite_array("amplitude", amplitude, (2,))
+        self.omega = finite_array("omega", omega, (2,))
+        self.phase = np.zeros(2) if phase is None else finite_array("phase", phase, (2,))
         self.parameters[:8] = (*self.center, *self.amplitude, *self.omega, *self.phase)
 
 
