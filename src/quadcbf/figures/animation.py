@@ -44,10 +44,10 @@ from quadcbf.figures.plots import (
     draw_arena,
     draw_markers,
     draw_obstacles_at,
+    frame_plane,
     move_patch,
     obstacle_color,
     obstacle_tracks,
-    set_plane_limits,
     wall_clearance,
     wrap_title,
 )
@@ -376,10 +376,7 @@ class _FlightFrames:
         self.crash = Line2D([], [], marker="X", markersize=16, color=COLLISION_COLOR,
                             markeredgecolor="black", linestyle="none", zorder=9)
         ax.add_line(self.crash)
-        set_plane_limits(ax, scene, self.y, self.z)
-        ax.set_xlabel("y [m]")
-        ax.set_ylabel("z [m]")
-        ax.grid(True, alpha=0.25)
+        frame_plane(ax, scene, self.y, self.z)
         if title:
             fig.text(0.5, 1.0 - 0.1 / h, title, ha="center", va="top", fontsize=9)
         self.clock = fig.text(0.10, 1.0 - (header - 0.2) / h, "", ha="left", va="center",

@@ -22,7 +22,7 @@ import contextlib
 import math
 import os
 import textwrap
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -642,6 +642,17 @@ def set_plane_limits(ax: Axes, scene: Scene, y: Array, z: Array) -> None:
     ax.set_aspect("equal", adjustable="box")
 
 
+def frame_plane(ax: Axes, scene: Scene, y: Array, z: Array, title: str = "") -> None:
+    """The plane's frame: :func:`set_plane_limits`, the axes ``y [m]`` and ``z [m]``, a
+    light grid, and ``title`` if given."""
+    set_plane_limits(ax, scene, y, z)
+    ax.set_xlabel("y [m]")
+    ax.set_ylabel("z [m]")
+    if title:
+        ax.set_title(title)
+    ax.grid(True, alpha=0.25)
+
+
 def _in_view(ax: Axes, centre: tuple[float, float], radius: float) -> bool:
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     y, z = centre
@@ -816,15 +827,11 @@ def draw_trajectory(
     collision = collision_of(log, scene)
     if collision is not None:
         draw_collision(ax, scene, collision)
-    set_plane_limits(ax, scene, y, z)
+    frame_plane(ax, scene, y, z, "Trajectory")
     shown_finals = [
         j for j in finals
         if _in_view(ax, _last_finite(oy[:, j], oz[:, j]) or (0.0, 0.0), scene.obstacle_radii[j])
     ]
-    ax.set_xlabel("y [m]")
-    ax.set_ylabel("z [m]")
-    ax.set_title("Trajectory")
-    ax.grid(True, alpha=0.25)
     if legend:
         trajectory_legend(ax, scene, artist, moving, shown_finals, collision)
     return artist
@@ -1033,6 +1040,23 @@ def controls_figure(log: RunLog, scene: Scene) -> Figure:
     return fig
 
 
+def _four_panel_figure(
+    log: RunLog,
+    scene: Scene,
+    size: tuple[float, float],
+    height_ratios: list[int],
+    draw: Callable[[tuple[Axes, Axes, Axes, Axes], RunLog, Scene], None],
+) -> Figure:
+    """A figure of four panels stacked on one time axis (heights in ``height_ratios``),
+    filled by ``draw`` and titled with the scene's title."""
+    check_log(log, scene)
+    fig = new_figure(size, layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True, height_ratios=height_ratios)
+    draw((axes[0], axes[1], axes[2], axes[3]), log, scene)
+    fit_suptitle(fig, scene.title)
+    return fig
+
+
 def _h_units(scene: Scene) -> str:
     kinds = {isinstance(s, EllipseShape) for s in scene.obstacle_shapes}
     if kinds == {True}:
@@ -1126,12 +1150,7 @@ def draw_certificates(axes: tuple[Axes, Axes, Axes, Axes], log: RunLog, scene: S
 
 def certificates_figure(log: RunLog, scene: Scene) -> Figure:
     """CLF values ``V_p``, ``V_o`` and CBF values vs time (paper Fig. 6)."""
-    check_log(log, scene)
-    fig = new_figure((11.0, 9.0), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True, height_ratios=[2, 2, 3, 2])
-    draw_certificates((axes[0], axes[1], axes[2], axes[3]), log, scene)
-    fit_suptitle(fig, scene.title)
-    return fig
+    return _four_panel_figure(log, scene, (11.0, 9.0), [2, 2, 3, 2], draw_certificates)
 
 
 # --------------------------------------------------------------------------- safety
@@ -1263,12 +1282,7 @@ def draw_safety(axes: tuple[Axes, Axes, Axes, Axes], log: RunLog, scene: Scene) 
 
 def safety_figure(log: RunLog, scene: Scene) -> Figure:
     """True clearance, the HOCBF condition ``ψ``, the slacks and the QP status timeline."""
-    check_log(log, scene)
-    fig = new_figure((11.0, 10.0), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True, height_ratios=[3, 3, 2, 2])
-    draw_safety((axes[0], axes[1], axes[2], axes[3]), log, scene)
-    fit_suptitle(fig, scene.title)
-    return fig
+    return _four_panel_figure(log, scene, (11.0, 10.0), [3, 3, 2, 2], draw_safety)
 
 
 # --------------------------------------------------------------------------- composites
@@ -1387,11 +1401,7 @@ def compare_figure(runs: Sequence[tuple[RunLog, Scene, str]]) -> Figure:
                 a.lines[-1].set_color(color)
     y_all = np.concatenate([lg["y"] for lg in logs])
     z_all = np.concatenate([lg["z"] for lg in logs])
-    set_plane_limits(ax, scene, y_all, z_all)
-    ax.set_xlabel("y [m]")
-    ax.set_ylabel("z [m]")
-    ax.set_title("Trajectories")
-    ax.grid(True, alpha=0.25)
+    frame_plane(ax, scene, y_all, z_all, "Trajectories")
     for j in range(scene.n_obstacles):
         swatch = obstacle_color(j)
         handles.append(Patch(facecolor=swatch, edgecolor=swatch, alpha=OBSTACLE_ALPHA,
