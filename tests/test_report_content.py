@@ -215,3 +215,30 @@ def test_worst_trials_sorted_with_re_fly_scenarios(tmp_path: Path) -> None:
     bad, why = rep.worst_trials_rows(df, {"kind": "campaign", "spec": {"name": 1}},
                                      tmp_path / "rep2", k=2)
     assert len(bad) == 2 and all(r["re-fly"] == "-" for r in bad) and "re-planned" in why
+
+
+@pytest.mark.parametrize("shift, direction", [(0.2, "consistent"), (-0.2, "opposite")])
+def test_strict_vs_lenient_median_rows_against_scipy(shift: float, direction: str) -> None:
+    from scipy.stats import wilcoxon
+
+    rng = np.random.default_rng(3)
+    n = 40
+    values = {
+        setting: (rng.normal(0.3 + s, 0.1, n), rng.normal(1.0 + s, 0.3, n))
+        for setting, s in (("strict", shift), ("lenient", 0.0))
+    }
+    df = pd.DataFrame([
+        row for setting, (clear, roll) in values.items()
+        for row in _rows("dense", setting, list(clear), [], roll_rate_rms=list(roll))
+    ])
+    rows = {r["claim"]: r for r in rep.paper_rows(df)}
+    for claim, k in (("strict (8, 7) vs lenient (1, 2.5): min clearance, median [m]", 0),
+                     ("strict vs lenient: roll-rate RMS [rad/s] (oscillation)", 1)):
+        row = rows[claim]
+        st, le = values["strict"][k], values["lenient"][k]
+        assert row["ours"].startswith(f"strict {np.median(st):.3f} [")
+        assert f" vs lenient {np.median(le):.3f} [" in row["ours"]
+        assert row["trials"] == 2 * n
+        p = float(row["verdict"].rsplit("p = ", 1)[1].rstrip(")"))
+        assert p == pytest.approx(wilcoxon(st, le).pvalue, rel=1e-2)
+        assert row["verdict"].startswith(direction)

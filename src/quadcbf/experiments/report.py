@@ -845,24 +845,23 @@ def paper_rows(df: Any) -> list[dict[str, Any]]:
     st, le = _subset(df, MAIN_FAMILIES, ["strict"]), _subset(df, MAIN_FAMILIES, ["lenient"])
     if len(st) and len(le):
         a, b = group_stats(st), group_stats(le)
-        ca_st, ca_le = paired(st, le, "min_clearance_m")
-        clear = wilcoxon_signed_rank(ca_st, ca_le)
-        add("strict (8, 7) vs lenient (1, 2.5): min clearance, median [m]",
-            "strict keeps a conservative distance; lenient passes very close",
-            f"strict {_median_ci(_finite(_col(st, 'min_clearance_m')))} vs lenient "
-            f"{_median_ci(_finite(_col(le, 'min_clearance_m')))}", a["n"] + b["n"],
-            paired_verdict(clear, float(np.median(ca_st - ca_le)) > 0 if len(ca_st) else False,
-                           expected_a_more=True))
-        roll_st, roll_le = paired(st, le, "roll_rate_rms")
-        roll = wilcoxon_signed_rank(roll_st, roll_le)
-        add("strict vs lenient: roll-rate RMS [rad/s] (oscillation)",
-            "strict oscillates (roll, moment); lenient is smoother",
-            f"strict {_median_ci(_finite(_col(st, 'roll_rate_rms')))} vs lenient "
-            f"{_median_ci(_finite(_col(le, 'roll_rate_rms')))}",
-            a["n"] + b["n"],
-            paired_verdict(roll,
-                           float(np.median(roll_st - roll_le)) > 0 if len(roll_st) else False,
-                           expected_a_more=True))
+
+        def median_row(claim: str, paper: str, column: str) -> None:
+            """``column``'s medians under strict and lenient, and the Wilcoxon signed-rank
+            test of the paired trials (expected: strict's values larger)."""
+            on_st, on_le = paired(st, le, column)
+            test = wilcoxon_signed_rank(on_st, on_le)
+            add(claim, paper,
+                f"strict {_median_ci(_finite(_col(st, column)))} vs lenient "
+                f"{_median_ci(_finite(_col(le, column)))}", a["n"] + b["n"],
+                paired_verdict(test, float(np.median(on_st - on_le)) > 0 if len(on_st) else False,
+                               expected_a_more=True))
+
+        median_row("strict (8, 7) vs lenient (1, 2.5): min clearance, median [m]",
+                   "strict keeps a conservative distance; lenient passes very close",
+                   "min_clearance_m")
+        median_row("strict vs lenient: roll-rate RMS [rad/s] (oscillation)",
+                   "strict oscillates (roll, moment); lenient is smoother", "roll_rate_rms")
         hit_st, hit_le = paired(st, le, "collision")
         hits = mcnemar(hit_st.astype(bool), hit_le.astype(bool))
         add("strict vs lenient: collision rate", "lenient risked collisions",
