@@ -37,9 +37,12 @@ def snapshot() -> ObstacleSnapshot:
                             acceleration=np.zeros((1, 2)), radius=np.array([RADIUS]))
 
 
-def fly(ctrl: HierarchicalController, u1: float | None, phi_d: float) -> float:
-    """The minimum true clearance (disc and arena) of one candidate over the backup's
-    horizon, flown here (``u1`` None: the brake, ``a = -k v`` with its tilt clipped)."""
+def fly(ctrl: HierarchicalController, u1: float | None, phi_d: float,
+        disc: tuple[np.ndarray, np.ndarray, float] = (CENTRE, VELOCITY, RADIUS)) -> float:
+    """The minimum true clearance (``disc``: centre, velocity, radius; and the arena) of
+    one candidate over the backup's horizon, flown here (``u1`` None: the brake,
+    ``a = -k v`` with its tilt clipped)."""
+    centre, velocity, radius = disc
     params = ctrl.params
     quad = PlanarQuadrotor(ctrl.vehicle)
     mass, g, inertia = params[Param.MASS], params[Param.GRAVITY], params[Param.INERTIA]
@@ -52,10 +55,10 @@ def fly(ctrl: HierarchicalController, u1: float | None, phi_d: float) -> float:
     dt = escape.BACKUP_DT
 
     def clearance(x: np.ndarray, t: float) -> float:
-        o = CENTRE + VELOCITY * t
-        disc = math.hypot(x[0] - o[0], x[2] - o[1]) - RADIUS - r_v
+        o = centre + velocity * t
+        gap = math.hypot(x[0] - o[0], x[2] - o[1]) - radius - r_v
         walls = min(x[0] - a.y_min, a.y_max - x[0], x[2] - a.z_min, a.z_max - x[2]) - r_v
-        return min(disc, walls)
+        return min(gap, walls)
 
     x = X.copy()
     low = clearance(x, 0.0)
@@ -121,3 +124,23 @@ def test_a_flight_the_brake_loses_and_the_backup_saves() -> None:
     assert flown["escape"]["min_clearance_all_m"] > 0.0
     assert flown["escape"]["goal_reached"]
     assert flown["escape"]["position_backup"] > 0
+
+
+def test_an_answer_that_keeps_the_margin_stands() -> None:
+    """The QP's answer is left alone while it is predicted to keep the safety margin, even
+    where another candidate (here the brake) predicts more room: the backup takes over only
+    from answers predicted to cross into the margin (the falling-disc case above)."""
+    ctrl = controller()
+    memory = ctrl.memory.copy()
+    memory[Memory.ACCEL_Y], memory[Memory.ACCEL_Z] = 1.0, 0.0  # drift toward a far disc
+    far = ObstacleSnapshot(position=np.array([[7.0, 5.0]]), velocity=np.zeros((1, 2)),
+                           acceleration=np.zeros((1, 2)), radius=np.array([0.5]))
+    margin = ctrl.params[Param.INFLATION] - ctrl.params[Param.VEHICLE_RADIUS]
+    _, u1_cmd, phi_cmd, *_ = escape.backup_setup(X, far.table, ctrl.params, ctrl.flags,
+                                                memory, True)
+    disc = (np.array([7.0, 5.0]), np.zeros(2), 0.5)
+    answer = fly(ctrl, float(u1_cmd[0]), float(phi_cmd[0]), disc)
+    brake = fly(ctrl, None, 0.0, disc)
+    assert brake > answer + 0.05 and answer >= margin  # the brake predicts more room
+    _, choice, _, _ = escape.backup(X, far.table, ctrl.params, ctrl.flags, memory, True)
+    assert choice == 0

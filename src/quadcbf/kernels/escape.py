@@ -22,7 +22,10 @@ there is one) the relaxed QP's own answer held as a command, are flown for
 ``BACKUP_HORIZON`` s against the obstacles extrapolated with their table's velocity and
 acceleration (``o + ȯ s + ½ ö s²``) and the walls. The plan with the largest predicted
 minimum clearance wins (ties: the first; the QP's answer comes first, then the brake, then
-the grid); its command becomes the held virtual acceleration
+the grid). The QP's answer stands outright, and the search stops there, when it is predicted
+to keep the safety margin (minimum clearance ``≥ INFLATION - VEHICLE_RADIUS``): the backup
+takes over only from answers predicted to cross into the margin. The winner's command
+becomes the held virtual acceleration
 ``a = (u1/m) (-sin φ_d, cos φ_d) - g e_z`` (the brake: :func:`.position.brake`'s ``a``).
 """
 
@@ -240,8 +243,9 @@ def backup_setup(x, obstacles, params, flags, memory, with_answer):  # type: ign
 def backup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no-untyped-def]
     """Search the backup's plans (module docstring): ``(predicted minimum clearance,
     winner, a_y, a_z)``; the winner is ``0`` for the held answer (command 0 with
-    ``with_answer``: it is tried first and stands on ties), ``-1`` for the brake (tried
-    next), else the grid command whose acceleration ``(a_y, a_z)`` is returned."""
+    ``with_answer``: it is tried first, stands on ties, and stands outright when it keeps
+    the safety margin), ``-1`` for the brake (tried next), else the grid command whose
+    acceleration ``(a_y, a_z)`` is returned."""
     plant, u1_cmd, phi_cmd, seg_steps, n_steps, tables, arena, gains = backup_setup(
         x, obstacles, params, flags, memory, with_answer
     )
@@ -251,6 +255,7 @@ def backup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no
     best = -np.inf
     choice = order[0]
     plan = np.empty(1, dtype=np.int64)
+    margin = params[Param.INFLATION] - params[Param.VEHICLE_RADIUS]
     for command in order:
         plan[0] = command
         low = rollout(
@@ -260,6 +265,9 @@ def backup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no
         if low > best:
             best = low
             choice = command
+        if with_answer and command == 0 and low >= margin:
+            # the QP's answer is predicted to keep the safety margin: it stands
+            return best, choice, 0.0, 0.0
     if choice < 0:
         return best, choice, 0.0, 0.0
     per_mass = u1_cmd[choice] / params[Param.MASS]
