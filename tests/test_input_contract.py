@@ -24,9 +24,11 @@ SCENARIO = load_scenario("tuned", [])
 STATE = np.array([2.0, 0.0, 2.0, 0.0, 0.0, 0.0])
 
 
-def controller(arena: bool = True) -> HierarchicalController:
+def controller(arena: bool = True, backup: str = "escape") -> HierarchicalController:
+    settings = SCENARIO.controller.model_copy(update={
+        "position": SCENARIO.controller.position.model_copy(update={"backup": backup})})
     return HierarchicalController(
-        SCENARIO.controller, SCENARIO.vehicle, make_reference(SCENARIO),
+        settings, SCENARIO.vehicle, make_reference(SCENARIO),
         make_arena(SCENARIO) if arena else None, SCENARIO.rates,
     )
 
@@ -139,13 +141,21 @@ def test_a_vehicle_outside_the_arena_is_answered_and_flagged() -> None:
     assert controller().step(0.0, STATE, snapshot()).violated == []
 
 
-def test_a_vehicle_inside_an_obstacle_gets_the_flagged_brake() -> None:
+@pytest.mark.parametrize("backup, fallback", [("brake", Fallback.EMERGENCY),
+                                              ("escape", Fallback.BACKUP)])
+def test_a_vehicle_inside_an_obstacle_gets_a_flagged_safe_command(
+    backup: str, fallback: Fallback
+) -> None:
+    """Inside an obstacle no QP is feasible: the brake (``backup: brake``) or the backup
+    manoeuvre (the default), flagged as such and naming the violated barrier."""
     inside = np.array([5.0, 0.3, 5.0, 0.0, 0.0, 0.0])
-    cmd = controller().step(0.0, inside, snapshot())
+    cmd = controller(backup=backup).step(0.0, inside, snapshot())
     assert cmd.violated == ["obstacle 0"]
     assert cmd.position.status != QPStatus.OPTIMAL
-    assert cmd.position.fallback == Fallback.EMERGENCY
-    assert cmd.a[0] < 0.0  # the brake opposes the velocity
+    assert cmd.position.fallback == fallback
+    assert np.all(np.isfinite(cmd.a))
+    if backup == "brake":
+        assert cmd.a[0] < 0.0  # the brake opposes the velocity
 
 
 def test_without_an_arena_no_side_is_flagged() -> None:

@@ -145,11 +145,13 @@ def test_flights_that_dip_below_the_margin_keep_it_with_the_compensation(seed: i
     """Two of the safety campaign's dynamic15 fields (40 s, default gains): without the
     compensation the vehicle's true clearance falls below the 5 cm margin (seed 1023 touches
     obstacle 14, seed 1027 rides at 1.4 cm), with it the flight keeps the margin and reaches
-    the goal. Measured on the true geometry (metrics), not on the barrier values."""
+    the goal. Measured on the true geometry (metrics), not on the barrier values. The backup
+    is the brake, so the compensation's effect is seen alone."""
     flown = {}
     for mode in ("none", "predictive"):
         scenario = load_scenario("dynamic15", [f"seed={seed}",
-                                               f"controller.position.lag_compensation={mode}"])
+                                               f"controller.position.lag_compensation={mode}",
+                                               "controller.position.backup=brake"])
         flown[mode] = run(scenario, engine="compiled").metrics
     margin = load_scenario("dynamic15").controller.position.safety_margin
     assert flown["none"]["min_clearance_all_m"] < margin

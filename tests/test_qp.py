@@ -502,10 +502,11 @@ def test_infeasible_position_qp_falls_back_to_relaxed_barriers() -> None:
 
 def test_failed_solves_fall_back_to_the_emergency_brake() -> None:
     # quadprog through qpsolvers refuses the semidefinite H of a linear CLF slack, so both the
-    # configured QP and the relaxed one fail: the layer must brake, and say so
+    # configured QP and the relaxed one fail: with `backup: brake` the layer must brake, and
+    # say so (the escape backup's choice is tested in test_escape.py)
     if "qpsolvers:quadprog" not in available_backends():
         pytest.skip("qpsolvers' quadprog interface is not installed")
-    settings = PositionSettings(clf_slack="linear")
+    settings = PositionSettings(clf_slack="linear", backup="brake")
     vehicle = VehicleParams()
     az_max = PositionQP(settings, vehicle).az_max
     ctrl = HierarchicalController(
