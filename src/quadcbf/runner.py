@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from quadcbf.engine import run_flight
+from quadcbf.engine import ENGINES, run_flight
 from quadcbf.errors import QuadcbfError
 from quadcbf.results.log import RunLog
 from quadcbf.results.metrics import Geometry, compute_metrics, shortest_path_metrics
@@ -95,7 +95,19 @@ def run(
         return run_sensed(scenario, progress)
     resolved = resolve(scenario)
     setup = build(resolved)
-    sim = run_flight(setup.simulator, resolved.start_state(), engine, progress)
+    if resolved.sensor is not None:
+        # a lidar between the truth and the controller: the python loop, a scanning stage
+        if engine not in ("auto", "python"):
+            raise QuadcbfError(
+                "engine: the compiled engine does not fly scenarios with a sensor: block "
+                "(use auto or python)" if engine == "compiled" else
+                f"engine: unknown engine '{engine}' (use one of {', '.join(ENGINES)})"
+            )
+        from quadcbf.scanned import fly_scanned
+
+        sim = fly_scanned(resolved, setup.simulator, progress)
+    else:
+        sim = run_flight(setup.simulator, resolved.start_state(), engine, progress)
     metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
     metrics["collided_with"] = sim.collided_with or None
     if metrics.get("collision"):
@@ -104,6 +116,10 @@ def run(
 
         metrics.update(collision_metrics(sim.log, resolved))
     metrics.update(planner_metrics(resolved, setup.controller.reference, metrics))
+    if resolved.sensor is not None:
+        from quadcbf.scanned import scan_metrics
+
+        metrics.update(scan_metrics(sim.log, resolved.sensor))
     return RunResult(resolved, sim, metrics)
 
 

@@ -87,6 +87,13 @@ class Command:
         self._active = active
         self.step_time = step_time
 
+    def with_values(self, values: Array, n_obstacles: int) -> Command:
+        """The same command reporting other barrier values: ``values`` holds ``h`` of
+        ``n_obstacles`` obstacles and then of the four walls (a controller that saw another
+        obstacle table than the one the flight is measured on)."""
+        return Command(self.memory, values, n_obstacles, self._active, self.step_time,
+                       self._walls)
+
     @property
     def u(self) -> Array:
         """``(u1 [N], u2 [N·m])``, before rotor saturation."""

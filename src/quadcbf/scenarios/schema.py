@@ -9,10 +9,17 @@ seed. Unknown keys, wrong types, non-finite numbers, negative radii or rates, a 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, Field, model_validator
+from pydantic import (
+    BaseModel,
+    Field,
+    SerializerFunctionWrapHandler,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from quadcbf.settings import (
     ControllerSettings,
@@ -301,6 +308,53 @@ class SensingSpec(Strict):
         return self.tracker
 
 
+#: the most beams a lidar may cast (a scan is at most this many discs for the controller)
+MAX_BEAMS = 4096
+
+
+class SensorSpec(Strict):
+    """A range sensor the controller sees the obstacles through (docs/sensing.md, "Lidar").
+
+    ``kind: lidar``: a 2-D lidar of ``beams`` beams spread evenly over ``fov_rad`` (a full
+    circle ``2π``: no beam twice), centred on ``heading``, hitting the true obstacles and the
+    arena's sides up to ``max_range_m``, with seeded Gaussian range noise of std
+    ``range_noise_m``, scanned at ``rate_hz`` from the true vehicle position. Every hit is a
+    static disc of ``point_radius_m`` in the controller's obstacle table, held until the
+    next scan; the true obstacles are never shown to the controller. ``heading``:
+    ``velocity`` (along the vehicle's velocity; below 1 cm/s the last heading, at first
+    the direction from the start to the goal) or a fixed angle (rad, from ``+y`` towards
+    ``+z``). A beam spacing ``Δθ = fov/beams`` leaves a gap ``r Δθ`` between neighbouring
+    hits at range ``r``; discs of ``point_radius_m >= r Δθ / 2`` close it up to ``r``.
+    """
+
+    kind: Literal["lidar"]
+    fov_rad: Annotated[float, Field(gt=0, le=2.0 * math.pi, allow_inf_nan=False)] = 2.0 * math.pi
+    beams: Annotated[int, Field(ge=1, le=MAX_BEAMS, strict=True)] = 360
+    max_range_m: Annotated[float, Field(gt=0, le=1000.0, allow_inf_nan=False)] = 8.0
+    rate_hz: Annotated[float, Field(gt=0, le=10_000.0, allow_inf_nan=False)] = 20.0
+    range_noise_m: Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)] = 0.0
+    point_radius_m: Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)] = 0.05
+    heading: Literal["velocity"] | FiniteFloat = "velocity"
+
+    @field_validator("heading", mode="before")
+    @classmethod
+    def _heading_word(cls, value: object) -> object:
+        if isinstance(value, str) and value != "velocity":
+            raise ValueError(f"'velocity' or a fixed angle in rad, got '{value}'")
+        return value
+
+    @property
+    def beam_spacing(self) -> float:
+        """``Δθ`` (rad): the angle between neighbouring beams."""
+        full = self.fov_rad >= 2.0 * math.pi - 1e-12
+        return self.fov_rad / (self.beams if full or self.beams == 1 else self.beams - 1)
+
+    @property
+    def closed_range(self) -> float:
+        """The range ``2 r_p / Δθ`` (m) up to which neighbouring hits' discs overlap."""
+        return 2.0 * self.point_radius_m / self.beam_spacing
+
+
 class PlantSpec(Strict):
     """How the true plant differs from the controller's ``vehicle`` model (docs/sensing.md).
     Every key defaults to no mismatch.
@@ -398,12 +452,34 @@ class Scenario(Strict):
     rates: Rates = Rates()
     sensing: SensingSpec | None = None
     plant: PlantSpec | None = None
+    sensor: SensorSpec | None = None
 
     @property
     def sensed(self) -> bool:
         """Whether the scenario has a ``sensing:`` or ``plant:`` block (flown by
         :func:`quadcbf.sensed.run_sensed`)."""
         return self.sensing is not None or self.plant is not None
+
+    @model_serializer(mode="wrap")
+    def _without_absent_sensor(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # no sensor: block, no key: today's scenario dumps (run folders, trial identities)
+        data: dict[str, Any] = handler(self)
+        if self.sensor is None:
+            data.pop("sensor", None)
+        return data
+
+    @model_validator(mode="after")
+    def _sensor_alone(self) -> Scenario:
+        if self.sensor is None:
+            return self
+        if self.sensed:
+            raise ValueError("sensor: a lidar flight takes no sensing: or plant: block (the "
+                             "lidar replaces the obstacle detections; the vehicle state is "
+                             "the truth)")
+        if self.planner.kind != "none":
+            raise ValueError("sensor: needs planner.kind: none (the planner would plan on "
+                             "the true obstacles, which a lidar flight never shows)")
+        return self
 
     @model_validator(mode="after")
     def _geometry(self) -> Scenario:

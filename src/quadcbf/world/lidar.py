@@ -81,7 +81,7 @@ class Lidar:
     rate: float = 20.0
     noise: float = 0.0
     point_radius: float = 0.05
-    seed: int = 0
+    seed: int | tuple[int, ...] = 0
     rng: np.random.Generator = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -107,9 +107,13 @@ class Lidar:
         self, origin: tuple[float, float], table: Array, heading: float = 0.0,
         arena: tuple[float, float, float, float] | None = None,
     ) -> Array:
-        """The hit points ``(K, 2)`` of one scan (range noise drawn from the seeded rng)."""
+        """The hit points ``(K, 2)`` of one scan (range noise drawn from the seeded rng).
+        Only the obstacles whose bounding disc reaches within ``max_range`` are cast
+        against (the others cannot be hit in range: the same points)."""
         directions = self.directions(heading)
-        ranges = ray_ranges(origin, directions, table, arena)
+        reach = np.hypot(table[:, Obstacle.CENTRE_Y] - origin[0],
+                         table[:, Obstacle.CENTRE_Z] - origin[1]) - table[:, Obstacle.BOUND]
+        ranges = ray_ranges(origin, directions, table[reach <= self.max_range], arena)
         hit = ranges <= self.max_range
         noisy = ranges[hit] + (self.rng.normal(0.0, self.noise, int(hit.sum()))
                                if self.noise > 0 else 0.0)
