@@ -82,7 +82,21 @@ def test_every_v0_1_0_scenario_is_still_built_in() -> None:
     assert set(V0_1_0) <= set(builtin_names())
 
 
-@pytest.mark.parametrize("name", builtin_names())
+#: the built-ins both engines fly: all but those with a sensor: block (a lidar flight is the
+#: python loop's only, tests/test_lidar_flights.py; checked below to be refused, not skipped)
+BOTH_ENGINES = [name for name in builtin_names() if load_scenario(name).sensor is None]
+
+
+def test_only_lidar_built_ins_are_left_to_one_engine() -> None:
+    for name in sorted(set(builtin_names()) - set(BOTH_ENGINES)):
+        scenario = load_scenario(name, ["duration=0.01"])
+        assert scenario.sensor is not None
+        with pytest.raises(QuadcbfError, match="sensor: block"):
+            run(scenario, engine="compiled")
+    assert set(V0_1_0) <= set(BOTH_ENGINES)
+
+
+@pytest.mark.parametrize("name", BOTH_ENGINES)
 def test_both_engines_fly_the_v0_1_0_flight(name: str) -> None:
     python, compiled = flight(name, "python", REACTIVE), flight(name, "compiled", REACTIVE)
     assert_identical(python.simulation, compiled.simulation)

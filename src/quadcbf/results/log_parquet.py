@@ -81,6 +81,10 @@ UNITS: dict[str, str] = {
     "obs_y": "m",
     "obs_z": "m",
     "h_wall": "m",
+    # a lidar flight's (quadcbf.scanned)
+    "lidar_scan": "1",
+    "lidar_points": "1",
+    "h_points_min": _BARRIER,
 }
 
 #: the enum behind each coded column
