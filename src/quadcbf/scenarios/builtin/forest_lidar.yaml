@@ -3,7 +3,7 @@ description: "Issue 13: 37 m across the forest's 2000 static trees seen only thr
 arena: {y_min: -40.0, y_max: 50.0, z_min: -40.0, z_max: 50.0}
 start: [1.0, 1.0]
 goal: [-20.0, 30.0]
-duration: 60.0
+duration: 90.0
 seed: 13
 random_obstacles: {kind: sparse, count: 2000, radius: [0.1, 0.25], clearance: 0.6, spacing: 0.4}
 sensor:
