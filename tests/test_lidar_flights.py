@@ -55,7 +55,7 @@ def test_meaningless_sensor_blocks_are_refused_naming_the_field(override: str, f
 
 @pytest.mark.parametrize("other", ["sensing={}", "plant={}", "planner.kind=grid_astar"])
 def test_a_sensor_block_refuses_what_would_show_the_truth(other: str) -> None:
-    with pytest.raises(QuadcbfError, match="^sensor: "):
+    with pytest.raises(QuadcbfError, match=r"^sensor: "):
         load_scenario("dense6", [LIDAR, other])
 
 
@@ -169,9 +169,9 @@ def test_a_lidar_flight_repeats_bit_for_bit() -> None:
 
 def test_the_compiled_engine_refuses_a_lidar_flight() -> None:
     scenario = load_scenario("forest_lidar", ["duration=0.1"])
-    with pytest.raises(QuadcbfError, match="^engine: the compiled engine does not fly .*sensor"):
+    with pytest.raises(QuadcbfError, match=r"^engine: the compiled engine does not fly .*sensor"):
         run(scenario, engine="compiled")
-    with pytest.raises(QuadcbfError, match="^engine: unknown engine"):
+    with pytest.raises(QuadcbfError, match=r"^engine: unknown engine"):
         run(scenario, engine="fast")
     assert run(scenario, engine="python").engine == "python"
 
