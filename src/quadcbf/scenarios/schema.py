@@ -324,7 +324,9 @@ class SensorSpec(Strict):
     ``velocity`` (along the vehicle's velocity; below 1 cm/s the last heading, at first
     the direction from the start to the goal) or a fixed angle (rad, from ``+y`` towards
     ``+z``). A beam spacing ``Δθ = fov/beams`` leaves a gap ``r Δθ`` between neighbouring
-    hits at range ``r``; discs of ``point_radius_m >= r Δθ / 2`` close it up to ``r``.
+    hits at range ``r``; discs of ``point_radius_m >= r Δθ / 2`` close it up to ``r`` (the
+    defaults, a full circle of 360 beams and 7 cm discs, close it up to 8.02 m, beyond the
+    default 8 m range).
     """
 
     kind: Literal["lidar"]
@@ -333,7 +335,7 @@ class SensorSpec(Strict):
     max_range_m: Annotated[float, Field(gt=0, le=1000.0, allow_inf_nan=False)] = 8.0
     rate_hz: Annotated[float, Field(gt=0, le=10_000.0, allow_inf_nan=False)] = 20.0
     range_noise_m: Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)] = 0.0
-    point_radius_m: Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)] = 0.05
+    point_radius_m: Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)] = 0.07
     heading: Literal["velocity"] | FiniteFloat = "velocity"
 
     @field_validator("heading", mode="before")
