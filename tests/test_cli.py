@@ -206,3 +206,22 @@ def test_console_script_exit_code_and_no_traceback(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "quadcbf: error: colour: unknown key"
+
+
+def test_plot_of_a_log_without_obstacle_columns_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """2 000 obstacles over 2 101 logged steps exceed the log's per-obstacle cap, so the log
+    keeps no obstacle columns: ``plot`` refuses in one line (exit 2), writing nothing."""
+    out = tmp_path / "many"
+    assert main(["run", "dense6", "--out", str(out), "--engine", "compiled", "--set",
+                 "duration=2.1", "--set", "obstacles=[]", "--set",
+                 "random_obstacles={kind: sparse, count: 2000, radius: [0.05, 0.1], "
+                 "clearance: 0.6, spacing: 0.3}", "--set",
+                 "arena={y_min: -40, y_max: 50, z_min: -40, z_max: 50}"]) == 0
+    before = sorted(p.name for p in out.iterdir())
+    capsys.readouterr()
+    assert main(["plot", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no per-obstacle columns" in err[0] and "2000" in err[0]
+    assert sorted(p.name for p in out.iterdir()) == before

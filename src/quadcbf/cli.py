@@ -223,7 +223,13 @@ def _plot(run_dir: Path, out: Path | None = None) -> list[Path]:
     from quadcbf.results.run_dir import read_run
 
     log, metrics, scenario = read_run(run_dir)
-    paths = save_all(log, _scene(scenario, metrics), out or run_dir)
+    scene = _scene(scenario, metrics)
+    if len(log) and scene.n_obstacles and log["obs_y"].shape[1] == 0:
+        raise QuadcbfError(
+            f"plot: {run_dir}: the step log keeps no per-obstacle columns ({scene.n_obstacles} "
+            "obstacles is above the log's cap, see docs/performance.md), and the figures "
+            "draw the obstacles from them")
+    paths = save_all(log, scene, out or run_dir)
     for p in paths:
         print(f"  figure {p}")
     return paths
