@@ -35,6 +35,7 @@ from quadcbf.kernels.layout import (
     StepError,
     StepPart,
 )
+from quadcbf.kernels.output import active_span, output_size
 from quadcbf.kernels.regions import scratch_sizes, views
 from quadcbf.qp import COMPILED, buffer_solver
 from quadcbf.settings import ControllerSettings, Rates, VehicleParams
@@ -56,36 +57,47 @@ _SIDES = ("left", "right", "ground", "ceiling")
 
 _PARTS = {part.name.lower(): float(part.value) for part in StepPart}
 
-# plain ints: indexing numpy with an IntEnum member costs a Python call per access
+# a plain int: indexing numpy with an IntEnum member costs a Python call per access
 _STEP_PART = int(Memory.STEP_PART)
-_POSITION_UPDATED = int(Memory.POSITION_UPDATED)
-_POS_N_ACTIVE = int(Memory.POS_N_ACTIVE)
 
 
 class Command:
     """One control step's output: the input ``u = (u1, u2)`` and what produced it.
 
-    The fields are read from a copy of the controller's memory after the step
-    (:class:`~quadcbf.kernels.layout.Memory`), decoded only when asked for.
+    The fields are read from the step's own output array (:mod:`quadcbf.kernels.output`:
+    a copy of the controller's memory after the step, the position layer's active set and
+    the barrier values), decoded only when asked for.
     """
 
-    __slots__ = ("_active", "_n_obstacles", "_walls", "memory", "step_time", "values")
+    __slots__ = ("_n_obstacles", "_out", "_walls", "step_time")
 
-    def __init__(
-        self,
-        memory: Array,
-        values: Array,
-        n_obstacles: int,
-        active: tuple[NDArray[np.int64], NDArray[np.int64]],
-        step_time: float,
-        walls: bool = True,
-    ) -> None:
-        self.memory = memory
-        self.values = values
+    def __init__(self, out: Array, n_obstacles: int, step_time: float, walls: bool = True) -> None:
+        self._out = out
         self._n_obstacles = n_obstacles
         self._walls = walls
-        self._active = active
         self.step_time = step_time
+
+    @property
+    def memory(self) -> Array:
+        """The controller's memory after the step (:class:`~quadcbf.kernels.layout.Memory`);
+        a view of this command's own array."""
+        return self._out[:MEMORY_SIZE]
+
+    @property
+    def values(self) -> Array:
+        """``h`` of every obstacle, then of the four arena sides, at this step's state; a
+        view of this command's own array."""
+        start, count = active_span(self._out)
+        at = start + 2 * count
+        return self._out[at : at + self._n_obstacles + 4]
+
+    @property
+    def active(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Row kinds (:class:`~quadcbf.kernels.layout.RowKind`) and row indices of the
+        constraints active at the position layer's last answer."""
+        start, count = active_span(self._out)
+        kinds = self._out[start : start + count].astype(np.int64)
+        return kinds, self._out[start + count : start + 2 * count].astype(np.int64)
 
     @property
     def u(self) -> Array:
@@ -115,7 +127,7 @@ class Command:
     @property
     def position(self) -> LayerDiagnostics:
         """The position layer's diagnostics (of its last update)."""
-        return position_diagnostics(self.memory, active_names(*self._active))
+        return position_diagnostics(self.memory, active_names(*self.active))
 
     @property
     def attitude(self) -> LayerDiagnostics:
@@ -187,13 +199,21 @@ class HierarchicalController:
         self.reset()
 
     def _allocate(self, capacity: int) -> None:
+        """Scratch buffers for ``capacity`` barrier rows; the position layer's active set
+        (which steps that skip the layer report) is carried over from the old ones."""
         floats, ints = scratch_sizes(capacity)
+        old = getattr(self, "regions", None)
         self.scratch_f = np.zeros(floats)
         self.scratch_i = np.zeros(ints, dtype=np.int64)
         self.scratch_i[0] = capacity
         self.regions = views(self.scratch_f, self.scratch_i)
+        if old is not None:
+            kept = old.active_kind.size
+            self.regions.active_kind[:kept] = old.active_kind
+            self.regions.active_index[:kept] = old.active_index
         self.capacity = capacity
         self._arrays = (self.params, self.flags, self.memory, self.scratch_f, self.scratch_i)
+        self._out_size = output_size(capacity)
 
     def set_nominal(self, accel: Array) -> None:
         """The nominal virtual acceleration ``a_nom`` the position layer filters (with
@@ -215,8 +235,6 @@ class HierarchicalController:
         self.memory[Memory.LAST_TIME] = -np.inf
         self.memory[Memory.ACCEL_GUESS] = self.params[Param.ACCEL_BOUND]
         self.memory[Memory.U1D] = self.vehicle.mass * self.vehicle.gravity
-        empty = np.zeros(0, dtype=np.int64)
-        self._active: tuple[NDArray[np.int64], NDArray[np.int64]] = (empty, empty)
 
     def step(
         self, t: float, state: Array, obstacles: ObstacleSnapshot, part: str = "natural"
@@ -251,22 +269,16 @@ class HierarchicalController:
         t = float(t)
         if self._external_reference:
             self._write_reference(t)
+        out = np.empty(self._out_size)
         if self.compiled:
-            error = kernel.control_step(t, state, table, *self._arrays)
+            error = kernel.control_step_out(t, state, table, *self._arrays, out)
         else:
             error = self._drive(t, state, table)
+            if not error:
+                kernel.step_output(self.memory, self.scratch_f, self.scratch_i, n + 4, out)
         if error:
             raise QuadcbfError(_REFUSALS[StepError(error)])
-        memory = self.memory.copy()
-        if memory[_POSITION_UPDATED]:
-            count = int(memory[_POS_N_ACTIVE])
-            self._active = (
-                self.regions.active_kind[:count].copy(),
-                self.regions.active_index[:count].copy(),
-            )
-        values = self.regions.values[: n + 4].copy()
-        return Command(memory, values, n, self._active, time.perf_counter() - started,
-                       self._walls)
+        return Command(out, n, time.perf_counter() - started, self._walls)
 
     def _write_reference(self, t: float) -> None:
         p, v, a = self.reference.state(t)

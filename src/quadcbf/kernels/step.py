@@ -42,6 +42,7 @@ from quadcbf.kernels.layout import (
     StepPart,
 )
 from quadcbf.kernels.motion import finite_table, reference_state
+from quadcbf.kernels.output import write_output
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.regions import views
 from quadcbf.qp.compiled import multipliers, solve_qp
@@ -262,3 +263,21 @@ def advance(status, x, obstacles, params, flags, memory, scratch_f, scratch_i): 
 def control_step(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """One whole step with the compiled solver; returns ``memory[ERROR]`` (0: none)."""
     return step_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
+
+
+@njit(cache=True, error_model="numpy")
+def step_output(memory, scratch_f, scratch_i, n_values, out):  # type: ignore[no-untyped-def]
+    """Copy a finished step's answer into ``out`` (:mod:`.output`)."""
+    r = views(scratch_f, scratch_i)
+    write_output(memory, r.values, r.active_kind, r.active_index, n_values, out)
+
+
+@njit(cache=True, error_model="numpy")
+def control_step_out(t, x, obstacles, params, flags, memory, scratch_f, scratch_i, out):  # type: ignore[no-untyped-def]
+    """:func:`control_step`, then its answer copied into ``out`` (:mod:`.output`) when the
+    input was not refused; returns ``memory[ERROR]``."""
+    r = views(scratch_f, scratch_i)
+    error = step_in(t, x, obstacles, params, flags, memory, r)
+    if error == StepError.NONE.value:
+        write_output(memory, r.values, r.active_kind, r.active_index, obstacles.shape[0] + 4, out)
+    return error
