@@ -62,7 +62,7 @@ BACKUP_ROLL_DEG = (-35.0, -20.0, -8.0, 0.0, 8.0, 20.0, 35.0)
 BACKUP_HOLD = 0.3
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def clearance(x, table, radius, arena):  # type: ignore[no-untyped-def]
     """The smallest gap of the disc of ``radius`` at ``x`` to the arena's sides
     ``(y_min, y_max, z_min, z_max)`` and to every obstacle of ``table``."""
@@ -76,7 +76,7 @@ def clearance(x, table, radius, arena):  # type: ignore[no-untyped-def]
     return low
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def rollout(  # type: ignore[no-untyped-def]
     x0, plant, u1_cmd, phi_cmd, plan, seg_steps, n_steps, dt, check_every, tables, radius,
     arena, gains, bound,
@@ -122,7 +122,7 @@ def rollout(  # type: ignore[no-untyped-def]
     return low
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def search(  # type: ignore[no-untyped-def]
     x0, plant, u1_cmd, phi_cmd, seg_steps, n_steps, dt, check_every, tables, radius, arena,
     gains,
@@ -152,7 +152,7 @@ def search(  # type: ignore[no-untyped-def]
     return best, best_plan
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def backup_setup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no-untyped-def]
     """The backup's search problem (module docstring): ``(plant, u1_cmd, phi_cmd,
     seg_steps, n_steps, tables, arena, gains)``; command 0 is the held answer
@@ -236,7 +236,7 @@ def backup_setup(x, obstacles, params, flags, memory, with_answer):  # type: ign
     return plant, u1_cmd, phi_cmd, seg_steps, n_steps, tables, arena, gains
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=True)
 def backup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no-untyped-def]
     """Search the backup's plans (module docstring): ``(predicted minimum clearance,
     winner, a_y, a_z)``; the winner is ``0`` for the held answer (command 0 with

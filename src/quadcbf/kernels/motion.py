@@ -45,7 +45,7 @@ def finite_table(obstacles):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped-def]
     speed = p[0]
     total = p[1]
@@ -89,7 +89,7 @@ def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped
     out[j, 5] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
     """``out[j, :6] = (oy, oz, ȯy, ȯz, öy, öz)`` of every obstacle at time ``t``."""
     for j in range(kind.shape[0]):
@@ -121,7 +121,7 @@ def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore
             _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def reference_state(t, params, flags_reference, memory):  # type: ignore[no-untyped-def]
     """``p_ref, v_ref, a_ref`` at time ``t`` into ``memory[Memory.REF_*]``.
 

@@ -55,7 +55,7 @@ def scratch_sizes(capacity):  # type: ignore[no-untyped-def]
     return floats, ints
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """The :class:`Regions` (module docstring) of scratch arrays made by
     :func:`scratch_sizes`; ``scratch_i[0]`` holds the capacity."""

@@ -135,17 +135,24 @@ def next_period(next_index, t, period):  # type: ignore[no-untyped-def]
     return index
 
 
+@njit(cache=True, error_model="numpy", _nrt=True)
+def _predicted_rows(x, obstacles, params, flags, memory, G, c, h, keep):  # type: ignore[no-untyped-def]
+    """The barrier rows at the state and obstacles the attitude loop's lag ``τ`` ahead
+    (:mod:`.lag`); returns their count. It allocates the predicted state and table, so it
+    keeps numba's reference counting, which the step's other kernels go without."""
+    x_ahead = np.empty(STATE_SIZE)
+    table = np.empty_like(obstacles)
+    lag.predict(x, obstacles, params, memory, x_ahead, table)
+    return barrier_rows(x_ahead, table, params, flags, memory[Memory.ACCEL_GUESS], G, c, h, keep)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _rows(x, obstacles, params, flags, memory, r, predicted):  # type: ignore[no-untyped-def]
     """The barrier rows into ``r`` (``memory[ROW_COUNT]``): at the state, or, ``predicted``,
     at the state and obstacles the attitude loop's lag ``τ`` ahead (:mod:`.lag`)."""
     if predicted:
-        x_ahead = np.empty(STATE_SIZE)
-        table = np.empty_like(obstacles)
-        lag.predict(x, obstacles, params, memory, x_ahead, table)
-        memory[Memory.ROW_COUNT] = barrier_rows(
-            x_ahead, table, params, flags, memory[Memory.ACCEL_GUESS], r.rows_G, r.rows_c,
-            r.rows_h, r.rows_keep,
+        memory[Memory.ROW_COUNT] = _predicted_rows(
+            x, obstacles, params, flags, memory, r.rows_G, r.rows_c, r.rows_h, r.rows_keep
         )
         return
     memory[Memory.ROW_COUNT] = barrier_rows(
@@ -245,34 +252,34 @@ def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyp
     return int(memory[Memory.ERROR])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def begin(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """Start a step (module docstring, steps 1-3); returns the phase (``DONE`` with
     ``memory[ERROR]`` set when the input is refused)."""
     return begin_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def advance(status, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """Take the status of the solve of the QP in the buffers (its answer in ``qp_x``, its
     multipliers in ``qp_duals``) and move on; returns the next phase."""
     return advance_in(status, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def control_step(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """One whole step with the compiled solver; returns ``memory[ERROR]`` (0: none)."""
     return step_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def step_output(memory, scratch_f, scratch_i, n_values, out):  # type: ignore[no-untyped-def]
     """Copy a finished step's answer into ``out`` (:mod:`.output`)."""
     r = views(scratch_f, scratch_i)
     write_output(memory, r.values, r.active_kind, r.active_index, n_values, out)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def control_step_out(t, x, obstacles, params, flags, memory, scratch_f, scratch_i, out):  # type: ignore[no-untyped-def]
     """:func:`control_step`, then its answer copied into ``out`` (:mod:`.output`) when the
     input was not refused; returns ``memory[ERROR]``."""
