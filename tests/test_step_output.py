@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from quadcbf.controllers import HierarchicalController
+from quadcbf.engine import run_flight
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import step as kernel
 from quadcbf.kernels.layout import Memory, StepPart
@@ -165,6 +166,20 @@ def test_the_kernels_neither_leak_nor_drop_references(overrides: list[str]) -> N
     assert sys.getrefcount(xs) == state_count
 
 
+@pytest.mark.parametrize("overrides", VARIANTS)
+def test_a_compiled_flight_neither_leaks_nor_drops_references(overrides: list[str]) -> None:
+    """The same inside the compiled flight loop, which counts references (arrays handed to
+    the step from Python there carry numba's reference count, unlike a step's own call)."""
+    sc = resolve(load_scenario("dynamic15", [*overrides, "duration=1.0"]))
+    setup = build(sc)
+    ctrl = setup.controller
+    run_flight(setup.simulator, sc.start_state(), "compiled")  # compiled, buffers sized
+    arrays = (ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f, ctrl.scratch_i)
+    counts = [sys.getrefcount(a) for a in arrays]
+    run_flight(setup.simulator, sc.start_state(), "compiled")
+    assert [sys.getrefcount(a) for a in arrays] == counts
+
+
 def test_the_steps_kernels_are_compiled_without_reference_counting() -> None:
     from quadcbf.kernels.barriers import barrier_rows, barrier_values
     from quadcbf.qp.compiled import solve_qp
@@ -174,6 +189,46 @@ def test_the_steps_kernels_are_compiled_without_reference_counting() -> None:
         kernel.advance, barrier_rows, barrier_values, solve_qp,
     ):
         assert dispatcher.targetoptions.get("_nrt") is False, dispatcher
+
+
+class _Marked(np.ndarray):
+    """An ndarray subclass: numba types it as a plain array, the fast path does not take it."""
+
+
+def test_exact_types_take_the_compiled_entry_point_and_others_the_dispatcher(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import numba
+
+    from quadcbf.controllers import hierarchical
+
+    ctrl, field = make([])
+    other, _ = make([])
+    snap = field.at(0.0)  # type: ignore[attr-defined]
+    x = states(4, 1)[0]
+    ctrl.step(0.0, x, snap, "full")
+    other.step(0.0, x, snap, "full")
+    out = np.empty(ctrl._out_size)
+    args = (0.0, x, snap.table, *ctrl._arrays, out)
+    # the entry point is the dispatcher's own pick for these argument types
+    chosen = kernel.control_step_out.overloads[tuple(numba.typeof(a) for a in args)]
+    assert hierarchical.compiled_step() is chosen.entry_point
+    calls = []
+    entry = hierarchical.compiled_step()
+
+    def counted(*a: object) -> int:
+        calls.append(1)
+        return int(entry(*a))
+
+    monkeypatch.setattr(hierarchical, "compiled_step", lambda: counted)
+    for k, x in enumerate(states(6, 10)):
+        t = 0.01 * (k + 1)
+        fast = ctrl.step(t, x, snap, "full")
+        slow = other.step(t, x.view(_Marked), snap, "full")
+        assert np.array_equal(fast.memory, slow.memory, equal_nan=True)
+        assert np.array_equal(fast.values, slow.values)
+        assert all(np.array_equal(a, b) for a, b in zip(fast.active, slow.active, strict=True))
+    assert len(calls) == 10  # the plain arrays' steps only
 
 
 def test_refusals_are_unchanged_on_the_fast_path() -> None:

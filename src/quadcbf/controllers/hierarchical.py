@@ -10,9 +10,12 @@ the same kernels run and the backend solves each QP from Python.
 
 from __future__ import annotations
 
+import functools
 import time
+from collections.abc import Callable
 
 import numpy as np
+from numba import types
 from numpy.typing import NDArray
 
 from quadcbf.controllers.diagnostics import (
@@ -59,6 +62,31 @@ _PARTS = {part.name.lower(): float(part.value) for part in StepPart}
 
 # a plain int: indexing numpy with an IntEnum member costs a Python call per access
 _STEP_PART = int(Memory.STEP_PART)
+_FLOAT = np.dtype(np.float64)
+
+
+@functools.cache
+def compiled_step() -> Callable[..., int]:
+    """The compiled :func:`~quadcbf.kernels.step.control_step_out` for a float ``t``, the
+    controller's own arrays and a state and an obstacle table that are float64, C-ordered,
+    aligned and writeable: the machine code numba's dispatcher would pick for them, called
+    without resolving the types of ten arguments on every step. Only arguments of exactly
+    these types may be passed (numba's entry point does not check them):
+    :meth:`HierarchicalController.step` checks, and sends anything else to the dispatcher."""
+    f, i = types.float64, types.int64
+    vector, table, counts = f[::1], f[:, ::1], i[::1]
+    signature = (f, vector, table, vector, counts, vector, vector, counts, vector)
+    return kernel.control_step_out.compile(signature)  # type: ignore[no-any-return]
+
+
+def _exact(state: Array, table: Array) -> bool:
+    """Whether ``state`` (already a float64 array of 6) and ``table`` have the types of
+    :func:`compiled_step`."""
+    return (
+        type(state) is np.ndarray and state.dtype is _FLOAT and state.flags.carray
+        and type(table) is np.ndarray
+        and table.dtype is _FLOAT and table.ndim == 2 and table.flags.carray
+    )
 
 
 class Command:
@@ -271,7 +299,8 @@ class HierarchicalController:
             self._write_reference(t)
         out = np.empty(self._out_size)
         if self.compiled:
-            error = kernel.control_step_out(t, state, table, *self._arrays, out)
+            step = compiled_step() if _exact(state, table) else kernel.control_step_out
+            error = step(t, state, table, *self._arrays, out)
         else:
             error = self._drive(t, state, table)
             if not error:
