@@ -198,6 +198,9 @@ class _Marked(np.ndarray):
 def test_exact_types_take_the_compiled_entry_point_and_others_the_dispatcher(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    """The step of a float64 C-ordered state and table calls the entry point, once a step;
+    a step through the dispatcher (a subclass of ndarray, which numba types as an array
+    but the fast path refuses) gives the same answer."""
     import numba
 
     from quadcbf.controllers import hierarchical
@@ -213,14 +216,15 @@ def test_exact_types_take_the_compiled_entry_point_and_others_the_dispatcher(
     # the entry point is the dispatcher's own pick for these argument types
     chosen = kernel.control_step_out.overloads[tuple(numba.typeof(a) for a in args)]
     assert hierarchical.compiled_step() is chosen.entry_point
+    assert ctrl._entry is chosen.entry_point
     calls = []
-    entry = hierarchical.compiled_step()
+    entry = ctrl._entry
 
     def counted(*a: object) -> int:
         calls.append(1)
         return int(entry(*a))
 
-    monkeypatch.setattr(hierarchical, "compiled_step", lambda: counted)
+    monkeypatch.setattr(ctrl, "_entry", counted)
     for k, x in enumerate(states(6, 10)):
         t = 0.01 * (k + 1)
         fast = ctrl.step(t, x, snap, "full")

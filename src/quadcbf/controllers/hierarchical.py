@@ -83,8 +83,7 @@ def _exact(state: Array, table: Array) -> bool:
     """Whether ``state`` (already a float64 array of 6) and ``table`` have the types of
     :func:`compiled_step`."""
     return (
-        type(state) is np.ndarray and state.dtype is _FLOAT and state.flags.carray
-        and type(table) is np.ndarray
+        type(state) is np.ndarray and state.flags.carray and type(table) is np.ndarray
         and table.dtype is _FLOAT and table.ndim == 2 and table.flags.carray
     )
 
@@ -216,6 +215,7 @@ class HierarchicalController:
         self.rates = rates if rates is not None else Rates()
         self.compiled = settings.solver == COMPILED
         self._solve = None if self.compiled else buffer_solver(settings.solver)
+        self._entry = compiled_step() if self.compiled else None
         law = reference.law if isinstance(reference, BuiltinReference) else None
         self._external_reference = law is None
         self._walls = arena is not None and settings.position.wall_barrier
@@ -286,7 +286,7 @@ class HierarchicalController:
         if code is None:
             raise QuadcbfError(f"part: unknown step part '{part}' (use one of {', '.join(_PARTS)})")
         self.memory[_STEP_PART] = code
-        if not (isinstance(state, np.ndarray) and state.dtype == np.float64):
+        if not (isinstance(state, np.ndarray) and state.dtype is _FLOAT):
             state = np.asarray(state, dtype=float)
         if state.shape != (STATE_SIZE,):
             raise QuadcbfError(f"state: expected shape ({STATE_SIZE},), got {state.shape}")
@@ -299,8 +299,8 @@ class HierarchicalController:
             self._write_reference(t)
         out = np.empty(self._out_size)
         if self.compiled:
-            step = compiled_step() if _exact(state, table) else kernel.control_step_out
-            error = step(t, state, table, *self._arrays, out)
+            step = self._entry if _exact(state, table) else kernel.control_step_out
+            error = step(t, state, table, *self._arrays, out)  # type: ignore[misc]
         else:
             error = self._drive(t, state, table)
             if not error:
