@@ -76,7 +76,7 @@ def compiled_step() -> Callable[..., int]:
     f, i = types.float64, types.int64
     vector, table, counts = f[::1], f[:, ::1], i[::1]
     signature = (f, vector, table, vector, counts, vector, vector, counts, vector)
-    return kernel.control_step_out.compile(signature)  # type: ignore[no-any-return]
+    return kernel.control_step_out.compile(signature)
 
 
 def _exact(state: Array, table: Array) -> bool:

@@ -10,6 +10,10 @@ flight loop alike (``docs/architecture.md``).
 - :mod:`.position`, :mod:`.attitude`: the two QP layers, assembly and fallbacks, and the
   mapping;
 - :mod:`.step`: one control step, as a state machine around its QP solves;
+- :mod:`.output`: what a step hands back to Python, in one array;
 - :mod:`.plant`: dynamics, rotor limits, RK4;
 - :mod:`.flight`: the log row, the stop conditions, the whole compiled flight.
+
+Kernels that allocate nothing run without numba's reference counting; the few that
+allocate keep it (:mod:`.options`).
 """

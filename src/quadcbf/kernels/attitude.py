@@ -45,6 +45,7 @@ from quadcbf.kernels.layout import (
     RowKind,
     State,
 )
+from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.regions import put_barrier_row
 
 
@@ -73,7 +74,7 @@ def obstacle_rows(flags, memory):  # type: ignore[no-untyped-def]
     )
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def wrap_angle(angle):  # type: ignore[no-untyped-def]
     """``angle`` wrapped to ``(-π, π]``."""
     return math.atan2(math.sin(angle), math.cos(angle))
@@ -167,7 +168,7 @@ def assemble(  # type: ignore[no-untyped-def]
     return m, V, h_tilt
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def reweight(x, obstacles, params, flags, n_rows, G, keep, A, lower, m, row_kind, row_index):  # type: ignore[no-untyped-def]
     """Stage 1 of the layer (``memory[ATT_STAGE]``): the assembled barrier rows divided by
     ``|G_j|`` (m/s²), each with its urgency share ``f_j`` of ``δ_CBF`` (:mod:`.relax`)."""

@@ -67,6 +67,7 @@ from quadcbf.kernels.layout import (
     Shape,
     State,
 )
+from quadcbf.kernels.options import COUNTED, UNCOUNTED
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -81,7 +82,7 @@ def wall_geometry(side, params):  # type: ignore[no-untyped-def]
     return sign * (1.0 - vertical), sign * vertical, offset
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _ellipse_row(x, obstacles, j, wy, wz, ay, az, alpha, beta, inflation):  # type: ignore[no-untyped-def]
     """``(h, n_y, n_z, c, ḣ)`` of ellipse ``j`` (module docstring), apart so that the disc
     path of :func:`obstacle_row` stays small enough to inline in the row loop."""
@@ -146,7 +147,7 @@ def cone_barrier(dy, dz, wy, wz, ay, az, radius, beta, eps):  # type: ignore[no-
     return h, gy, gz, c
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _cone_row(x, obstacles, j, params):  # type: ignore[no-untyped-def]
     """:func:`obstacle_row` of a disc under the collision cone (module docstring)."""
     dy, dz, wy, wz, ay, az = _relative(x, obstacles, j, True)
@@ -157,7 +158,7 @@ def _cone_row(x, obstacles, j, params):  # type: ignore[no-untyped-def]
     return h, gy, gz, c, dist - R, closing, math.sqrt(ay * ay + az * az), math.hypot(gy, gz)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _ellipse_obstacle_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
     """:func:`obstacle_row` of an ellipse (``|G| = 1``: the row is in m/s²)."""
     _dy, _dz, wy, wz, ay, az = _relative(x, obstacles, j, time_varying)
@@ -168,7 +169,7 @@ def _ellipse_obstacle_row(x, obstacles, j, params, time_varying):  # type: ignor
     return h, ny, nz, c, h, -hdot, math.sqrt(ay * ay + az * az), 1.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def obstacle_row(x, obstacles, j, params, mode):  # type: ignore[no-untyped-def]
     """``(h, G_y, G_z, c, gap, closing, |ö|, |G|)`` of obstacle ``j``'s row at state ``x``
     under barrier mode ``mode`` (a ``BarrierMode`` value; ``NONE`` reads as time-varying).
@@ -203,7 +204,7 @@ def _far_disc_row(x, obstacles, j, params, time_varying):  # type: ignore[no-unt
 FAR_MARGIN = 1e-6
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def far_cell(dmin, bound, speed, accel, vehicle_speed, params, time_varying, accel_guess):  # type: ignore[no-untyped-def]
     """Whether selection's per-row test leaves out every row of a cell whose points are at
     least ``dmin`` from the vehicle, whose obstacles' bounding radii are at most ``bound``,
@@ -233,7 +234,7 @@ def far_cell(dmin, bound, speed, accel, vehicle_speed, params, time_varying, acc
 PER_CELL = 8.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def _indexed_rows(x, obstacles, params, time_varying, accel_guess, G, c, h, keep):  # type: ignore[no-untyped-def]
     """The obstacle rows of :func:`barrier_rows` with selection, deciding ``keep`` per grid
     cell (:mod:`.spatial`) where a cell's bounds settle it (:func:`far_cell`: the per-row
@@ -292,7 +293,7 @@ def _indexed_rows(x, obstacles, params, time_varying, accel_guess, G, c, h, keep
     return n
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # type: ignore[no-untyped-def]
     """Rows ``G a >= c`` (and ``h``) of every obstacle barrier, then the four walls, at
     state ``x``; ``keep[k] = 1`` for the rows constraint selection lets into the QP (all of
@@ -365,7 +366,7 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
     return k
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def barrier_values(x, obstacles, params, flags, n_rows, rows_h, values):  # type: ignore[no-untyped-def]
     """``h`` of every obstacle (as its row defines it) and then of the four walls at ``x``,
     whether or not the barriers are imposed (copied from the rows when they hold them all)."""
@@ -383,7 +384,7 @@ def barrier_values(x, obstacles, params, flags, n_rows, rows_h, values):  # type
         values[n + side] = (ny * x[State.Y] + nz * x[State.Z]) - offset - inflation
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def shape_gap(py, pz, obstacles, j, radius):  # type: ignore[no-untyped-def]
     """The gap between a disc of ``radius`` at ``(py, pz)`` and obstacle ``j``'s true shape
     (negative: they overlap)."""
@@ -403,7 +404,7 @@ def shape_gap(py, pz, obstacles, j, radius):  # type: ignore[no-untyped-def]
     return math.sqrt(oy * oy + oz * oz) - obstacles[j, Obstacle.SIZE_A] - radius
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def collision_clearance(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
     """:func:`collision`'s ``(Hit, index)``, then the smallest gap to any obstacle's true
     shape and its obstacle (``inf, -1`` without obstacles), from the same one pass."""
@@ -434,7 +435,7 @@ def collision_clearance(x, obstacles, radius, arena):  # type: ignore[no-untyped
     return Hit.NONE.value, -1, gap_min, j_min
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def collision(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
     """``(Hit, index)`` of what the vehicle's disc of ``radius`` overlaps at state ``x``:
     the obstacle with the smallest gap if any gap is negative, else the arena side
@@ -444,7 +445,7 @@ def collision(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
     return hit, index
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def shape_gaps(py, pz, centre_y, centre_z, shapes, radius, out):  # type: ignore[no-untyped-def]
     """``out[k, j]``: the gap between the vehicle's disc at ``(py[k], pz[k])`` and obstacle
     ``j`` (shape row ``shapes[j]``) centred at ``(centre_y[k, j], centre_z[k, j])``."""

@@ -24,10 +24,12 @@ import math
 
 from numba import njit
 
+from quadcbf.kernels.options import UNCOUNTED
+
 MAX_ITERATIONS = 100
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _excess(s, a2, b2, au, bv):  # type: ignore[no-untyped-def]
     """``F(s)`` and ``F'(s)`` of the module docstring (``au = a p_u``, ``bv = b p_v``)."""
     ru = au / (s + a2)
@@ -37,7 +39,7 @@ def _excess(s, a2, b2, au, bv):  # type: ignore[no-untyped-def]
     return value, slope
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _foot_point_major_first(pu, pv, a, b):  # type: ignore[no-untyped-def]
     """:func:`foot_point` for ``a >= b``."""
     a2 = a * a
@@ -93,7 +95,7 @@ def _foot_point_major_first(pu, pv, a, b):  # type: ignore[no-untyped-def]
     return dist, qu, qv, nu, nv, kappa
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def foot_point(pu, pv, a, b):  # type: ignore[no-untyped-def]
     """``(signed distance, q_u, q_v, n_u, n_v, κ)`` of the point ``(pu, pv)`` and the
     ellipse of semi-axes ``a, b`` centred at the origin, all in the ellipse's frame.
@@ -107,7 +109,7 @@ def foot_point(pu, pv, a, b):  # type: ignore[no-untyped-def]
     return dist, qu, qv, nu, nv, kappa
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def distance(py, pz, cy, cz, a, b, angle):  # type: ignore[no-untyped-def]
     """``(signed distance, n_y, n_z, κ)`` from the world point ``(py, pz)`` to the ellipse of
     centre ``(cy, cz)``, semi-axes ``a, b``, turned by ``angle`` from the ``y`` axis;

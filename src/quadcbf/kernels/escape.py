@@ -45,6 +45,7 @@ from quadcbf.kernels.layout import (
     PlantParam,
     State,
 )
+from quadcbf.kernels.options import COUNTED
 
 #: The roll PD of every rollout: natural frequency (rad/s) and damping.
 ROLL_WN = 30.0
@@ -62,7 +63,7 @@ BACKUP_ROLL_DEG = (-35.0, -20.0, -8.0, 0.0, 8.0, 20.0, 35.0)
 BACKUP_HOLD = 0.3
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def clearance(x, table, radius, arena):  # type: ignore[no-untyped-def]
     """The smallest gap of the disc of ``radius`` at ``x`` to the arena's sides
     ``(y_min, y_max, z_min, z_max)`` and to every obstacle of ``table``."""
@@ -76,7 +77,7 @@ def clearance(x, table, radius, arena):  # type: ignore[no-untyped-def]
     return low
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def rollout(  # type: ignore[no-untyped-def]
     x0, plant, u1_cmd, phi_cmd, plan, seg_steps, n_steps, dt, check_every, tables, radius,
     arena, gains, bound,
@@ -122,7 +123,7 @@ def rollout(  # type: ignore[no-untyped-def]
     return low
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def search(  # type: ignore[no-untyped-def]
     x0, plant, u1_cmd, phi_cmd, seg_steps, n_steps, dt, check_every, tables, radius, arena,
     gains,
@@ -152,7 +153,7 @@ def search(  # type: ignore[no-untyped-def]
     return best, best_plan
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def backup_setup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no-untyped-def]
     """The backup's search problem (module docstring): ``(plant, u1_cmd, phi_cmd,
     seg_steps, n_steps, tables, arena, gains)``; command 0 is the held answer
@@ -236,7 +237,7 @@ def backup_setup(x, obstacles, params, flags, memory, with_answer):  # type: ign
     return plant, u1_cmd, phi_cmd, seg_steps, n_steps, tables, arena, gains
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def backup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no-untyped-def]
     """Search the backup's plans (module docstring): ``(predicted minimum clearance,
     winner, a_y, a_z)``; the winner is ``0`` for the held answer (command 0 with

@@ -32,9 +32,10 @@ import math
 from numba import njit
 
 from quadcbf.kernels.layout import Memory, Obstacle, Param, State
+from quadcbf.kernels.options import UNCOUNTED
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def realised(x, params, memory):  # type: ignore[no-untyped-def]
     """``a_r = (u1/m) b(φ) - g e_z``: the acceleration the vehicle realises now, with the
     last thrust command ``memory[U1]`` at the current roll (``b(φ) = (-sin φ, cos φ)``)."""
@@ -45,7 +46,7 @@ def realised(x, params, memory):  # type: ignore[no-untyped-def]
     )
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def predict(x, obstacles, params, memory, x_out, table_out):  # type: ignore[no-untyped-def]
     """``x_out``: the state ``τ = params[LAG_TIME]`` ahead under the realised acceleration
     (:func:`realised`; roll and roll rate as they are); ``table_out``: every obstacle
@@ -70,7 +71,7 @@ def predict(x, obstacles, params, memory, x_out, table_out):  # type: ignore[no-
         table_out[j, Obstacle.VELOCITY_Z] += oz * lead
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def equivalent_delay(response, dt):  # type: ignore[no-untyped-def]
     """``τ = Σ_k (1 - y_k / y_final) dt``: the equivalent delay of a step response sampled
     every ``dt`` from the step on (``y_final``: its last sample, the settled value)."""

@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 from quadcbf.kernels.layout import Memory, MotionKind, Param, ReferenceKind
+from quadcbf.kernels.options import UNCOUNTED
 
 #: Width of a motion parameter row.
 MPAR_WIDTH = 8
@@ -45,7 +46,7 @@ def finite_table(obstacles):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped-def]
     speed = p[0]
     total = p[1]
@@ -89,7 +90,7 @@ def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped
     out[j, 5] = 0.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
     """``out[j, :6] = (oy, oz, ȯy, ȯz, öy, öz)`` of every obstacle at time ``t``."""
     for j in range(kind.shape[0]):
@@ -121,7 +122,7 @@ def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore
             _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def reference_state(t, params, flags_reference, memory):  # type: ignore[no-untyped-def]
     """``p_ref, v_ref, a_ref`` at time ``t`` into ``memory[Memory.REF_*]``.
 

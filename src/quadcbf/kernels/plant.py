@@ -17,6 +17,7 @@ import math
 from numba import njit
 
 from quadcbf.kernels.layout import STATE_SIZE, PlantParam, State
+from quadcbf.kernels.options import UNCOUNTED
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -28,7 +29,7 @@ def finite_state(x):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def rates(vy, vz, phi, omega, u1, u2, plant):  # type: ignore[no-untyped-def]
     """``ẋ = f(x, u)`` as a tuple in :class:`~quadcbf.kernels.layout.State` order (it
     needs only the velocities and the roll of ``x``)."""
@@ -43,7 +44,7 @@ def rates(vy, vz, phi, omega, u1, u2, plant):  # type: ignore[no-untyped-def]
     )
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def derivative(x, u1, u2, plant, out):  # type: ignore[no-untyped-def]
     """``out = ẋ = f(x, u)``."""
     d = rates(x[State.VY], x[State.VZ], x[State.PHI], x[State.OMEGA], u1, u2, plant)
@@ -51,7 +52,7 @@ def derivative(x, u1, u2, plant, out):  # type: ignore[no-untyped-def]
         out[i] = d[i]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _stage(x, k, h, u1, u2, plant):  # type: ignore[no-untyped-def]
     """``f(x + h k)`` (the trial state of an RK4 stage, without storing it); ``k`` is a
     :func:`rates` tuple (a tuple takes no enum index: 1, 3, 4, 5 are ``State.VY``, ``VZ``,
@@ -67,7 +68,7 @@ def _stage(x, k, h, u1, u2, plant):  # type: ignore[no-untyped-def]
     )
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def integrate(x, u1, u2, step, substeps, plant):  # type: ignore[no-untyped-def]
     """Advance ``x`` in place by ``substeps`` classical Runge-Kutta steps of ``step`` s
     with ``u`` held: ``k1 = f(x)``, ``k2 = f(x + h/2 k1)``, ``k3 = f(x + h/2 k2)``,
@@ -84,14 +85,14 @@ def integrate(x, u1, u2, step, substeps, plant):  # type: ignore[no-untyped-def]
             x[i] = x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def rotor_forces(u1, u2, plant):  # type: ignore[no-untyped-def]
     """``(F_l, F_r) = ((u1 - u2/l)/2, (u1 + u2/l)/2)``."""
     difference = u2 / plant[PlantParam.ARM]
     return 0.5 * (u1 - difference), 0.5 * (u1 + difference)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def saturate(u1, u2, plant):  # type: ignore[no-untyped-def]
     """``(u1, u2, clipped)``: each rotor force clipped to ``[0, F_max]``; ``clipped`` when a
     force moved by more than ``1e-9 m g`` (an actuator saturation, counted in the log)."""

@@ -50,6 +50,7 @@ from quadcbf.kernels.layout import (
     SlackMode,
     State,
 )
+from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.regions import put_barrier_row
 
 
@@ -150,7 +151,7 @@ def barrier_rows_in_qp(m, flags):  # type: ignore[no-untyped-def]
     return m - 2 - (0 if flags[Flag.OBJECTIVE] == Objective.NOMINAL.value else 1)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def assemble_relaxed(  # type: ignore[no-untyped-def]
     x, obstacles, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb,
     ub, row_kind, row_index
@@ -354,7 +355,7 @@ def digest(  # type: ignore[no-untyped-def]
     return False
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def take_backup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no-untyped-def]
     """Hold the winner of the backup search (:func:`.escape.backup`): the answer in memory
     stays when it wins (``with_answer``); else ``Fallback.BACKUP`` with the brake or the
@@ -371,7 +372,7 @@ def take_backup(x, obstacles, params, flags, memory, with_answer):  # type: igno
         memory[Memory.ACCEL_Z] = az
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _next_trial(x, obstacles, memory, params, flags, n_rows, keep):  # type: ignore[no-untyped-def]
     """Put the nearest row not yet placed on trial (stage 1), or, when every row is placed,
     move on to the final relaxed QP (stage 2). Always ``True``: solve again."""

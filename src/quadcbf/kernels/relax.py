@@ -47,15 +47,16 @@ from quadcbf.kernels.layout import (
     Param,
     State,
 )
+from quadcbf.kernels.options import UNCOUNTED
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def n_obstacle_rows(n_rows, flags):  # type: ignore[no-untyped-def]
     """How many of the ``n_rows`` barrier rows are obstacle rows (the walls come last)."""
     return n_rows - (4 if flags[Flag.WALLS] != 0 else 0)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def row_gap(x, obstacles, params, flags, n_rows, j):  # type: ignore[no-untyped-def]
     """``(gap, closing)`` of barrier row ``j``: metres to its safety boundary and the speed
     (m/s) at which that gap shrinks."""
@@ -68,21 +69,21 @@ def row_gap(x, obstacles, params, flags, n_rows, j):  # type: ignore[no-untyped-
     return gap, -(ny * x[State.VY] + nz * x[State.VZ])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def urgency(gap, closing):  # type: ignore[no-untyped-def]
     """The urgency weight ``(1 + T_u closing⁺) / (gap⁺ + ε)²`` (module docstring)."""
     g = max(gap, 0.0) + URGENCY_EPS
     return (1.0 + URGENCY_HORIZON * max(closing, 0.0)) / (g * g)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def norm(G, j):  # type: ignore[no-untyped-def]
     """``|G_j|`` (1 for a row with a zero gradient, which then keeps its units)."""
     n = math.hypot(G[j, 0], G[j, 1])
     return n if n > 0.0 else 1.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def nearest_unplaced(x, obstacles, params, flags, n_rows, keep):  # type: ignore[no-untyped-def]
     """The row with ``keep == 0`` of the smallest gap (ties: the faster closing), or -1."""
     best = -1
@@ -99,7 +100,7 @@ def nearest_unplaced(x, obstacles, params, flags, n_rows, keep):  # type: ignore
     return best
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def max_urgency(x, obstacles, params, flags, n_rows, keep, code):  # type: ignore[no-untyped-def]
     """The largest urgency weight over the rows with ``keep == code`` (``code < 0``: every
     row with ``keep != 0``); 0 if there is none."""
@@ -112,14 +113,14 @@ def max_urgency(x, obstacles, params, flags, n_rows, keep, code):  # type: ignor
     return w_max
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def factor(x, obstacles, params, flags, n_rows, j, w_max):  # type: ignore[no-untyped-def]
     """Row ``j``'s share ``f_j = w_max / w_j >= 1`` of the relaxation slack."""
     gap, closing = row_gap(x, obstacles, params, flags, n_rows, j)
     return w_max / urgency(gap, closing)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def shortfall(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
     """``(largest shortfall in m/s², its row or -1, rows short by > RELAX_TOL)`` of the kept
     rows ``G a >= c`` at ``a = (ay, az)``."""

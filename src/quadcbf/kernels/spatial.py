@@ -23,11 +23,12 @@ import numpy as np
 from numba import njit
 
 from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.options import COUNTED
 
 CELL_STATS = 3  # per cell: largest bound, largest |ȯ|, largest |ö|
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def geometry(table, per_cell):  # type: ignore[no-untyped-def]
     """``(y0, z0, cell, n_y, n_z)`` of a grid over the centres of ``table`` with about
     ``per_cell`` obstacles per cell on average (at least one cell)."""
@@ -63,7 +64,7 @@ def cell_index(y, z, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
     return iy * n_z + iz
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats):  # type: ignore[no-untyped-def]
     """Bin ``table``'s obstacles into the grid (counting sort; see the module docstring).
     ``starts`` has ``n_y n_z + 1`` entries, ``order`` and ``cell_of`` one per obstacle,
@@ -96,7 +97,7 @@ def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats):  # type
         fill[q] += 1
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def nearest(py, pz, q, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
     """The smallest distance from ``(py, pz)`` to any point that cell ``q`` can hold (border
     cells extend to infinity on their open sides, where clamped obstacles go)."""
@@ -111,7 +112,7 @@ def nearest(py, pz, q, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
     return math.sqrt(dy * dy + dz * dz)
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def within(py, pz, radius, table, y0, z0, cell, n_y, n_z, starts, order, out):  # type: ignore[no-untyped-def]
     """The obstacles whose centre is within ``radius`` of ``(py, pz)``, into ``out`` (cell by
     cell, visiting only the cells whose nearest point is that close); returns how many."""

@@ -42,6 +42,7 @@ from quadcbf.kernels.layout import (
     StepPart,
 )
 from quadcbf.kernels.motion import finite_table, reference_state
+from quadcbf.kernels.options import COUNTED, UNCOUNTED
 from quadcbf.kernels.output import write_output
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.regions import views
@@ -135,7 +136,7 @@ def next_period(next_index, t, period):  # type: ignore[no-untyped-def]
     return index
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def _predicted_rows(x, obstacles, params, flags, memory, G, c, h, keep):  # type: ignore[no-untyped-def]
     """The barrier rows at the state and obstacles the attitude loop's lag ``τ`` ahead
     (:mod:`.lag`); returns their count. It allocates the predicted state and table, so it
@@ -252,34 +253,34 @@ def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyp
     return int(memory[Memory.ERROR])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def begin(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """Start a step (module docstring, steps 1-3); returns the phase (``DONE`` with
     ``memory[ERROR]`` set when the input is refused)."""
     return begin_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def advance(status, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """Take the status of the solve of the QP in the buffers (its answer in ``qp_x``, its
     multipliers in ``qp_duals``) and move on; returns the next phase."""
     return advance_in(status, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def control_step(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """One whole step with the compiled solver; returns ``memory[ERROR]`` (0: none)."""
     return step_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def step_output(memory, scratch_f, scratch_i, n_values, out):  # type: ignore[no-untyped-def]
     """Copy a finished step's answer into ``out`` (:mod:`.output`)."""
     r = views(scratch_f, scratch_i)
     write_output(memory, r.values, r.active_kind, r.active_index, n_values, out)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def control_step_out(t, x, obstacles, params, flags, memory, scratch_f, scratch_i, out):  # type: ignore[no-untyped-def]
     """:func:`control_step`, then its answer copied into ``out`` (:mod:`.output`) when the
     input was not refused; returns ``memory[ERROR]``."""

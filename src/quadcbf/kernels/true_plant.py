@@ -27,12 +27,13 @@ from quadcbf.kernels.layout import (
     PlantParam,
     TrueState,
 )
+from quadcbf.kernels.options import COUNTED
 from quadcbf.kernels.plant import derivative as rigid_derivative
 from quadcbf.kernels.plant import integrate as rigid_integrate
 from quadcbf.kernels.plant import rotor_forces
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def derivative(x, f_left_cmd, f_right_cmd, plant, mismatch, out):  # type: ignore[no-untyped-def]
     """``out = ẋ`` of the lagged-rotor plant with drag (``τ > 0``)."""
     tau = mismatch[Mismatch.MOTOR_TIME_CONSTANT]
@@ -46,7 +47,7 @@ def derivative(x, f_left_cmd, f_right_cmd, plant, mismatch, out):  # type: ignor
     out[TrueState.F_RIGHT] = (f_right_cmd - f_right) / tau
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def _drag(x, plant, mismatch, out):  # type: ignore[no-untyped-def]
     c = mismatch[Mismatch.DRAG]
     if c != 0.0:
@@ -55,13 +56,13 @@ def _drag(x, plant, mismatch, out):  # type: ignore[no-untyped-def]
         out[TrueState.VZ] -= k * (x[TrueState.VZ] - mismatch[Mismatch.WIND_Z])
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def _rigid_with_drag(x, u1, u2, plant, mismatch, out):  # type: ignore[no-untyped-def]
     rigid_derivative(x, u1, u2, plant, out)
     _drag(x, plant, mismatch, out)
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def integrate(x, u1, u2, step, substeps, plant, mismatch):  # type: ignore[no-untyped-def]
     """Advance the true state ``x`` in place by ``substeps`` RK4 steps of ``step`` s, the
     commanded (already saturated) ``u`` held."""
@@ -96,7 +97,7 @@ def integrate(x, u1, u2, step, substeps, plant, mismatch):  # type: ignore[no-un
             x[i] = x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True, error_model="numpy", _nrt=True)
+@njit(**COUNTED)
 def _eval(x, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, out):  # type: ignore[no-untyped-def]
     if tau > 0.0:
         derivative(x, f_left_cmd, f_right_cmd, plant, mismatch, out)

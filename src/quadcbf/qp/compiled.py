@@ -66,6 +66,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from quadcbf.errors import QuadcbfError
+from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.qp.problem import QP, QPResult, QPStatus
 
 Array = NDArray[np.float64]
@@ -125,7 +126,7 @@ def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
     )
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def multipliers(n, m, fw, iw, duals):  # type: ignore[no-untyped-def]
     """``duals[:n + m]``: the multiplier of each bound and row at the last answer of
     :func:`solve_qp` (0 for the inactive ones)."""
@@ -135,7 +136,7 @@ def multipliers(n, m, fw, iw, duals):  # type: ignore[no-untyped-def]
         duals[iw[j]] = fw[U_OFFSET + j]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     """``b`` of the one-sided constraint ``Nᵀx >= b`` (side ``s`` = +1 lower, -1 upper)."""
     if c < n:
@@ -143,7 +144,7 @@ def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     return lower[c - n] if s > 0 else -upper[c - n]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
     """``Nᵀx`` of constraint ``c`` with side ``s``."""
     if c < n:
@@ -155,7 +156,7 @@ def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
     return s * acc
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
     """``d = Jᵀ N`` for the normal ``N`` of constraint ``c`` with side ``s``."""
     if c < n:
@@ -170,7 +171,7 @@ def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
         d[k] = s * acc
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _add_active(n, q, J, R, d):  # type: ignore[no-untyped-def]
     """Rotate ``d[q:]`` onto ``d[q]`` (columns of ``J`` follow) and append column ``q`` of
     ``R``. Returns ``False`` if the new normal depends on the active ones."""
@@ -194,7 +195,7 @@ def _add_active(n, q, J, R, d):  # type: ignore[no-untyped-def]
     return d[q] != 0.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
     """Remove active constraint number ``k`` of ``q`` and restore ``R`` to triangular."""
     for j in range(k, q - 1):
@@ -226,7 +227,7 @@ def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
     return q - 1
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     n, m, h, g, f, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, ptol
 ):
@@ -379,7 +380,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             u[q] = up
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  # type: ignore[no-untyped-def]
     """Solve the unregularised KKT system on the working set; ``x`` gets the answer if it is
     regular, primal feasible and dual feasible. Returns whether it was accepted."""
@@ -477,7 +478,7 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  #
     return True
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def _metric(n, m, h, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
     """The regularised Hessian ``g`` and every constraint's norm in its metric,
     ``|N diag(g)^-1/2|``, by which the most violated constraint is chosen (DAQP's
@@ -492,7 +493,7 @@ def _metric(n, m, h, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
         rnorm[n + j] = math.sqrt(acc)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**UNCOUNTED)
 def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
 

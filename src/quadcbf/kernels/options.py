@@ -1,0 +1,19 @@
+"""numba's options for the kernels, declared once (``@njit(**UNCOUNTED)``).
+
+numba counts references to every array it passes or slices, with an atomic add and
+subtract; in a control step those took over half the time. A kernel that allocates no
+array needs none of it, so the step's kernels, the barrier rows, the QP solver and the plant
+are compiled :data:`UNCOUNTED` (``_nrt=False``). A kernel that allocates is
+:data:`COUNTED` (``_nrt=True``) and must not return an array to an uncounted caller.
+Callees that say neither inherit their caller's choice (numba's rule), so a new kernel that
+allocates must say :data:`COUNTED`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: no reference counting: for kernels that allocate no array
+UNCOUNTED: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+#: numba's reference counting: for kernels that allocate arrays
+COUNTED: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": True}
