@@ -12,6 +12,7 @@ Python QP backend."""
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -166,18 +167,42 @@ def test_the_kernels_neither_leak_nor_drop_references(overrides: list[str]) -> N
     assert sys.getrefcount(xs) == state_count
 
 
+@pytest.fixture
+def nrt_stats() -> Iterator[Callable[[], tuple[int, int]]]:
+    """numba's own count of its allocations: ``(allocated - freed, meminfos made -
+    meminfos freed)`` while the test runs."""
+    from numba.core.runtime import _nrt_python, rtsys
+
+    was_on = _nrt_python.memsys_stats_enabled()
+    _nrt_python.memsys_enable_stats()
+
+    def live() -> tuple[int, int]:
+        s = rtsys.get_allocation_stats()
+        return s.alloc - s.free, s.mi_alloc - s.mi_free
+
+    yield live
+    if not was_on:
+        _nrt_python.memsys_disable_stats()
+
+
 @pytest.mark.parametrize("overrides", VARIANTS)
-def test_a_compiled_flight_neither_leaks_nor_drops_references(overrides: list[str]) -> None:
+def test_a_compiled_flight_neither_leaks_nor_drops_references(
+    overrides: list[str], nrt_stats: Callable[[], tuple[int, int]]
+) -> None:
     """The same inside the compiled flight loop, which counts references (arrays handed to
-    the step from Python there carry numba's reference count, unlike a step's own call)."""
+    the step there carry numba's reference count, unlike a step's own call from Python);
+    and every array numba allocates during the flight (the lag's predicted state and
+    table, the escape search's buffers) is freed by the end of it."""
     sc = resolve(load_scenario("dynamic15", [*overrides, "duration=1.0"]))
     setup = build(sc)
     ctrl = setup.controller
     run_flight(setup.simulator, sc.start_state(), "compiled")  # compiled, buffers sized
     arrays = (ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f, ctrl.scratch_i)
     counts = [sys.getrefcount(a) for a in arrays]
+    live = nrt_stats()
     run_flight(setup.simulator, sc.start_state(), "compiled")
     assert [sys.getrefcount(a) for a in arrays] == counts
+    assert nrt_stats() == live
 
 
 def test_the_steps_kernels_are_compiled_without_reference_counting() -> None:
