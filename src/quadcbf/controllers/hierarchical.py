@@ -215,7 +215,8 @@ class HierarchicalController:
         self.rates = rates if rates is not None else Rates()
         self.compiled = settings.solver == COMPILED
         self._solve = None if self.compiled else buffer_solver(settings.solver)
-        self._entry = compiled_step() if self.compiled else None
+        # the compiled step for arguments of exactly its types (see compiled_step)
+        self._entry = compiled_step() if self.compiled else kernel.control_step_out
         law = reference.law if isinstance(reference, BuiltinReference) else None
         self._external_reference = law is None
         self._walls = arena is not None and settings.position.wall_barrier
@@ -300,7 +301,7 @@ class HierarchicalController:
         out = np.empty(self._out_size)
         if self.compiled:
             step = self._entry if _exact(state, table) else kernel.control_step_out
-            error = step(t, state, table, *self._arrays, out)  # type: ignore[misc]
+            error = step(t, state, table, *self._arrays, out)
         else:
             error = self._drive(t, state, table)
             if not error:
