@@ -10,9 +10,12 @@ the same kernels run and the backend solves each QP from Python.
 
 from __future__ import annotations
 
+import functools
 import time
+from collections.abc import Callable
 
 import numpy as np
+from numba import types
 from numpy.typing import NDArray
 
 from quadcbf.controllers.diagnostics import (
@@ -35,6 +38,7 @@ from quadcbf.kernels.layout import (
     StepError,
     StepPart,
 )
+from quadcbf.kernels.output import active_span, output_size
 from quadcbf.kernels.regions import scratch_sizes, views
 from quadcbf.qp import COMPILED, buffer_solver
 from quadcbf.settings import ControllerSettings, Rates, VehicleParams
@@ -56,35 +60,48 @@ _SIDES = ("left", "right", "ground", "ceiling")
 
 _PARTS = {part.name.lower(): float(part.value) for part in StepPart}
 
-# plain ints: indexing numpy with an IntEnum member costs a Python call per access
+# a plain int: indexing numpy with an IntEnum member costs a Python call per access
 _STEP_PART = int(Memory.STEP_PART)
-_POSITION_UPDATED = int(Memory.POSITION_UPDATED)
-_POS_N_ACTIVE = int(Memory.POS_N_ACTIVE)
+_FLOAT = np.dtype(np.float64)
+
+
+@functools.cache
+def compiled_step() -> Callable[..., int]:
+    """The compiled :func:`~quadcbf.kernels.step.control_step_out` for a float ``t``, the
+    controller's own arrays and a state and an obstacle table that are float64, C-ordered,
+    aligned and writeable: the machine code numba's dispatcher would pick for them, called
+    without resolving the types of ten arguments on every step. Only arguments of exactly
+    these types may be passed (numba's entry point does not check them):
+    :meth:`HierarchicalController.step` checks, and sends anything else to the dispatcher."""
+    f, i = types.float64, types.int64
+    vector, table, counts = f[::1], f[:, ::1], i[::1]
+    signature = (f, vector, table, vector, counts, vector, vector, counts, vector)
+    return kernel.control_step_out.compile(signature)
+
+
+def _exact(state: Array, table: Array) -> bool:
+    """Whether ``state`` (already a float64 array of 6) and ``table`` have the types of
+    :func:`compiled_step`."""
+    return (
+        type(state) is np.ndarray and state.flags.carray and type(table) is np.ndarray
+        and table.dtype is _FLOAT and table.ndim == 2 and table.flags.carray
+    )
 
 
 class Command:
     """One control step's output: the input ``u = (u1, u2)`` and what produced it.
 
-    The fields are read from a copy of the controller's memory after the step
-    (:class:`~quadcbf.kernels.layout.Memory`), decoded only when asked for.
+    The fields are read from the step's own output array (:mod:`quadcbf.kernels.output`:
+    a copy of the controller's memory after the step, the position layer's active set and
+    the barrier values), decoded only when asked for.
     """
 
-    __slots__ = ("_active", "_n_obstacles", "_walls", "memory", "step_time", "values")
+    __slots__ = ("_n_obstacles", "_out", "_walls", "step_time")
 
-    def __init__(
-        self,
-        memory: Array,
-        values: Array,
-        n_obstacles: int,
-        active: tuple[NDArray[np.int64], NDArray[np.int64]],
-        step_time: float,
-        walls: bool = True,
-    ) -> None:
-        self.memory = memory
-        self.values = values
+    def __init__(self, out: Array, n_obstacles: int, step_time: float, walls: bool = True) -> None:
+        self._out = out
         self._n_obstacles = n_obstacles
         self._walls = walls
-        self._active = active
         self.step_time = step_time
 
     def with_values(self, values: Array, n_obstacles: int) -> Command:
@@ -93,6 +110,28 @@ class Command:
         obstacle table than the one the flight is measured on)."""
         return Command(self.memory, values, n_obstacles, self._active, self.step_time,
                        self._walls)
+
+    @property
+    def memory(self) -> Array:
+        """The controller's memory after the step (:class:`~quadcbf.kernels.layout.Memory`);
+        a view of this command's own array."""
+        return self._out[:MEMORY_SIZE]
+
+    @property
+    def values(self) -> Array:
+        """``h`` of every obstacle, then of the four arena sides, at this step's state; a
+        view of this command's own array."""
+        start, count = active_span(self._out)
+        at = start + 2 * count
+        return self._out[at : at + self._n_obstacles + 4]
+
+    @property
+    def active(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Row kinds (:class:`~quadcbf.kernels.layout.RowKind`) and row indices of the
+        constraints active at the position layer's last answer."""
+        start, count = active_span(self._out)
+        kinds = self._out[start : start + count].astype(np.int64)
+        return kinds, self._out[start + count : start + 2 * count].astype(np.int64)
 
     @property
     def u(self) -> Array:
@@ -122,7 +161,7 @@ class Command:
     @property
     def position(self) -> LayerDiagnostics:
         """The position layer's diagnostics (of its last update)."""
-        return position_diagnostics(self.memory, active_names(*self._active))
+        return position_diagnostics(self.memory, active_names(*self.active))
 
     @property
     def attitude(self) -> LayerDiagnostics:
@@ -183,6 +222,8 @@ class HierarchicalController:
         self.rates = rates if rates is not None else Rates()
         self.compiled = settings.solver == COMPILED
         self._solve = None if self.compiled else buffer_solver(settings.solver)
+        # the compiled step for arguments of exactly its types (see compiled_step)
+        self._entry = compiled_step() if self.compiled else kernel.control_step_out
         law = reference.law if isinstance(reference, BuiltinReference) else None
         self._external_reference = law is None
         self._walls = arena is not None and settings.position.wall_barrier
@@ -194,13 +235,21 @@ class HierarchicalController:
         self.reset()
 
     def _allocate(self, capacity: int) -> None:
+        """Scratch buffers for ``capacity`` barrier rows; the position layer's active set
+        (which steps that skip the layer report) is carried over from the old ones."""
         floats, ints = scratch_sizes(capacity)
+        old = getattr(self, "regions", None)
         self.scratch_f = np.zeros(floats)
         self.scratch_i = np.zeros(ints, dtype=np.int64)
         self.scratch_i[0] = capacity
         self.regions = views(self.scratch_f, self.scratch_i)
+        if old is not None:
+            kept = old.active_kind.size
+            self.regions.active_kind[:kept] = old.active_kind
+            self.regions.active_index[:kept] = old.active_index
         self.capacity = capacity
         self._arrays = (self.params, self.flags, self.memory, self.scratch_f, self.scratch_i)
+        self._out_size = output_size(capacity)
 
     def set_nominal(self, accel: Array) -> None:
         """The nominal virtual acceleration ``a_nom`` the position layer filters (with
@@ -222,8 +271,6 @@ class HierarchicalController:
         self.memory[Memory.LAST_TIME] = -np.inf
         self.memory[Memory.ACCEL_GUESS] = self.params[Param.ACCEL_BOUND]
         self.memory[Memory.U1D] = self.vehicle.mass * self.vehicle.gravity
-        empty = np.zeros(0, dtype=np.int64)
-        self._active: tuple[NDArray[np.int64], NDArray[np.int64]] = (empty, empty)
 
     def step(
         self, t: float, state: Array, obstacles: ObstacleSnapshot, part: str = "natural"
@@ -247,7 +294,7 @@ class HierarchicalController:
         if code is None:
             raise QuadcbfError(f"part: unknown step part '{part}' (use one of {', '.join(_PARTS)})")
         self.memory[_STEP_PART] = code
-        if not (isinstance(state, np.ndarray) and state.dtype == np.float64):
+        if not (isinstance(state, np.ndarray) and state.dtype is _FLOAT):
             state = np.asarray(state, dtype=float)
         if state.shape != (STATE_SIZE,):
             raise QuadcbfError(f"state: expected shape ({STATE_SIZE},), got {state.shape}")
@@ -258,22 +305,17 @@ class HierarchicalController:
         t = float(t)
         if self._external_reference:
             self._write_reference(t)
+        out = np.empty(self._out_size)
         if self.compiled:
-            error = kernel.control_step(t, state, table, *self._arrays)
+            step = self._entry if _exact(state, table) else kernel.control_step_out
+            error = step(t, state, table, *self._arrays, out)
         else:
             error = self._drive(t, state, table)
+            if not error:
+                kernel.step_output(self.memory, self.scratch_f, self.scratch_i, n + 4, out)
         if error:
             raise QuadcbfError(_REFUSALS[StepError(error)])
-        memory = self.memory.copy()
-        if memory[_POSITION_UPDATED]:
-            count = int(memory[_POS_N_ACTIVE])
-            self._active = (
-                self.regions.active_kind[:count].copy(),
-                self.regions.active_index[:count].copy(),
-            )
-        values = self.regions.values[: n + 4].copy()
-        return Command(memory, values, n, self._active, time.perf_counter() - started,
-                       self._walls)
+        return Command(out, n, time.perf_counter() - started, self._walls)
 
     def _write_reference(self, t: float) -> None:
         p, v, a = self.reference.state(t)
