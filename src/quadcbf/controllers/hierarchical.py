@@ -108,8 +108,10 @@ class Command:
         """The same command reporting other barrier values: ``values`` holds ``h`` of
         ``n_obstacles`` obstacles and then of the four walls (a controller that saw another
         obstacle table than the one the flight is measured on)."""
-        return Command(self.memory, values, n_obstacles, self._active, self.step_time,
-                       self._walls)
+        start, count = active_span(self._out)
+        head = self._out[: start + 2 * count]  # the memory and the active set
+        out = np.concatenate([head, np.asarray(values, dtype=float)[: n_obstacles + 4]])
+        return Command(out, n_obstacles, self.step_time, self._walls)
 
     @property
     def memory(self) -> Array:
