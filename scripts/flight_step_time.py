@@ -4,8 +4,9 @@ v0.2 merges"): the per-tick minimum of the log's ``step_time``, ``solve_time_o``
 preemption on a shared machine), averaged over the ticks.
 
 Usage: python scripts/flight_step_time.py [new|old] tuned,dense12,dynamic15 [N]
-``new``: this tree, ``run(..., engine="compiled")`` with ``relaxation=uniform`` (v0.1.0's
-flights); ``old``: v0.1.0's ``quadcbf.fast.run_fast`` (run with ``PYTHONPATH=<v0.1.0>/src``).
+``new``: this tree, ``run(..., engine="compiled")`` with ``relaxation=uniform`` and
+``backup=brake`` (v0.1.0's flights); ``old``: v0.1.0's ``quadcbf.fast.run_fast`` (run with
+``PYTHONPATH=<v0.1.0>/src``).
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ def columns(which: str, name: str) -> np.ndarray:
     else:
         from quadcbf.runner import run
 
-        scenario = load_scenario(name, ["controller.position.relaxation=uniform"])
+        scenario = load_scenario(name, ["controller.position.relaxation=uniform",
+                                        "controller.position.backup=brake"])
         log = run(scenario, engine="compiled").log
     names = ("step_time", "solve_time_o", "solve_time_p")
     return np.stack([np.asarray(log[c], float) for c in names])
