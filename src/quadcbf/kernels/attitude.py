@@ -30,9 +30,8 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels import relax
+from quadcbf.kernels import relax, selection
 from quadcbf.kernels.layout import (
-    MAX_RESOLVES,
     RELAX_TOL,
     VIOLATION_TOL,
     Fallback,
@@ -280,12 +279,7 @@ def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x
             qp_x[3],
         )
     ):
-        memory[Memory.ATT_RESOLVES] += 1.0
-        if memory[Memory.ATT_RESOLVES] > MAX_RESOLVES:
-            # the cap: never take an answer a left-out row refutes; solve the full QP
-            memory[Memory.ATT_FULL_QP] = 1.0
-            for j in range(n_rows):
-                keep[j] = 1
+        selection.count_resolve(memory, Memory.ATT_RESOLVES, Memory.ATT_FULL_QP, n_rows, keep)
         return True
     worst = 0.0
     row = -1
@@ -300,8 +294,7 @@ def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x
     ):
         # a barrier row gives: solve again with every row in m/s², weighted by urgency
         memory[Memory.ATT_STAGE] = 1.0
-        for j in range(n_rows):
-            keep[j] = 1
+        selection.keep_every_row(n_rows, keep)
         return True
     memory[Memory.ATT_RELAX_MAX] = worst
     memory[Memory.ATT_RELAX_ROW] = row

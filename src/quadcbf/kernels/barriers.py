@@ -56,7 +56,7 @@ import math
 import numpy as np
 from numba import njit
 
-from quadcbf.kernels import ellipse, spatial
+from quadcbf.kernels import ellipse, selection, spatial
 from quadcbf.kernels.layout import (
     CONE_SPEED_EPS,
     BarrierMode,
@@ -114,8 +114,10 @@ def _relative(x, obstacles, j, time_varying):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _disc_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
-    """:func:`obstacle_row` of a disc."""
+def _disc_barrier(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
+    """``(h, c, d_y, d_z, |ö|, R, |d|²)`` of disc ``j``: the HOCBF ``h = |d|² − R²`` and its
+    row's right-hand side ``c = 2 dᵀö − 2|w|² − β ḣ − α h`` (``ḣ = 2 dᵀw``), with the relative
+    position and the obstacle's acceleration they are made of."""
     dy, dz, wy, wz, ay, az = _relative(x, obstacles, j, time_varying)
     alpha = params[Param.CBF_ALPHA]
     beta = params[Param.CBF_BETA]
@@ -124,9 +126,22 @@ def _disc_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped
     h = dd - R * R
     hdot = 2.0 * (dy * wy + dz * wz)
     c = (2.0 * (dy * ay + dz * az) - 2.0 * (wy * wy + wz * wz)) - beta * hdot - alpha * h
+    return h, c, dy, dz, wy, wz, math.sqrt(ay * ay + az * az), R, dd
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _closing_speed(dy, dz, wy, wz, dist):  # type: ignore[no-untyped-def]
+    """How fast the distance ``dist = |d|`` shrinks, ``−dᵀw/|d|`` (``inf`` at ``d = 0``)."""
+    return -(dy * wy + dz * wz) / dist if dist > 0.0 else math.inf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _disc_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
+    """:func:`obstacle_row` of a disc."""
+    h, c, dy, dz, wy, wz, accel, R, dd = _disc_barrier(x, obstacles, j, params, time_varying)
     dist = math.sqrt(dd)
-    closing = -(dy * wy + dz * wz) / dist if dist > 0.0 else math.inf
-    return h, 2.0 * dy, 2.0 * dz, c, dist - R, closing, math.sqrt(ay * ay + az * az), 2.0 * dist
+    closing = _closing_speed(dy, dz, wy, wz, dist)
+    return h, 2.0 * dy, 2.0 * dz, c, dist - R, closing, accel, 2.0 * dist
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -154,7 +169,7 @@ def _cone_row(x, obstacles, j, params):  # type: ignore[no-untyped-def]
     R = obstacles[j, Obstacle.SIZE_A] + params[Param.INFLATION]
     h, gy, gz, c = cone_barrier(dy, dz, wy, wz, ay, az, R, params[Param.CBF_BETA], CONE_SPEED_EPS)
     dist = math.sqrt(dy * dy + dz * dz)
-    closing = -(dy * wy + dz * wz) / dist if dist > 0.0 else math.inf
+    closing = _closing_speed(dy, dz, wy, wz, dist)
     return h, gy, gz, c, dist - R, closing, math.sqrt(ay * ay + az * az), math.hypot(gy, gz)
 
 
@@ -188,15 +203,18 @@ def obstacle_row(x, obstacles, j, params, mode):  # type: ignore[no-untyped-def]
 def _far_disc_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
     """``(h, G_y, G_z, c)`` of disc ``j``, bit for bit :func:`_disc_row`'s, without the
     distance and closing speed that only selection's per-row test needs."""
-    dy, dz, wy, wz, ay, az = _relative(x, obstacles, j, time_varying)
-    alpha = params[Param.CBF_ALPHA]
-    beta = params[Param.CBF_BETA]
-    R = obstacles[j, Obstacle.SIZE_A] + params[Param.INFLATION]
-    dd = dy * dy + dz * dz
-    h = dd - R * R
-    hdot = 2.0 * (dy * wy + dz * wz)
-    c = (2.0 * (dy * ay + dz * az) - 2.0 * (wy * wy + wz * wz)) - beta * hdot - alpha * h
+    h, c, dy, dz, _wy, _wz, _accel, _R, _dd = _disc_barrier(x, obstacles, j, params,
+                                                            time_varying)
     return h, 2.0 * dy, 2.0 * dz, c
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _put_row(G, c, h, k, gy, gz, cj, hj):  # type: ignore[no-untyped-def]
+    """Row ``k`` of the barrier arrays: ``G[k] = (G_y, G_z)``, ``c[k]``, ``h[k]``."""
+    G[k, 0] = gy
+    G[k, 1] = gz
+    c[k] = cj
+    h[k] = hj
 
 
 # a cell is far only when its bounds clear selection's tests by this much (relative): the
@@ -260,16 +278,11 @@ def _indexed_rows(x, obstacles, params, time_varying, accel_guess, G, c, h, keep
             spatial.nearest(py, pz, q, y0, z0, cell, n_y, n_z), stats[q, 0], stats[q, 1],
             stats[q, 2], speed, params, time_varying, accel_guess,
         )
-    horizon = params[Param.SELECTION_HORIZON]
-    accel_bound = params[Param.ACCEL_BOUND]
     for j in range(n):
         ellipse_shape = obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value
         if far[cell_of[j]] and not ellipse_shape:
             hj, gy, gz, cj = _far_disc_row(x, obstacles, j, params, time_varying)
-            G[j, 0] = gy
-            G[j, 1] = gz
-            c[j] = cj
-            h[j] = hj
+            _put_row(G, c, h, j, gy, gz, cj, hj)
             keep[j] = 0
             continue
         if ellipse_shape:
@@ -280,16 +293,12 @@ def _indexed_rows(x, obstacles, params, time_varying, accel_guess, G, c, h, keep
             hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _disc_row(
                 x, obstacles, j, params, time_varying
             )
-        G[j, 0] = gy
-        G[j, 1] = gz
-        c[j] = cj
-        h[j] = hj
+        _put_row(G, c, h, j, gy, gz, cj, hj)
         if far[cell_of[j]]:
             keep[j] = 0
         else:
-            reach = accel_bound + obstacle_accel
-            near = gap <= max(closing, 0.0) * horizon + 0.5 * reach * horizon * horizon
-            keep[j] = 1 if (near or cj > -g_norm * accel_guess) else 0
+            keep[j] = selection.selected(gap, closing, obstacle_accel, cj, g_norm, params,
+                                         accel_guess)
     return n
 
 
@@ -305,13 +314,11 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
     answer's size plus a margin), ``c > -|G| accel_guess``. Rows left out are checked
     against the answer afterwards, so selection never changes it.
     """
-    horizon = params[Param.SELECTION_HORIZON]
-    accel_bound = params[Param.ACCEL_BOUND]
-    selection = flags[Flag.SELECTION] != 0
+    selecting = flags[Flag.SELECTION] != 0
     k = 0
     mode = flags[Flag.BARRIER_MODE]
     cone = mode == BarrierMode.COLLISION_CONE.value
-    if mode != BarrierMode.NONE.value and not cone and selection and (
+    if mode != BarrierMode.NONE.value and not cone and selecting and (
         flags[Flag.SPATIAL_INDEX] != 0
     ):
         k = _indexed_rows(x, obstacles, params, mode == BarrierMode.TIME_VARYING.value,
@@ -334,14 +341,10 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
                 hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _disc_row(
                     x, obstacles, j, params, time_varying
                 )
-            G[k, 0] = gy
-            G[k, 1] = gz
-            c[k] = cj
-            h[k] = hj
-            if selection:
-                reach = accel_bound + obstacle_accel
-                near = gap <= max(closing, 0.0) * horizon + 0.5 * reach * horizon * horizon
-                keep[k] = 1 if (near or cj > -g_norm * accel_guess) else 0
+            _put_row(G, c, h, k, gy, gz, cj, hj)
+            if selecting:
+                keep[k] = selection.selected(gap, closing, obstacle_accel, cj, g_norm, params,
+                                    accel_guess)
             else:
                 keep[k] = 1
             k += 1
@@ -353,13 +356,11 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
             ny, nz, offset = wall_geometry(side, params)
             hi = (ny * x[State.Y] + nz * x[State.Z]) - offset - inflation
             hd = ny * x[State.VY] + nz * x[State.VZ]
-            G[k, 0] = ny
-            G[k, 1] = nz
-            c[k] = -beta * hd - alpha * hi
-            h[k] = hi
-            if selection:
-                near = hi <= max(-hd, 0.0) * horizon + 0.5 * accel_bound * horizon * horizon
-                keep[k] = 1 if (near or c[k] > -accel_guess) else 0
+            cj = -beta * hd - alpha * hi
+            _put_row(G, c, h, k, ny, nz, cj, hi)
+            if selecting:
+                # a wall's row has |G| = 1 and no obstacle acceleration
+                keep[k] = selection.selected(hi, -hd, 0.0, cj, 1.0, params, accel_guess)
             else:
                 keep[k] = 1
             k += 1

@@ -18,7 +18,7 @@ axis, ``V = p_pos |e|² + 2 p_cross eᵀė + p_vel |ė|²``; ``V̇ = 2(p_pos e�
 
 The layer (:func:`digest`, called after each solve): with constraint selection, every
 left-out row the answer violates is put back and the QP solved again (at most
-``MAX_RESOLVES`` times, then the answer stands: the re-solve count is reported); a QP that
+``MAX_RESOLVES`` times, then the full QP: :mod:`.selection`, the count reported); a QP that
 is infeasible or fails is solved again with every barrier row softened by a separate slack
 of weight ``fallback_cbf_weight`` (``Fallback.RELAXED``); if that fails too the layer brakes,
 ``a = -k v`` within the tilt and thrust bounds (``Fallback.EMERGENCY``). With
@@ -33,11 +33,10 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels import escape, relax
+from quadcbf.kernels import escape, relax, selection
 from quadcbf.kernels.layout import (
     ACCEL_MARGIN,
     BRAKE_GAIN,
-    MAX_RESOLVES,
     VIOLATION_TOL,
     Fallback,
     Flag,
@@ -278,12 +277,8 @@ def digest(  # type: ignore[no-untyped-def]
         if stage == 0 and flags[Flag.SELECTION] != 0 and violated_rows(
             n_rows, G, c, keep, qp_x[0], qp_x[1]
         ):
-            memory[Memory.POS_RESOLVES] += 1.0
-            if memory[Memory.POS_RESOLVES] > MAX_RESOLVES:
-                # the cap: never take an answer a left-out row refutes; solve the full QP
-                memory[Memory.POS_FULL_QP] = 1.0
-                for j in range(n_rows):
-                    keep[j] = 1
+            selection.count_resolve(memory, Memory.POS_RESOLVES, Memory.POS_FULL_QP, n_rows,
+                                    keep)
             return True
     elif memory[Memory.POS_FALLBACK] == Fallback.RELAXED.value:
         memory[Memory.POS_FALLBACK] = Fallback.EMERGENCY.value
@@ -307,8 +302,7 @@ def digest(  # type: ignore[no-untyped-def]
         memory[Memory.POS_FALLBACK] = Fallback.RELAXED.value
         memory[Memory.QP_SLACK_MODE] = SlackMode.SEPARATE.value
         memory[Memory.QP_SLACK_WEIGHT] = params[Param.FALLBACK_SLACK_WEIGHT]
-        for j in range(n_rows):
-            keep[j] = 1
+        selection.keep_every_row(n_rows, keep)
         return True
     slack_mode = int(memory[Memory.QP_SLACK_MODE])
     memory[Memory.ACCEL_GUESS] = min(
@@ -337,8 +331,7 @@ def digest(  # type: ignore[no-untyped-def]
     memory[Memory.ACCEL_Y] = qp_x[0]
     memory[Memory.ACCEL_Z] = qp_x[1]
     if stage == 2:
-        for j in range(n_rows):
-            keep[j] = 1
+        selection.keep_every_row(n_rows, keep)
     worst, row, count = relax.shortfall(n_rows, G, c, keep, qp_x[0], qp_x[1])
     memory[Memory.POS_RELAX_MAX] = worst
     memory[Memory.POS_RELAX_ROW] = row
