@@ -47,6 +47,8 @@ COMBINED_SENSING: dict[str, Any] = {
 COMBINED_PLANT: dict[str, Any] = {"motor_time_constant_s": 0.03, "mass_error": 0.2}
 BIAS: dict[str, Any] = {"estimate_disturbance": True}
 ROBUST: dict[str, Any] = {"robust_margin_sigma": 2.0, "robust_margin_horizon_s": 0.1}
+#: the controller's rotor model: the combined setting's 30 ms motor lag, identified
+ROTOR_MODEL: dict[str, Any] = {"model_motor_time_constant_s": 0.03}
 TRACKER: dict[str, Any] = {"obstacle_position_noise_m": 0.05, "obstacle_rate_hz": 30.0,
                            "dropout": 0.1, "tracker": "cv"}
 ISSUE9: dict[str, Condition] = {
@@ -55,6 +57,9 @@ ISSUE9: dict[str, Condition] = {
     "combined + bias": ({**COMBINED_SENSING, **BIAS}, COMBINED_PLANT),
     "combined + bias + margin 2σ (τ 0.1 s)": (
         {**COMBINED_SENSING, **BIAS, **ROBUST}, COMBINED_PLANT),
+    "combined + bias + margin 2σ + rotor model": (
+        {**COMBINED_SENSING, **BIAS, **ROBUST, **ROTOR_MODEL}, COMBINED_PLANT),
+    "combined + bias + rotor model": ({**COMBINED_SENSING, **BIAS, **ROTOR_MODEL}, COMBINED_PLANT),
     "50 ms total latency (40 + 10), noise": (
         {**NOISE, "latency_s": 0.04, "actuation_latency_s": 0.01}, None),
     "mass +20%": ({}, {"mass_error": 0.2}),

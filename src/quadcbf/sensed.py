@@ -9,7 +9,10 @@ in the same order, with three things inserted (docs/sensing.md):
    (:class:`quadcbf.estimation.VehicleEstimator`) and the obstacle tracker
    (:class:`quadcbf.estimation.ObstacleTracker`) turn them into the state and obstacle
    table the controller is given. With ``compensate_latency`` both are predicted forward
-   by the sensing + actuation latency, through the inputs already sent.
+   by the sensing + actuation latency, through the inputs already sent. The estimator's
+   prediction is given what the rotors deliver for those inputs: the sent inputs, or with
+   ``sensing.model_motor_time_constant_s`` their first-order lag
+   (:class:`quadcbf.estimation.actuator.RotorLagModel`).
 2. **actuation latency**: the command of tick ``k`` reaches the rotors at tick ``k + L_a``
    (before the first command arrives the rotors hold the nominal hover thrust).
 3. **the true plant** (:mod:`quadcbf.kernels.true_plant`): true mass and inertia, rotor
@@ -38,6 +41,7 @@ from numpy.typing import NDArray
 from quadcbf.controllers.hierarchical import HierarchicalController
 from quadcbf.controllers.params import accel_limits
 from quadcbf.errors import QuadcbfError
+from quadcbf.estimation.actuator import RotorLagModel
 from quadcbf.estimation.margin import (
     inflate,
     obstacle_position_variance,
@@ -191,6 +195,8 @@ class SensedSimulator:
         commands = np.zeros((n_ticks + 1, 2))  # what the controller asked at tick k
         applied = np.zeros((n_ticks + act + 2, 2))  # what the rotors are sent at tick k
         applied[:, 0] = hover  # nominal hover until the first command arrives
+        # what the controller's rotor model says they deliver for ``applied`` (tick means)
+        rotors = RotorLagModel(spec.model_motor_time_constant_s, dt, applied, applied[0])
         extra = {
             **{f"est_{name}": np.full(n_ticks + 1, np.nan) for name in STATE_NAMES},
             "est_t": np.full(n_ticks + 1, np.nan),
@@ -236,9 +242,10 @@ class SensedSimulator:
             # -- sensing and estimation: what the controller is given at tick k
             sensors.sense(k, x, snap.table)
             target = k + act  # the tick the estimate is predicted to (when compensating)
+            delivered = rotors.extend_to(target)  # all inputs up to the target are sent
             for stamp, z in sensors.state_arrivals(k):
                 if estimator is not None:
-                    estimator.predict_to(stamp, applied)
+                    estimator.predict_to(stamp, delivered)
                     estimator.correct(z)
                     extra["nees"][stamp] = estimator.nees(truth_history[stamp])
                 else:
@@ -249,7 +256,7 @@ class SensedSimulator:
             else:
                 stamp_x, x_hat = raw_state[0], raw_state[1].copy()
             if lead:
-                propagate(x_hat, applied, stamp_x, max(target - stamp_x, 0), dt, model)
+                propagate(x_hat, delivered, stamp_x, max(target - stamp_x, 0), dt, model)
                 if compensation is not None and estimator is not None:
                     add_bias(x_hat, estimator.bias, max(target - stamp_x, 0) * dt)
             table = self._obstacle_estimate(sensors, tracker, k, target if lead else None, dt,

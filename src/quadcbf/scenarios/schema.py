@@ -258,6 +258,10 @@ class SensingSpec(Strict):
     ``estimate_disturbance``: the vehicle filter also estimates a constant acceleration
     bias ``d`` (random walk of intensity ``disturbance_process_noise``, m/s² per √s) and the
     controller compensates its vertical part (integral action against a mass error).
+    ``model_motor_time_constant_s`` (0: rotors act at once, today's flight bit for bit): the
+    time constant of the first-order rotor lag the estimator's prediction assumes; the
+    vehicle filter and the latency prediction are then given what such rotors deliver for
+    the commands sent, not the commands (docs/sensing.md, "The rotor model").
     """
 
     position_noise_m: NonNegFloat = 0.0
@@ -279,6 +283,7 @@ class SensingSpec(Strict):
     robust_margin_horizon_s: Annotated[float, Field(ge=0, le=5.0, allow_inf_nan=False)] = 0.0
     estimate_disturbance: bool = False
     disturbance_process_noise: PositiveFloat = 2.0
+    model_motor_time_constant_s: Annotated[float, Field(ge=0, le=1.0, allow_inf_nan=False)] = 0.0
 
     @model_validator(mode="after")
     def _disturbance_needs_the_filter(self) -> SensingSpec:
