@@ -44,7 +44,7 @@ from quadcbf.errors import QuadcbfError
 from quadcbf.estimation.actuator import RotorLagModel
 from quadcbf.estimation.margin import (
     inflate,
-    obstacle_position_variance,
+    obstacle_position_variances,
     robust_margins,
     vehicle_position_covariance,
 )
@@ -342,9 +342,9 @@ class SensedSimulator:
         variances = np.zeros(n_obs)
         if tracker is not None:
             ahead = ((target if target is not None else tracker.stamp) - tracker.stamp) * dt
-            variances = np.array([
-                obstacle_position_variance(tracker.cov[j], max(ahead, 0.0) + horizon,
-                                           tracker.sigma_process) for j in range(n_obs)])
+            variances = obstacle_position_variances(tracker.cov[:n_obs],
+                                                    max(ahead, 0.0) + horizon,
+                                                    tracker.sigma_process)
         return robust_margins(spec.robust_margin_sigma, sigma_p, variances)
 
     @staticmethod

@@ -63,9 +63,15 @@ def obstacle_position_variance(cov: Array, span: float, sigma_process: float) ->
     """Per-axis variance of a tracked obstacle's position ``span`` seconds ahead of its
     estimate (``cov``: the ``[o, ȯ]`` (cv) or ``[o, ȯ, ö]`` (ca) covariance of one axis):
     ``[F P Fᵀ + Q]_00`` of the tracker's own model."""
-    model = white_jerk if cov.shape[0] == 3 else white_acceleration
+    return float(obstacle_position_variances(cov[None], span, sigma_process)[0])
+
+
+def obstacle_position_variances(covs: Array, span: float, sigma_process: float) -> Array:
+    """:func:`obstacle_position_variance` of every track ``covs[j]`` (all of one model),
+    with the model's ``F`` and ``Q`` for ``span`` made once."""
+    model = white_jerk if covs.shape[1] == 3 else white_acceleration
     f, q = model(span, sigma_process)
-    return float((f @ cov @ f.T + q)[0, 0])
+    return np.array([(f @ cov @ f.T + q)[0, 0] for cov in covs], dtype=np.float64)
 
 
 def robust_margins(k: float, vehicle: Array, obstacle_variances: Array) -> Array:
