@@ -2,7 +2,8 @@
 with Wilson 95 % intervals, measured on the true geometry.
 
 Usage: python scripts/sensing_trials.py TRIALS OUT.json [--set latency|issue9|all]
-       [--scenarios crossing,dynamic15] [--first-seed 0] [--override KEY=VALUE ...]
+       [--scenarios crossing,dynamic15] [--first-seed 0] [--seeds 3,17,...]
+       [--override KEY=VALUE ...]
 
 ``--set latency``: the latency conditions of the first measurement; ``issue9``: perfect
 sensing, the issue's combined setting with and without the robust margin and the bias
@@ -15,6 +16,7 @@ import argparse
 import json
 import math
 import time
+from collections.abc import Sequence
 from typing import Any
 
 from quadcbf.experiments.stats import wilson
@@ -73,7 +75,7 @@ SETS = {"latency": LATENCY, "issue9": ISSUE9, "all": {**LATENCY, **ISSUE9}}
 
 
 def trial_rows(scenario_name: str, sensing: dict[str, Any] | None,
-               plant: dict[str, Any] | None, seeds: range,
+               plant: dict[str, Any] | None, seeds: Sequence[int],
                overrides: list[str] | None = None) -> list[dict[str, Any]]:
     """The metrics of one sensed flight per seed (``overrides``: ``KEY=VALUE`` settings
     applied to the scenario first, as ``quadcbf run --set``)."""
@@ -125,6 +127,8 @@ def main() -> None:
     parser.add_argument("--scenarios", default="crossing,dynamic15")
     parser.add_argument("--only", default="", help="condition labels separated by semicolons")
     parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--seeds", default="",
+                        help="comma-separated seeds to fly instead of TRIALS from --first-seed")
     parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
                         help="a scenario setting applied before each condition (repeatable)")
     args = parser.parse_args()
@@ -135,7 +139,9 @@ def main() -> None:
         if unknown:
             parser.error(f"--only: unknown condition {unknown[0]!r}")
         conditions = {k: v for k, v in conditions.items() if k in wanted}
-    seeds = range(args.first_seed, args.first_seed + args.trials)
+    seeds: Sequence[int] = range(args.first_seed, args.first_seed + args.trials)
+    if args.seeds:
+        seeds = [int(seed) for seed in args.seeds.split(",")]
     results: dict[str, Any] = {}
     for scenario_name in args.scenarios.split(","):
         tilt = load_scenario(scenario_name, args.override).controller.attitude.max_tilt
@@ -143,7 +149,8 @@ def main() -> None:
             started = time.perf_counter()
             rows = trial_rows(scenario_name, sensing, plant, seeds, args.override)
             key = f"{scenario_name} | {label}"
-            results[key] = {**summary(rows, tilt), "seeds": [seeds.start, seeds.stop - 1],
+            span = [seeds[0], seeds[-1]] if isinstance(seeds, range) else list(seeds)
+            results[key] = {**summary(rows, tilt), "seeds": span,
                             "overrides": args.override,
                             "seconds": round(time.perf_counter() - started, 1)}
             print(key, results[key], flush=True)
