@@ -28,6 +28,13 @@ movers (a different way round). A search that finds no path, or that takes longe
 ``timeout`` seconds, falls back to the set-point reference (the goal), logged and counted.
 Every new plan is blended into the old one over ``blend`` seconds, so ``p_ref``,
 ``v_ref``, ``a_ref`` stay continuous.
+
+With ``governor`` on, the plans are laid out in the reference's own time ``τ``
+(:mod:`quadcbf.planning.governor`), which runs slower than the flight's time ``t`` while
+the vehicle lags: plans start, blends run and waits last in ``τ``; the space-time check
+predicts ``p_ref`` at ``τ + k·0.1`` against the movers at ``t + k·0.1`` (the reference
+at full rate from now on); the progress (``D``), the stall window, the check rate and the
+taboo discs stay in flight time. Off, ``τ = t`` and nothing changes.
 """
 
 from __future__ import annotations
@@ -40,8 +47,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcbf.planning.governor import Governor
 from quadcbf.planning.grid import Grid, World, grid_path, path_length, shortcut
-from quadcbf.planning.trajectory import Blend, Hold, Polyline, SmoothPath, TimedPath
+from quadcbf.planning.trajectory import Blend, Hold, Polyline, SmoothPath, State, TimedPath
 from quadcbf.world.geometry import gaps
 from quadcbf.world.obstacles import Disc, Ellipse, ObstacleField
 
@@ -70,6 +78,9 @@ class PlannerOptions:
     time_law: str = "smooth"  # smooth (through the corners) | stop (at rest at each vertex)
     corner: float = 1.0  # m, longest corner blend (smooth)
     smooth: float = 0.4  # s, window of the speed profile's average (smooth)
+    governor: bool = False  # the reference's time slows down while the vehicle lags
+    governor_error_m: float = 0.3  # m, tracking error where the reference starts to slow
+    governor_stop_m: float = 1.0  # m, tracking error where the reference waits
 
 
 @dataclass
@@ -140,6 +151,9 @@ class PlannedReference:
         self.grid = Grid(self.world, o.resolution, self.clearance)
         self.cost = self.grid.cost_to_go(self.goal)
         self.stats = PlannerStats()
+        self.governor = (
+            Governor(o.governor_error_m, o.governor_stop_m) if o.governor else None
+        )
         self.reset()
 
     # -- the reference ------------------------------------------------------------------
@@ -153,20 +167,40 @@ class PlannedReference:
         self.t_progress = 0.0
         self.taboo: list[tuple[Array, float]] = []  # (centre, until)
         self.last_position = self.start.copy()
+        if self.governor is not None:
+            self.governor.reset(0.0)
 
     def state(self, t: float) -> tuple[Array, Array, Array]:
-        """``(p_ref, v_ref, a_ref)`` at ``t`` (plans from the start if not yet done)."""
+        """``(p_ref, v_ref, a_ref)`` at ``t`` (plans from the start if not yet done); with
+        the governor, the plan at the reference's time ``τ(t)``, chain rule applied."""
         if self.current is None:
             self._replan(float(t), self.last_position, "initial")
+        if self.governor is not None:
+            return self.governor.state(float(t), self._law)
+        return self._law(float(t))
+
+    def _law(self, clock: float) -> State:
+        """The current plan (or blend) at its own time ``clock``: ``(P, P', P'')``."""
         assert self.current is not None
-        if isinstance(self.current, Blend) and t >= self.current.t_end:
+        if isinstance(self.current, Blend) and clock >= self.current.t_end:
             self.current = self.current.new
-        return self.current.state(float(t))
+        return self.current.state(clock)
+
+    def _clock(self, t: float) -> float:
+        """The reference's own time at flight time ``t`` (``t`` without the governor)."""
+        return t if self.governor is None else self.governor.clock(t)[0]
 
     def observe(self, t: float, state: Array) -> None:
-        """The vehicle's state at ``t``; checks the plan when a check is due."""
+        """The vehicle's state at ``t``: checks the plan when a check is due, then (with
+        the governor) advances the reference's clock and sets its rate from the lag."""
         p = np.array([state[0], state[2]], dtype=float)
         self.last_position = p
+        self._check(t, p)
+        if self.governor is not None:
+            self.governor.observe(t, p, np.array([state[1], state[3]], dtype=float), self._law)
+
+    def _check(self, t: float, p: Array) -> None:
+        """The periodic check: progress (stall → escape), then conflicts (→ replan)."""
         if t + 1e-9 < self.next_check:
             return
         self.next_check = t + 1.0 / self.options.replan_hz
@@ -210,9 +244,11 @@ class PlannedReference:
         if not self.movers:
             return float("inf")
         times, cy, cz = pred if pred is not None else self._predicted(t)
+        # the plan's own clock: τ + k·0.1 with the governor (the reference at full rate)
+        clock = times if self.governor is None else times + (self._clock(t) - t)
         sample = getattr(path, "sample", None)
-        p = sample(times) if sample is not None else np.array(
-            [path.state(float(tk))[0] for tk in times])
+        p = sample(clock) if sample is not None else np.array(
+            [path.state(float(tk))[0] for tk in clock])
         g = gaps(self.mover_shapes, cy, cz, p[:, 0], p[:, 1], self.safe)
         bad = np.flatnonzero(g.min(axis=1) < self.options.mover_inflation)
         bad = bad[times[bad] > t + 0.2]  # the first instants are the CBF's business
@@ -260,6 +296,7 @@ class PlannedReference:
     def _replan(self, t: float, p: Array, reason: str, taboo: list[Array] | None = None) -> None:
         started = time.perf_counter()
         o = self.options
+        now = self._clock(t)  # where the new plan starts on the reference's clock
         candidates: list[Plan] = []
         pred = self._predicted(t) if self.movers else None
         chosen: Plan | None = None
@@ -267,7 +304,7 @@ class PlannedReference:
         if taboo is None:
             static = self._search(None, p)
             if static is not None:
-                first = self._timed(static, t)
+                first = self._timed(static, now)
                 if self._first_conflict(first, t, pred) == np.inf:
                     chosen = first
                 candidates.append(first)
@@ -275,9 +312,9 @@ class PlannedReference:
             around = self._search(self._mover_world(t, taboo or []) if self.movers else
                                   self._taboo_world(taboo or []), p)
             if around is not None:
-                candidates.append(self._timed(around, t))
+                candidates.append(self._timed(around, now))
             if taboo is None and candidates:
-                candidates += [self._later(candidates[0], t + w) for w in _WAITS]
+                candidates += [self._later(candidates[0], now + w) for w in _WAITS]
             for c in candidates:
                 at = self._first_conflict(c, t, pred)
                 if at == np.inf:
@@ -290,7 +327,7 @@ class PlannedReference:
                 self.stats.conflicts_unresolved += 1
         if chosen is None and taboo is not None:
             static = self._search(None, p)  # no way round the taboo: the static path
-            chosen = self._timed(static, t) if static is not None else None
+            chosen = self._timed(static, now) if static is not None else None
         elapsed = time.perf_counter() - started
         self.stats.plan_times.append(elapsed)
         if chosen is None or elapsed > o.timeout:
@@ -328,7 +365,8 @@ class PlannedReference:
 
     def _switch(self, t: float, new: TimedPath, plan: Plan | None) -> None:
         old = self.current if self.current is not None else Hold(self.last_position)
-        self.current = Blend(old, new, t, self.options.blend) if self.options.blend > 0 else new
+        now = self._clock(t)
+        self.current = Blend(old, new, now, self.options.blend) if self.options.blend > 0 else new
         self.plan = plan
         self.best_progress = self.progress(self.last_position)
         self.t_progress = t
@@ -367,7 +405,7 @@ class PlannedReference:
     # -- reports ------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:
         """The planner's counters (``planner_*`` metrics) and the last plan's vertices."""
-        s = self.stats
+        s, g = self.stats, self.governor
         times = np.array(s.plan_times) if s.plan_times else np.zeros(0)
         return {
             "planner_checks": s.checks,
@@ -383,4 +421,6 @@ class PlannedReference:
                 for e in s.events if "path" in e
             ],
             "planner_path_length_m": None if self.plan is None else path_length(self.plan.points),
+            "planner_governor_delay_s": None if g is None else g.delay,
+            "planner_governor_max_error_m": None if g is None else g.max_error,
         }

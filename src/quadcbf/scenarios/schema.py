@@ -397,7 +397,10 @@ class PlannerSpec(Strict):
     predicted paths and its progress every ``1 / replan_hz`` s, replans or escapes a
     deadlock, and flies the path through its corners (``time_law: smooth``: corner blends
     of up to ``corner`` m, speed limited by ``speed``, the curvature and ``accel``) or at
-    rest at every vertex (``stop``: minimum-jerk legs, the first version's law)."""
+    rest at every vertex (``stop``: minimum-jerk legs, the first version's law).
+    ``governor: true`` slows the reference's own time while the vehicle lags: its rate is
+    1 up to a tracking error of ``governor_error_m``, falls smoothly to 0 at
+    ``governor_stop_m`` (the reference waits there), and ``false`` flies today's planner."""
 
     kind: Literal["none", "grid_astar"] = "none"
     resolution: Annotated[float, Field(gt=0.01, le=1.0, allow_inf_nan=False)] = 0.1
@@ -416,6 +419,15 @@ class PlannerSpec(Strict):
     time_law: Literal["smooth", "stop"] = "smooth"
     corner: PositiveFloat = 1.0
     smooth: NonNegFloat = 0.4
+    governor: bool = False
+    governor_error_m: NonNegFloat = 0.3
+    governor_stop_m: PositiveFloat = 1.0
+
+    @model_validator(mode="after")
+    def _governor(self) -> PlannerSpec:
+        if self.governor_stop_m <= self.governor_error_m:
+            raise ValueError("governor_stop_m must exceed governor_error_m")
+        return self
 
 
 class MapSpec(Strict):

@@ -1,0 +1,205 @@
+"""The path-parameter governor (issue 10): the rate's shape against its formula and finite
+differences; ``p_ref``, ``v_ref``, ``a_ref`` continuous and consistent (finite differences)
+while a vehicle lags and catches up; a reference that waits for a stuck vehicle (never
+more than the stop distance ahead) and still lets the stall detector escape; a slow but
+moving vehicle that is not taken for a stall; and ``governor: false`` = the planner flights
+of the code before the governor, bit for bit (digests in ``fixtures/planner``)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadcbf.errors import QuadcbfError
+from quadcbf.planning.governor import Governor, governor_rate
+from quadcbf.planning.planner import PlannedReference, PlannerOptions
+from quadcbf.runner import run
+from quadcbf.scenarios import load_scenario, validate
+from quadcbf.world import Obstacle, ObstacleField, Static
+from quadcbf.world.obstacles import Disc
+
+FLIGHTS = Path(__file__).parent / "fixtures" / "planner" / "main_flights.json"
+COLUMNS = ("t", "y", "vy", "z", "vz", "phi", "omega", "u1", "u2")
+SEED8 = {  # the lenient planner flight of planner_dense.yaml, seed 8 (three escapes)
+    "start": [1.0, 1.0], "goal": [9.0, 9.0], "duration": 30.0, "seed": 8,
+    "random_obstacles": {"kind": "dense", "count": 12, "radius": [0.3, 0.5]},
+    "controller": {"position": {"cbf": {"alpha": 1.0, "beta": 2.5}}},
+    "planner": {"kind": "grid_astar"},
+}
+
+
+def _scenarios(governor: bool | None) -> dict[str, object]:
+    """The ``gate`` built-in (movers: replans, blends) and :data:`SEED8` (escapes), with
+    ``planner.governor`` set (``None``: not written, as before the governor)."""
+    extra = [] if governor is None else [f"planner.governor={str(governor).lower()}"]
+    planner = {"kind": "grid_astar", **({} if governor is None else {"governor": governor})}
+    return {"gate": load_scenario("gate", extra),
+            "lenient_dense_seed8": validate({**SEED8, "planner": planner})}
+
+
+def flight_digests(governor: bool | None) -> dict[str, dict[str, object]]:
+    """Outcome, length, planner counters and a SHA-256 of every logged column."""
+    out: dict[str, dict[str, object]] = {}
+    for name, scenario in _scenarios(governor).items():
+        r = run(scenario, engine="python")  # type: ignore[arg-type]
+        m = r.metrics
+        out[name] = {
+            "outcome": str(m["outcome"]), "ticks": len(r.log),
+            "planner": {k: m[k] for k in ("planner_replans", "planner_deadlock_escapes",
+                                          "planner_failures", "planner_conflicts_unresolved")},
+            "sha256": {c: hashlib.sha256(np.ascontiguousarray(
+                np.asarray(r.log[c], dtype=np.float64)).tobytes()).hexdigest() for c in COLUMNS},
+        }
+    return out
+
+
+# ------------------------------------------------------------------------------ the rate
+
+@pytest.mark.parametrize("seed", range(3))
+def test_rate_is_one_then_falls_smoothly_to_zero(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    e0 = float(rng.uniform(0.0, 0.5))
+    e1 = e0 + float(rng.uniform(0.2, 1.5))
+    errors = np.linspace(0.0, e1 + 0.5, 4001)
+    sigma = np.array([governor_rate(float(e), e0, e1)[0] for e in errors])
+    dsigma = np.array([governor_rate(float(e), e0, e1)[1] for e in errors])
+    assert np.all(sigma[errors <= e0] == 1.0) and np.all(sigma[errors >= e1] == 0.0)
+    assert np.all(np.diff(sigma) <= 0.0) and sigma.min() >= 0.0
+    # the formula's value at the middle (h(1/2) = 1/2) and σ' by central differences
+    assert governor_rate(0.5 * (e0 + e1), e0, e1)[0] == pytest.approx(0.5, abs=1e-12)
+    h = errors[1] - errors[0]
+    np.testing.assert_allclose((sigma[2:] - sigma[:-2]) / (2 * h), dsigma[1:-1], atol=2e-3)
+    # σ' is continuous and vanishes at both ends (the rate meets 1 and 0 without a kink)
+    assert abs(dsigma[np.argmin(np.abs(errors - e0))]) < 1e-3
+    assert abs(dsigma[np.argmin(np.abs(errors - e1))]) < 1e-3
+    assert np.abs(np.diff(dsigma)).max() < 20 * h / (e1 - e0) ** 2
+
+
+@pytest.mark.parametrize(("error_m", "stop_m", "field"), [
+    (0.5, 0.5, "governor_stop_m"), (0.5, 0.2, "governor_stop_m"),
+    (float("nan"), 1.0, "governor_error_m"), (-0.1, 1.0, "governor_error_m"),
+    (0.3, float("inf"), "governor_stop_m"),
+])
+def test_bad_governor_settings_are_refused(error_m: float, stop_m: float, field: str) -> None:
+    with pytest.raises(QuadcbfError, match=field):
+        Governor(error_m, stop_m)
+    with pytest.raises(ValueError, match="governor"):
+        validate({"planner": {"kind": "grid_astar", "governor": True,
+                              "governor_error_m": error_m, "governor_stop_m": stop_m}})
+
+
+# ------------------------------------------------------------------- flights of a point
+
+def _reference(governor: bool = True, **options: float) -> PlannedReference:
+    field = ObstacleField([Obstacle(Disc(0.6), Static(np.array([5.0, 5.0])))])
+    return PlannedReference(np.array([1.0, 1.0]), np.array([9.0, 9.0]), field,
+                            (0.0, 10.0, 0.0, 10.0), 0.1, 0.05,
+                            PlannerOptions(governor=governor, **options))
+
+
+def _fly(ref: PlannedReference, duration: float, dt: float, vehicle: object
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A kinematic point, ``velocity = vehicle(t, p, p_ref, v_ref)`` (Euler), that the
+    reference observes every ``dt``: times, positions, ``p_ref``, ``v_ref``, ``a_ref``."""
+    p = ref.start.copy()
+    v = np.zeros(2)
+    rows = []
+    for k in range(round(duration / dt) + 1):
+        t = k * dt
+        ref.observe(t, np.array([p[0], v[0], p[1], v[1], 0.0, 0.0]))
+        pr, vr, ar = ref.state(t)
+        rows.append((t, *p, *pr, *vr, *ar))
+        v = vehicle(t, p, pr, vr)  # type: ignore[operator]
+        p = p + dt * v
+    out = np.array(rows)
+    return out[:, 0], out[:, 1:3], out[:, 3:5], out[:, 5:7], out[:, 7:9]
+
+
+def _smoothstep(x: float) -> float:
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _lagging(t: float, p: np.ndarray, pr: np.ndarray, vr: np.ndarray) -> np.ndarray:
+    """Tracks the reference, but slows to 10 % between 2 and 6 s (it lags), then catches up."""
+    g = 1.0 - 0.9 * _smoothstep((t - 1.5) / 1.0) * (1.0 - _smoothstep((t - 6.0) / 1.0))
+    return g * (vr + 2.0 * (pr - p))
+
+
+def test_governed_reference_is_continuous_while_the_vehicle_lags_and_catches_up() -> None:
+    dt = 1e-3
+    ref = _reference(governor_error_m=0.2, governor_stop_m=0.7)
+    times, p, pr, vr, ar = _fly(ref, 20.0, dt, _lagging)
+    error = np.linalg.norm(p - pr, axis=1)
+    rate = np.array([governor_rate(float(e), 0.2, 0.7)[0] for e in error])
+    # both regimes happened: held back hard while lagging, at full rate after catching up
+    assert rate.min() < 0.2 and rate[times > 12.0].min() == 1.0
+    assert ref.governor is not None and ref.governor.delay > 1.0
+    # no jumps and consistent derivatives: v ≈ dp/dt, a ≈ dv/dt (central differences)
+    assert np.abs(np.diff(pr, axis=0)).max() < 1e-3
+    assert np.abs(np.diff(vr, axis=0)).max() < 5e-3
+    assert np.abs(np.diff(ar, axis=0)).max() < 0.05
+    np.testing.assert_allclose((pr[2:] - pr[:-2]) / (2 * dt), vr[1:-1], atol=5e-3)
+    # (without the chain-rule term P'τ̈ of a_ref, this is off by more than 0.05)
+    np.testing.assert_allclose((vr[2:] - vr[:-2]) / (2 * dt), ar[1:-1], atol=0.03)
+    # the reference still gets there, and waited instead of running off
+    assert np.allclose(pr[-1], ref.goal) and error.max() < 0.7 + 1e-3
+    assert ref.stats.escapes == 0
+
+
+def test_reference_waits_for_a_stuck_vehicle_and_the_stall_is_still_escaped() -> None:
+    def stuck(t: float, p: np.ndarray, pr: np.ndarray, vr: np.ndarray) -> np.ndarray:
+        return np.zeros(2)
+
+    stop = 0.8
+    governed = _reference(governor_error_m=0.3, governor_stop_m=stop)
+    _, p, pr, _, _ = _fly(governed, 12.0, 0.01, stuck)
+    ahead = np.linalg.norm(pr - p, axis=1)
+    assert ahead.max() <= stop + 1e-3  # it waits, never more than the stop distance ahead
+    assert ahead.max() > 0.5 * (0.3 + stop)  # and it did move off and wait
+    # the vehicle makes no progress, so the stall detector escapes (the wait is no progress)
+    assert governed.stats.escapes >= 1
+    # without the governor the same reference runs away from the vehicle
+    free = _reference(governor=False)
+    _, p, pr, _, _ = _fly(free, 12.0, 0.01, stuck)
+    assert np.linalg.norm(pr - p, axis=1).max() > 2.0 * stop
+
+
+def test_slow_but_moving_vehicle_is_followed_not_escaped() -> None:
+    def slow(t: float, p: np.ndarray, pr: np.ndarray, vr: np.ndarray) -> np.ndarray:
+        step = pr - p  # at most 0.2 m/s towards the reference (a quarter of its speed)
+        n = float(np.linalg.norm(step))
+        return step * min(2.0, 0.2 / n) if n > 1e-12 else np.zeros(2)
+
+    ref = _reference(governor_error_m=0.3, governor_stop_m=1.0)
+    _, p, pr, _, _ = _fly(ref, 60.0, 0.01, slow)
+    # the reference slowed to the vehicle's pace: no escape, no lag beyond the stop
+    assert ref.stats.escapes == 0 and ref.stats.replans == 1
+    assert np.linalg.norm(pr - p, axis=1).max() <= 1.0 + 1e-3
+    assert ref.governor is not None and ref.governor.delay > 20.0
+    assert np.linalg.norm(p[-1] - ref.goal) < 0.05
+
+
+# ------------------------------------------------------------------------- off = before
+
+def test_governor_off_flies_the_planner_of_before_bit_for_bit() -> None:
+    stored = json.loads(FLIGHTS.read_text())
+    assert flight_digests(False) == stored
+
+
+def test_governor_on_changes_the_lenient_flight_and_is_counted() -> None:
+    m = run(validate({**SEED8, "planner": {"kind": "grid_astar", "governor": True}})).metrics
+    assert m["planner_governor_delay_s"] > 0.0 and m["planner_governor_max_error_m"] > 0.0
+    assert not m["collision"]
+    off = run(validate(SEED8)).metrics
+    assert off["planner_governor_delay_s"] is None
+    assert m["path_length_m"] != off["path_length_m"]
+
+
+if __name__ == "__main__":  # regenerate the digests (only at a commit before the governor)
+    Path(sys.argv[1]).write_text(json.dumps(flight_digests(None), indent=1))
