@@ -12,3 +12,5 @@ settings:
     set: {planner.kind: none}
   - name: planner
     set: {planner.kind: grid_astar}
+  - name: planner_governor
+    set: {planner.kind: grid_astar, planner.governor: true}
