@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quadcbf.cli import main
 from quadcbf.errors import QuadcbfError
 from quadcbf.planning.governor import Governor, governor_rate
 from quadcbf.planning.planner import PlannedReference, PlannerOptions
@@ -91,6 +92,19 @@ def test_bad_governor_settings_are_refused(error_m: float, stop_m: float, field:
     with pytest.raises(ValueError, match="governor"):
         validate({"planner": {"kind": "grid_astar", "governor": True,
                               "governor_error_m": error_m, "governor_stop_m": stop_m}})
+
+
+@pytest.mark.parametrize(("setting", "expected"), [
+    ("planner.governor_stop_m=0.1", "planner: governor_stop_m must exceed governor_error_m"),
+    ("planner.governor=maybe", "planner.governor:"),
+    ("planner.governor_error_m=nan", "planner.governor_error_m: must be a finite number"),
+])
+def test_cli_refuses_bad_governor_settings_in_one_line(
+    setting: str, expected: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["run", "gate", "--set", setting, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err, err
 
 
 # ------------------------------------------------------------------- flights of a point
