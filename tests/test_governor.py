@@ -21,7 +21,7 @@ from quadcbf.planning.governor import Governor, governor_rate
 from quadcbf.planning.planner import PlannedReference, PlannerOptions
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario, validate
-from quadcbf.world import Obstacle, ObstacleField, Static
+from quadcbf.world import ConstantVelocity, Obstacle, ObstacleField, Static
 from quadcbf.world.obstacles import Disc
 
 FLIGHTS = Path(__file__).parent / "fixtures" / "planner" / "main_flights.json"
@@ -197,6 +197,23 @@ def test_slow_but_moving_vehicle_is_followed_not_escaped() -> None:
     assert np.linalg.norm(pr - p, axis=1).max() <= 1.0 + 1e-3
     assert ref.governor is not None and ref.governor.delay > 20.0
     assert np.linalg.norm(p[-1] - ref.goal) < 0.05
+
+
+def test_space_time_check_sees_the_reference_where_the_governor_will_have_it() -> None:
+    mark = np.array([5.0, 5.0])  # a mover that stands still on the start-goal diagonal
+    field = ObstacleField([Obstacle(Disc(0.3), ConstantVelocity(mark, np.zeros(2)))])
+    ref = PlannedReference(np.array([1.0, 1.0]), np.array([9.0, 9.0]), field,
+                           (0.0, 10.0, 0.0, 10.0), 0.1, 0.05, PlannerOptions(governor=True))
+    plan = ref._timed(np.array([[1.0, 1.0], [9.0, 9.0]]), 0.0)
+    assert ref.governor is not None
+    ref.governor.t, ref.governor.tau = 10.0, 4.0  # the reference has waited 6 s so far
+    # independently: when the plan, on its own clock, first comes within the safe distance
+    # plus the mover inflation of the disc
+    clock = np.arange(0.0, plan.t_end, 0.01)
+    gap = np.linalg.norm(plan.sample(clock) - mark, axis=1) - 0.3 - ref.safe
+    tau_hit = float(clock[np.argmax(gap < ref.options.mover_inflation)])
+    assert 4.5 < tau_hit < 8.0  # within the 4 s horizon from τ = 4, not from τ = 10
+    assert ref._first_conflict(plan, 10.0) == pytest.approx(10.0 + tau_hit - 4.0, abs=0.1)
 
 
 # ------------------------------------------------------------------------- off = before
