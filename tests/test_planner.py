@@ -342,3 +342,17 @@ def test_stamped_discs_match_a_grid_built_from_scratch(seed: int) -> None:
             shortcut(full_world, path, clearance, h / 3),
             shortcut(full_world, path, clearance, h / 3, stamped),
         )
+
+
+def test_flights_with_and_without_a_planner_have_the_same_planner_columns() -> None:
+    from quadcbf.scenarios.loader import load_scenario
+
+    planned = run(load_scenario("u_trap", ["duration=0.5"]), engine="python").metrics
+    reactive = run(load_scenario("u_trap", ["duration=0.5", "planner.kind=none"]),
+                   engine="python").metrics
+    planned_keys = {k for k in planned if k.startswith("planner_")}
+    reactive_keys = {k for k in reactive if k.startswith("planner_")}
+    assert planned_keys == reactive_keys
+    assert "planner_governor_delay_s" in reactive_keys
+    assert all(reactive[k] is None for k in reactive_keys - {"planner_kind"})
+    assert planned["planner_replans"] is not None

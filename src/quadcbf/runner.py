@@ -129,21 +129,10 @@ def planner_metrics(
     """The planner's counters (``planner_*``; ``None`` without a planner) and, with a
     planner on an all-static field, the path length against the field's shortest (a grid
     search of ~0.1 s: not paid by the reactive runs of a campaign)."""
-    from quadcbf.planning.planner import PlannedReference
+    from quadcbf.planning.planner import PLANNER_METRIC_KEYS, PlannedReference
 
-    out: dict[str, Any] = {
-        "planner_kind": scenario.planner.kind,
-        "planner_checks": None,
-        "planner_replans": None,
-        "planner_failures": None,
-        "planner_deadlock_escapes": None,
-        "planner_conflicts_unresolved": None,
-        "planner_time_p50_ms": None,
-        "planner_time_max_ms": None,
-        "planner_path": None,
-        "planner_plans": None,
-        "planner_path_length_m": None,
-    }
+    out: dict[str, Any] = {"planner_kind": scenario.planner.kind,
+                           **dict.fromkeys(PLANNER_METRIC_KEYS)}
     if isinstance(reference, PlannedReference):
         out.update(reference.metrics())
     statics = [o for o in scenario.obstacles if o.motion is None or o.motion.kind == "static"]

@@ -58,6 +58,16 @@ Plan = Polyline | SmoothPath
 _WAITS = (0.5, 1.0, 2.0, 3.0)
 
 
+#: The keys of :meth:`PlannedReference.metrics` (a flight without a planner reports each as
+#: ``None``, so every campaign table has the same columns).
+PLANNER_METRIC_KEYS = (
+    "planner_checks", "planner_replans", "planner_failures", "planner_deadlock_escapes",
+    "planner_conflicts_unresolved", "planner_time_p50_ms", "planner_time_max_ms",
+    "planner_path", "planner_plans", "planner_path_length_m", "planner_governor_delay_s",
+    "planner_governor_max_error_m",
+)
+
+
 @dataclass(frozen=True)
 class PlannerOptions:
     """The planner's settings (the scenario's ``planner:`` block, see the schema)."""
