@@ -14,7 +14,7 @@ tick's mean ``F̄``: the impulse the lagged rotors deliver over the tick, exactl
 this model the vehicle filter and the latency prediction assume that the torque of a new
 command acts at once, and with a 30 ms motor lag the roll rate they predict runs ahead of
 the true one: the roll loop then rings and, in dense moving fields, goes past its tilt
-limit (measured in docs/sensing.md, "The rotor model").
+limit (measured in docs/sensing.md, "Issue 9's must-show at scale").
 
 ``τ = 0`` is the instant-rotor model: the delivered inputs are the sent ones (the very same
 array, so a flight without the model is unchanged bit for bit).
