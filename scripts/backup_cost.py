@@ -20,7 +20,7 @@ from quadcbf.world.obstacles import ObstacleSnapshot
 
 
 def main() -> None:
-    scenario = load_scenario("tuned", ["controller.position.backup=escape"])
+    scenario = load_scenario("tuned", ["controller.position.backup=escape", "planner.kind=none"])
     ctrl = HierarchicalController(scenario.controller, scenario.vehicle,
                                   make_reference(scenario), make_arena(scenario), scenario.rates)
     rng = np.random.default_rng(0)

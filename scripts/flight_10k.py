@@ -20,7 +20,7 @@ t0 = time.perf_counter()
 scenario = resolve(load_scenario("dynamic15", [
     f"random_obstacles.count={n}", "random_obstacles.radius=[0.02, 0.05]",
     "random_obstacles.clearance=0.3", f"duration={duration}", "arena.y_min=-40",
-    "arena.y_max=50", "arena.z_min=-40", "arena.z_max=50",
+    "arena.y_max=50", "arena.z_min=-40", "arena.z_max=50", "planner.kind=none",
 ]))
 t1 = time.perf_counter()
 result = run(scenario, engine=engine)

@@ -27,7 +27,8 @@ def columns(which: str, name: str) -> np.ndarray:
         from quadcbf.runner import run
 
         scenario = load_scenario(name, ["controller.position.relaxation=uniform",
-                                        "controller.position.backup=brake"])
+                                        "controller.position.backup=brake",
+                                        "planner.kind=none"])
         log = run(scenario, engine="compiled").log
     names = ("step_time", "solve_time_o", "solve_time_p")
     return np.stack([np.asarray(log[c], float) for c in names])

@@ -79,7 +79,8 @@ def trial_rows(scenario_name: str, sensing: dict[str, Any] | None,
                overrides: list[str] | None = None) -> list[dict[str, Any]]:
     """The metrics of one sensed flight per seed (``overrides``: ``KEY=VALUE`` settings
     applied to the scenario first, as ``quadcbf run --set``)."""
-    base = load_scenario(scenario_name, overrides or [])
+    # the reactive controller, as at perfect sensing (a sensed flight has no planner)
+    base = load_scenario(scenario_name, ["planner.kind=none", *(overrides or [])])
     rows = []
     perfect = not sensing and not plant
     for seed in seeds:

@@ -28,6 +28,7 @@ def _static_hit() -> dict:
         "duration": 20.0,
         "obstacles": [{"radius": 0.5, "motion": {"kind": "static", "position": [5.0, 5.0]}}],
         "controller": {"position": {"obstacle_barrier": "none"}},
+        "planner": {"kind": "none"},  # the straight line: a planner would go round
     }
 
 

@@ -11,15 +11,17 @@ from oracle.geometry import CHORD_ERROR, min_gap
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario, resolve, validate
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 
 @pytest.fixture(scope="module")
 def flights() -> dict[str, object]:
-    scenario = load_scenario("ellipses")
+    scenario = load_scenario("ellipses", [REACTIVE])
     return {engine: run(scenario, engine=engine) for engine in ("python", "compiled")}
 
 
 def test_the_scenario_has_static_and_moving_ellipses() -> None:
-    scenario = load_scenario("ellipses")
+    scenario = load_scenario("ellipses", [REACTIVE])
     kinds = {(o.shape.kind if o.shape else "disc", o.motion is None) for o in scenario.obstacles}
     assert ("ellipse", True) in kinds and ("ellipse", False) in kinds
 
@@ -29,7 +31,7 @@ def test_ellipses_flown_collision_free_on_the_true_geometry(flights: dict, engin
     result = flights[engine]
     assert result.engine == engine
     assert result.metrics["outcome"] == "goal_reached"
-    gap = min_gap(resolve(load_scenario("ellipses")), result.log)
+    gap = min_gap(resolve(load_scenario("ellipses", [REACTIVE])), result.log)
     assert gap > 0.0
     # the metrics measure the same true geometry (exact foot points; the brute force
     # overestimates by at most its chord error)
@@ -50,14 +52,14 @@ def test_the_exact_barrier_is_tighter_than_bounding_discs() -> None:
     from quadcbf.results.metrics import clearances
     from quadcbf.runner import geometry_of
 
-    exact = run(load_scenario("ellipses"), engine="compiled")
-    data = load_scenario("ellipses").model_dump(mode="json")
+    exact = run(load_scenario("ellipses", [REACTIVE]), engine="compiled")
+    data = load_scenario("ellipses", [REACTIVE]).model_dump(mode="json")
     for ob in data["obstacles"]:
         ob["radius"] = max(ob["shape"]["semi_axes"])
         del ob["shape"]
     disc = run(validate(data), engine="compiled")
     assert disc.metrics["outcome"] == "goal_reached"
-    truth = geometry_of(resolve(load_scenario("ellipses")))
+    truth = geometry_of(resolve(load_scenario("ellipses", [REACTIVE])))
     bar_exact = clearances(exact.log, truth)[:, 0].min()
     bar_disc = clearances(disc.log, truth)[:, 0].min()
     assert 0.0 < bar_exact < bar_disc - 0.2

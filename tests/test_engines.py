@@ -173,11 +173,12 @@ CASES = [(name, o) for name, o in RANDOM_FIELDS] + [
 def test_fields_and_settings_fly_the_same_on_both_engines(
     name: str, overrides: list[str]
 ) -> None:
-    scenario = load_scenario(name, overrides)
+    scenario = load_scenario(name, [REACTIVE, *overrides])
     python, compiled = run(scenario, engine="python"), run(scenario, engine="compiled")
     assert_identical(python.simulation, compiled.simulation)
     # and DAQP, the oracle, flies the same flight to 1e-6 m
-    daqp = run(load_scenario(name, [*overrides, "controller.solver=daqp"]), engine="python")
+    daqp = run(load_scenario(name, [REACTIVE, *overrides, "controller.solver=daqp"]),
+               engine="python")
     assert daqp.simulation.outcome == compiled.simulation.outcome
     assert position_gap(daqp.simulation, compiled.simulation) <= POSITION_TOL
 
@@ -201,7 +202,7 @@ def test_waypoint_and_sinusoid_motions_fly_the_same() -> None:
                                        "velocity": (-0.3, -0.5), "t0": 1.0}},
         ],
     }
-    scenario = Scenario.model_validate(data)
+    scenario = Scenario.model_validate({**data, "planner": {"kind": "none"}})
     compiled = run(scenario, engine="compiled")
     assert_identical(run(scenario, engine="python").simulation, compiled.simulation)
     daqp = scenario.model_copy(
@@ -241,7 +242,7 @@ def custom_simulator(
 ) -> tuple[Simulator, np.ndarray]:
     """The built-in flight ``name`` with its motions and/or its reference given as Python
     objects."""
-    scenario = resolve(load_scenario(name, list(overrides)))
+    scenario = resolve(load_scenario(name, [REACTIVE, *overrides]))
     setup = build(scenario)
     field = setup.obstacles
     if motion:
@@ -265,8 +266,14 @@ def test_engine_choice_and_refusals() -> None:
     with pytest.raises(QuadcbfError, match=r"^engine: .*goldfarb-idnani.*daqp"):
         run(daqp, engine="compiled")
     assert run(daqp, engine="auto").engine == "python"
-    assert run(load_scenario("tuned", ["duration=1"]), engine="auto").engine == "compiled"
-    assert run(load_scenario("tuned", ["duration=1"])).engine == "compiled"  # the default
+    reactive = load_scenario("tuned", ["duration=1", REACTIVE])
+    assert run(reactive, engine="auto").engine == "compiled"
+    assert run(reactive).engine == "compiled"  # the default engine, auto
+    # the default scenario flies the planner: an external reference, the python engine
+    planned = load_scenario("tuned", ["duration=1"])
+    assert run(planned).engine == "python"
+    with pytest.raises(QuadcbfError, match=r"^engine: .*built-in reference"):
+        run(planned, engine="compiled")
     for bad in ("bogus", "fast", "default", "", "Python"):
         with pytest.raises(QuadcbfError, match=r"^engine: unknown engine"):
             run(load_scenario("tuned", ["duration=1"]), engine=bad)
@@ -291,11 +298,12 @@ def test_custom_motion_or_reference_flies_on_the_python_engine(
 
 def test_cli_engine_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    assert main(["run", "tuned", "--engine", "compiled", "--out", str(out)]) == 0
+    assert main(["run", "tuned", "--engine", "compiled", "--set", REACTIVE,
+                 "--out", str(out)]) == 0
     record = json.loads((out / "run.json").read_text())
     assert record["engine"] == "compiled"
     with np.load(out / "log.npz") as data:
-        np.testing.assert_array_equal(data["y"], flight("tuned", "compiled").log["y"])
+        np.testing.assert_array_equal(data["y"], flight("tuned", "compiled", REACTIVE).log["y"])
     capsys.readouterr()
     with pytest.raises(SystemExit) as exit_info:
         main(["run", "tuned", "--engine", "bogus", "--out", str(tmp_path / "bogus")])
@@ -318,7 +326,7 @@ def test_cli_unknown_engine_is_one_line(tmp_path: Path) -> None:
 
 
 def test_log_is_complete_and_random_field_is_resolved() -> None:
-    scenario = load_scenario("dynamic10", ["duration=2"])
+    scenario = load_scenario("dynamic10", ["duration=2", REACTIVE])
     compiled = run(scenario, engine="compiled")
     log = compiled.log
     assert len(log) == 2001
@@ -335,7 +343,7 @@ def test_log_is_complete_and_random_field_is_resolved() -> None:
 
 def untimed_flight(name: str, overrides: list[str]) -> tuple[SimulationResult, RunResult]:
     """The compiled flight with a controller that measures nothing, and the timed one."""
-    scenario = load_scenario(name, overrides)
+    scenario = load_scenario(name, [REACTIVE, *overrides])
     resolved = resolve(scenario)
     sim = build(resolved).simulator
     ctrl = HierarchicalController(
@@ -365,7 +373,8 @@ def test_speed_of_a_campaign_trial(capsys: pytest.CaptureFixture[str]) -> None:
     """A 10 s flight with 15 moving obstacles, 100 Hz position / 1 kHz attitude loop (the
     campaign's trial). Measured and printed, never asserted."""
     scenarios = [
-        load_scenario("dynamic15", ["duration=10", f"seed={s}", "random_obstacles.clearance=0.3"])
+        load_scenario("dynamic15", ["duration=10", f"seed={s}", "random_obstacles.clearance=0.3",
+                                    REACTIVE])
         for s in range(5)
     ]
     run(scenarios[0], engine="compiled")

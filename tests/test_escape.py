@@ -21,13 +21,15 @@ from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios.build import make_arena, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 # a hovering vehicle; a disc of radius 0.5 falls onto it at 3 m/s from 1.6 m above
 X = np.array([5.0, 0.0, 5.0, 0.0, 0.0, 0.0])
 CENTRE, VELOCITY, RADIUS = np.array([5.05, 6.6]), np.array([0.0, -3.0]), 0.5
 
 
 def controller() -> HierarchicalController:
-    scenario = load_scenario("tuned", ["controller.position.backup=escape"])
+    scenario = load_scenario("tuned", [REACTIVE, "controller.position.backup=escape"])
     return HierarchicalController(scenario.controller, scenario.vehicle,
                                   make_reference(scenario), make_arena(scenario), scenario.rates)
 
@@ -117,7 +119,8 @@ def test_a_flight_the_brake_loses_and_the_backup_saves() -> None:
     positive true clearance and reaches the goal, and the backup steps are counted."""
     flown = {}
     for mode in ("brake", "escape"):
-        scenario = load_scenario("dynamic15", ["seed=1023", f"controller.position.backup={mode}"])
+        scenario = load_scenario("dynamic15", [REACTIVE, "seed=1023",
+                                               f"controller.position.backup={mode}"])
         flown[mode] = run(scenario, engine="compiled").metrics
     assert flown["brake"]["collision"] and flown["brake"]["position_backup"] == 0
     assert not flown["escape"]["collision"]

@@ -22,7 +22,7 @@ SPEC = """
 name: engines
 trials: 4
 seed: 11
-set: {duration: 12.0}
+set: {duration: 12.0, planner.kind: none}
 families:
   - name: dense
     set: {random_obstacles: {kind: dense, count: 8, radius: [0.3, 0.5]}}
@@ -79,8 +79,9 @@ def test_compiled_and_python_engines_give_the_same_table(tmp_path: Path) -> None
 
 def test_compiled_engine_refuses_what_it_cannot_fly(tmp_path: Path) -> None:
     path = tmp_path / "spec.yaml"
-    path.write_text(SPEC.replace("set: {duration: 12.0}",
-                                 "set: {duration: 2.0, controller.solver: quadprog}"))
+    path.write_text(SPEC.replace("set: {duration: 12.0, planner.kind: none}",
+                                 "set: {duration: 2.0, planner.kind: none, "
+                                 "controller.solver: quadprog}"))
     spec, folder = load_spec(str(path), "campaign")
     plan = make_plan(spec, folder)
     one = [dataclasses.replace(plan.trials[0], engine="compiled")]

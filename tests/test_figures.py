@@ -117,8 +117,11 @@ ELLIPSE_SCENARIO = {
 
 
 def fly(scenario: str | dict, overrides: list[str] | None = None) -> tuple[RunResult, Scene]:
-    """A flight on the compiled engine and the scene the CLI would draw it with."""
-    s = validate(scenario) if isinstance(scenario, dict) else load_scenario(scenario, overrides)
+    """A flight of the reactive controller on the compiled engine and the scene the CLI
+    would draw it with."""
+    reactive = {"planner": {"kind": "none"}}
+    s = (validate({**scenario, **reactive}) if isinstance(scenario, dict)
+         else load_scenario(scenario, ["planner.kind=none", *(overrides or [])]))
     result = run(s, engine="compiled")
     return result, _scene(result.scenario.model_dump(mode="json"), result.metrics)
 
@@ -673,13 +676,15 @@ def test_figures_only_read_logs() -> None:
 
 
 def test_replans_are_drawn_and_the_animation_shows_the_current_plan(tmp_path: Path) -> None:
-    """The ``gate`` built-in replans (a mover opens and closes its gap): the run folder keeps
-    every plan, the trajectory figure draws the superseded ones, and each animation frame
-    shows the plan made last before its time."""
+    """The ``gate`` built-in replans under the time law (a mover opens and closes its gap):
+    the run folder keeps every plan, the trajectory figure draws the superseded ones, and
+    each animation frame shows the plan made last before its time."""
     from quadcbf.figures.animation import _FlightFrames
     from quadcbf.results.run_dir import read_run
 
-    assert main(["run", "gate", "--out", str(tmp_path / "run")]) == 0
+    law = ["--set", "planner.tracking=time_law", "--set", "planner.horizon=4",
+           "--set", "planner.conflict_rule=latest"]
+    assert main(["run", "gate", *law, "--out", str(tmp_path / "run")]) == 0
     log, metrics, scenario = read_run(tmp_path / "run")
     plans = metrics["planner_plans"]
     assert len(plans) >= 2 and [p["t"] for p in plans] == sorted(p["t"] for p in plans)

@@ -37,8 +37,13 @@ SEED8 = {  # the lenient planner flight of planner_dense.yaml, seed 8 (three esc
 def _scenarios(governor: bool | None) -> dict[str, object]:
     """The ``gate`` built-in (movers: replans, blends) and :data:`SEED8` (escapes), with
     ``planner.governor`` set (``None``: not written, as before the governor)."""
-    extra = [] if governor is None else [f"planner.governor={str(governor).lower()}"]
-    planner = {"kind": "grid_astar", **({} if governor is None else {"governor": governor})}
+    # the mover settings of the planner of before (since changed: horizon 1, window 6, keep)
+    before = {"tracking": "time_law", "horizon": 4.0, "stall_window": 3.0,
+              "conflict_rule": "latest", "replan_from": "rest"}
+    extra = [f"planner.{k}={v}" for k, v in before.items()]
+    extra += [] if governor is None else [f"planner.governor={str(governor).lower()}"]
+    planner = {"kind": "grid_astar", **before,
+               **({} if governor is None else {"governor": governor})}
     return {"gate": load_scenario("gate", extra),
             "lenient_dense_seed8": validate({**SEED8, "planner": planner})}
 
@@ -113,7 +118,7 @@ def _reference(governor: bool = True, **options: float) -> PlannedReference:
     field = ObstacleField([Obstacle(Disc(0.6), Static(np.array([5.0, 5.0])))])
     return PlannedReference(np.array([1.0, 1.0]), np.array([9.0, 9.0]), field,
                             (0.0, 10.0, 0.0, 10.0), 0.1, 0.05,
-                            PlannerOptions(governor=governor, **options))
+                            PlannerOptions(governor=governor, tracking="time_law", **options))
 
 
 def _fly(ref: PlannedReference, duration: float, dt: float, vehicle: object
@@ -203,7 +208,9 @@ def test_space_time_check_sees_the_reference_where_the_governor_will_have_it() -
     mark = np.array([5.0, 5.0])  # a mover that stands still on the start-goal diagonal
     field = ObstacleField([Obstacle(Disc(0.3), ConstantVelocity(mark, np.zeros(2)))])
     ref = PlannedReference(np.array([1.0, 1.0]), np.array([9.0, 9.0]), field,
-                           (0.0, 10.0, 0.0, 10.0), 0.1, 0.05, PlannerOptions(governor=True))
+                           (0.0, 10.0, 0.0, 10.0), 0.1, 0.05, PlannerOptions(governor=True,
+                                                                     tracking="time_law",
+                                                                     horizon=4.0))
     plan = ref._timed(np.array([[1.0, 1.0], [9.0, 9.0]]), 0.0)
     assert ref.governor is not None
     ref.governor.t, ref.governor.tau = 10.0, 4.0  # the reference has waited 6 s so far
@@ -224,10 +231,11 @@ def test_governor_off_flies_the_planner_of_before_bit_for_bit() -> None:
 
 
 def test_governor_on_changes_the_lenient_flight_and_is_counted() -> None:
-    m = run(validate({**SEED8, "planner": {"kind": "grid_astar", "governor": True}})).metrics
+    law = {"kind": "grid_astar", "tracking": "time_law"}
+    m = run(validate({**SEED8, "planner": {**law, "governor": True}})).metrics
     assert m["planner_governor_delay_s"] > 0.0 and m["planner_governor_max_error_m"] > 0.0
     assert not m["collision"]
-    off = run(validate(SEED8)).metrics
+    off = run(validate({**SEED8, "planner": {**law, "governor": False}})).metrics
     assert off["planner_governor_delay_s"] is None
     assert m["path_length_m"] != off["path_length_m"]
 

@@ -25,11 +25,13 @@ from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios.build import make_arena, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 PREDICTIVE = "controller.position.lag_compensation=predictive"
 
 
 def controller(*overrides: str, walls: bool = True) -> HierarchicalController:
-    scenario = load_scenario("tuned", [PREDICTIVE, *overrides])
+    scenario = load_scenario("tuned", [REACTIVE, PREDICTIVE, *overrides])
     arena = make_arena(scenario) if walls else None
     return HierarchicalController(scenario.controller, scenario.vehicle,
                                   make_reference(scenario), arena, scenario.rates)
@@ -47,7 +49,7 @@ def test_equivalent_delay_of_known_responses() -> None:
 
 def test_measured_delay_is_the_attitude_loop_flown_from_python() -> None:
     ctrl = controller(walls=False)  # the measurement flies without walls, from x = 0
-    scenario = load_scenario("tuned")
+    scenario = load_scenario("tuned", [REACTIVE])
     plant = PlanarQuadrotor(scenario.vehicle)
     dt = 1.0 / scenario.rates.attitude
     step = LAG_STEP_FRACTION * math.tan(scenario.controller.position.max_tilt) * 9.81
@@ -149,11 +151,11 @@ def test_flights_that_dip_below_the_margin_keep_it_with_the_compensation(seed: i
     is the brake, so the compensation's effect is seen alone."""
     flown = {}
     for mode in ("none", "predictive"):
-        scenario = load_scenario("dynamic15", [f"seed={seed}",
+        scenario = load_scenario("dynamic15", [REACTIVE, f"seed={seed}",
                                                f"controller.position.lag_compensation={mode}",
                                                "controller.position.backup=brake"])
         flown[mode] = run(scenario, engine="compiled").metrics
-    margin = load_scenario("dynamic15").controller.position.safety_margin
+    margin = load_scenario("dynamic15", [REACTIVE]).controller.position.safety_margin
     assert flown["none"]["min_clearance_all_m"] < margin
     assert flown["predictive"]["min_clearance_all_m"] >= margin
     assert flown["predictive"]["goal_reached"]

@@ -15,6 +15,8 @@ pytest.importorskip("mujoco")
 
 from quadcbf.mujoco_plant import MujocoPlant
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 
 def test_mujoco_matches_the_rk4_plant_open_loop() -> None:
     quad = PlanarQuadrotor()
@@ -34,7 +36,7 @@ def test_mujoco_matches_the_rk4_plant_open_loop() -> None:
 
 
 def test_closed_loop_on_mujoco_reaches_the_goal_and_flies_our_flight() -> None:
-    s = load_scenario("tuned")
+    s = load_scenario("tuned", [REACTIVE])
     r = run_sensed(s.model_copy(update={"plant": PlantSpec(kind="mujoco")}))
     assert r.simulation.outcome == "goal_reached"
     assert r.metrics["min_clearance_m"] > 0

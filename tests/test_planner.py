@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from oracle.geometry import boundary, min_gap
+from quadcbf.errors import QuadcbfError
 from quadcbf.planning import (
     Blend,
     Grid,
@@ -185,7 +186,7 @@ WALL = {  # a wall of discs across the arena with one gap near the top
 
 
 def test_wall_with_one_gap_planner_reaches_goal_without_collision() -> None:
-    reactive = run(validate(WALL))
+    reactive = run(validate({**WALL, "planner": {"kind": "none"}}))
     planned = run(validate({**WALL, "planner": {"kind": "grid_astar"}}))
     m = planned.metrics
     assert planned.engine == "python" and reactive.engine == "compiled"
@@ -212,34 +213,108 @@ def test_no_path_falls_back_to_setpoint_and_is_counted() -> None:
     assert m["planner_failures"] >= 1 and not m["collision"]
 
 
-def test_default_is_the_reactive_controller() -> None:
+def test_default_plans_where_the_world_is_known_and_none_is_the_reactive_controller() -> None:
     s = validate(WALL)
-    assert s.planner.kind == "none"
-    assert run(validate({**WALL, "duration": 1.0})).engine == "compiled"
+    assert s.planner.kind == "auto" and s.planner_kind == "grid_astar"
+    assert s.planner.governor  # the governor is on by default
+    short = run(validate({**WALL, "duration": 1.0}))
+    assert short.engine == "python" and short.metrics["planner_kind"] == "grid_astar"
+    assert short.scenario.planner.kind == "grid_astar"  # resolved in the run's record
+    reactive = run(validate({**WALL, "duration": 1.0, "planner": {"kind": "none"}}))
+    assert reactive.engine == "compiled" and reactive.metrics["planner_replans"] is None
+    # auto flies no planner where it would read what the controller cannot see, or
+    # where the user asked for a reference of their own
+    for extra in ({"sensing": {"position_noise_m": 0.01}}, {"plant": {"mass_error": 0.1}},
+                  {"reference": {"kind": "line"}},
+                  {"random_obstacles": {"kind": "sparse", "count": 101, "radius": [0.05, 0.1]}}):
+        assert validate({**WALL, **extra}).planner_kind == "none", extra
+    many = {"random_obstacles": {"kind": "sparse", "count": 90, "radius": [0.05, 0.1]}}
+    assert validate({**WALL, **many}).planner_kind == "grid_astar"  # 100 obstacles in all
+    with pytest.raises(QuadcbfError, match=r"reference\.kind"):
+        validate({**WALL, "reference": {"kind": "line"}, "planner": {"kind": "grid_astar"}})
 
 
-def test_moving_obstacle_conflict_is_replanned_without_collision() -> None:
-    s = validate({
-        "start": [1.0, 5.0], "goal": [9.0, 5.0], "duration": 30.0,
-        "planner": {"kind": "grid_astar"},
-        "obstacles": [
-            {"radius": 0.5, "motion": {"kind": "sinusoid", "center": [5.0, 5.0],
-                                       "amplitude": [0.0, 3.0], "omega": [0.0, 0.6]}},
-            {"radius": 0.5, "position": [3.0, 5.0]},
-        ],
-    })
+CROSSED = {  # one mover sweeping across the start-goal line, one static disc before it
+    "start": [1.0, 5.0], "goal": [9.0, 5.0], "duration": 30.0,
+    "obstacles": [
+        {"radius": 0.5, "motion": {"kind": "sinusoid", "center": [5.0, 5.0],
+                                   "amplitude": [0.0, 3.0], "omega": [0.0, 0.6]}},
+        {"radius": 0.5, "position": [3.0, 5.0]},
+    ],
+}
+
+
+@pytest.mark.parametrize("rule", ["keep", "latest"])
+def test_moving_obstacle_conflict_is_replanned_without_collision(rule: str) -> None:
+    s = validate({**CROSSED, "planner": {"kind": "grid_astar", "tracking": "time_law",
+                                         "conflict_rule": rule, "horizon": 4.0}})
     r = run(s)
     m = r.metrics
     assert m["outcome"] == "goal_reached" and not m["collision"]
     assert min_gap(r.scenario, r.log) > 0.0
-    # every plan was checked against the mover's predicted path: none left a conflict
-    assert m["planner_replans"] >= 1 and m["planner_conflicts_unresolved"] == 0
+    # the mover was seen coming: a conflict replan (after the initial plan), none unresolved
+    kinds = [p["kind"] for p in m["planner_plans"]]
+    assert kinds[0] == "initial" and "conflict" in kinds[1:], kinds
+    assert m["planner_conflicts_unresolved"] == 0
     assert m["planner_checks"] > 10
 
 
-def _smooth_checks(path: SmoothPath, speed: float, accel: float) -> None:
-    """Continuity (dense samples), v ≈ dp/dt, a ≈ dv/dt, and the limits."""
-    times = np.arange(path.t0 - 0.1, path.t_end + 0.1, 1e-3)
+def _reference(options: PlannerOptions, obstacles: list[Obstacle]) -> PlannedReference:
+    return PlannedReference(np.array([1.0, 5.0]), np.array([9.0, 5.0]),
+                            ObstacleField(obstacles), (0.0, 10.0, 0.0, 10.0), 0.1, 0.05,
+                            options)
+
+
+def test_keep_rule_lets_the_plan_stand_when_nothing_clears_and_counts_it() -> None:
+    from quadcbf.world.motion import Sinusoid
+
+    # a mover parked on the only way (a corridor of two walls), sweeping slowly in place:
+    # no other way, no wait of at most 3 s clears it
+    walls = [Obstacle(Disc(0.45), Static(np.array([5.0, z]))) for z in
+             (0.4, 1.2, 2.0, 2.8, 3.6, 6.4, 7.2, 8.0, 8.8, 9.6)]
+    mover = Obstacle(Disc(0.5), Sinusoid(np.array([5.0, 5.0]), np.array([0.0, 0.05]),
+                                         np.array([0.0, 0.3]), np.zeros(2)))
+    ref = _reference(PlannerOptions(tracking="time_law", horizon=4.0), [*walls, mover])
+    ref.observe(0.0, np.array([1.0, 0.0, 5.0, 0.0, 0.0, 0.0]))
+    before = ref.plan
+    assert before is not None
+    t = 3.0  # the plan now runs into the mover within the horizon
+    state = np.array([*ref.state(t)[0][:1], 0.5, ref.state(t)[0][1], 0.0, 0.0, 0.0])
+    ref.next_check = t
+    ref.observe(t, state)
+    assert ref.plan is before  # the plan stands
+    assert ref.stats.conflicts_unresolved == 1
+    assert ref.stats.events[-1]["kind"] == "kept"
+    # the first version's rule checks a wait over the horizon from now only, so a wait
+    # "clears" a mover that is still there when it ends: it replaces the plan by a wait
+    old = _reference(PlannerOptions(tracking="time_law", horizon=4.0, conflict_rule="latest"),
+                     [*walls, mover])
+    old.observe(0.0, np.array([1.0, 0.0, 5.0, 0.0, 0.0, 0.0]))
+    first = old.plan
+    old.next_check = t
+    old.observe(t, state)
+    assert old.plan is not first and old.plan is not None and old.plan.t0 >= t + 0.5
+
+
+def test_a_replan_of_a_moving_vehicle_starts_at_its_speed() -> None:
+    ref = _reference(PlannerOptions(tracking="time_law"), [])
+    ref.observe(0.0, np.array([1.0, 0.0, 5.0, 0.0, 0.0, 0.0]))
+    ref.last_velocity = np.array([0.6, 0.0])  # along the way, 0.6 m/s
+    ref._replan(2.0, np.array([3.0, 5.0]), "conflict")
+    plan = ref.plan
+    assert isinstance(plan, SmoothPath)
+    assert plan.start_speed == pytest.approx(0.6)
+    np.testing.assert_allclose(plan.state(plan.t0)[1], [0.6, 0.0], rtol=1e-3)
+    rest = _reference(PlannerOptions(tracking="time_law", replan_from="rest"), [])
+    rest.observe(0.0, np.array([1.0, 0.0, 5.0, 0.0, 0.0, 0.0]))
+    rest.last_velocity = np.array([0.6, 0.0])
+    rest._replan(2.0, np.array([3.0, 5.0]), "conflict")
+    assert isinstance(rest.plan, SmoothPath) and rest.plan.start_speed == 0.0
+
+
+def _continuous(path: SmoothPath, times: np.ndarray, speed: float, accel: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(p, v, a)`` at ``times`` (1 ms apart), checked: no jumps, v ≈ dp/dt, a ≈ dv/dt."""
     states = [path.state(float(t)) for t in times]
     p = np.array([s[0] for s in states])
     v = np.array([s[1] for s in states])
@@ -248,9 +323,14 @@ def _smooth_checks(path: SmoothPath, speed: float, accel: float) -> None:
     assert np.abs(np.diff(p, axis=0)).max() < 2 * speed * 1e-3
     assert np.abs(np.diff(v, axis=0)).max() < 3 * accel * 1e-3
     assert np.abs(np.diff(a, axis=0)).max() < 0.05
-    mid = 0.5 * (v[1:] + v[:-1])
-    np.testing.assert_allclose(np.diff(p, axis=0) / 1e-3, mid, atol=0.02)
+    np.testing.assert_allclose(np.diff(p, axis=0) / 1e-3, 0.5 * (v[1:] + v[:-1]), atol=0.02)
     np.testing.assert_allclose(np.diff(v, axis=0) / 1e-3, 0.5 * (a[1:] + a[:-1]), atol=0.1)
+    return p, v, a
+
+
+def _smooth_checks(path: SmoothPath, speed: float, accel: float) -> None:
+    """Continuity (dense samples), v ≈ dp/dt, a ≈ dv/dt, and the limits."""
+    p, v, a = _continuous(path, np.arange(path.t0 - 0.1, path.t_end + 0.1, 1e-3), speed, accel)
     assert np.linalg.norm(v, axis=1).max() <= speed * 1.01
     assert np.linalg.norm(a, axis=1).max() <= accel * np.sqrt(2) * 1.05
     assert np.allclose(p[0], path.points[0]) and np.allclose(p[-1], path.points[-1])
@@ -272,6 +352,42 @@ def test_smooth_path_keeps_speed_through_corners_and_is_continuous() -> None:
     # lateral acceleration at the corner within the budget: v²κ ≤ accel
     curv = np.linalg.norm(path.kap, axis=1)
     assert curv.max() > 0.5  # the corners are blended, not straight
+
+
+@pytest.mark.parametrize("start_speed", [0.3, 0.8, 2.0])
+def test_smooth_path_started_in_motion_is_continuous_and_does_not_brake(start_speed: float) -> None:
+    pts = np.array([[1.0, 1.0], [4.0, 2.0], [6.0, 5.0]])
+    speed, accel = 0.8, 1.0
+    path = SmoothPath(pts, 2.0, speed, accel, start_speed=start_speed)
+    v0 = min(start_speed, speed)  # capped by the speed limit
+    tangent = (pts[1] - pts[0]) / np.linalg.norm(pts[1] - pts[0])
+    # before and through t0: on the lead-in line at v0 along the first tangent, no jump
+    times = np.arange(1.5, path.t_end + 0.1, 1e-3)
+    p, v, a = _continuous(path, times, speed, accel)
+    p_start, v_start, a_start = path.state(2.0)
+    # (to the table's rescaling to the exact length, ~1e-4 relative)
+    np.testing.assert_allclose(v_start, v0 * tangent, rtol=1e-3, atol=1e-6)
+    np.testing.assert_allclose(a_start, 0.0, atol=1e-9)
+    # it starts v0·smooth/2 behind the first vertex, on the first leg's line
+    np.testing.assert_allclose(p_start, pts[0] - 0.5 * path.smooth * v0 * tangent, rtol=1e-3)
+    # no braking at the start: the speed never drops below v0 before the final stop
+    moving = np.linalg.norm(v, axis=1)
+    first_half = (times >= 2.0) & (times <= 2.0 + 0.5 * (path.t_end - 2.0))
+    assert moving[first_half].min() >= v0 * (1 - 1e-3)
+    assert moving.max() <= speed * 1.01
+    assert np.linalg.norm(a, axis=1).max() <= accel * np.sqrt(2) * 1.05
+    assert np.allclose(p[-1], pts[-1]) and not v[-1].any()
+    # sample() agrees with state() everywhere, lead-in included
+    np.testing.assert_allclose(path.sample(times), p, atol=1e-12)
+    # and from rest it is the path of before
+    rest = SmoothPath(pts, 2.0, speed, accel)
+    assert rest.start_speed == 0.0 and np.allclose(rest.state(1.0)[0], pts[0])
+
+
+def test_bad_start_speed_is_refused() -> None:
+    for bad in (-0.1, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="start_speed"):
+            SmoothPath(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.0, 1.0, 1.0, start_speed=bad)
 
 
 def test_smooth_path_blends_are_checked_against_the_true_geometry() -> None:

@@ -10,9 +10,11 @@ from quadcbf.results import log as log_module
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 
 def test_the_logged_clearance_is_the_brute_force_minimum_gap() -> None:
-    result = run(load_scenario("ellipses"), engine="compiled")
+    result = run(load_scenario("ellipses", [REACTIVE]), engine="compiled")
     log = result.log
     from quadcbf.results.metrics import clearances
     from quadcbf.runner import geometry_of
@@ -24,7 +26,7 @@ def test_the_logged_clearance_is_the_brute_force_minimum_gap() -> None:
 
 
 def test_a_huge_log_drops_the_obstacle_columns_and_keeps_exact_metrics(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    scenario = load_scenario("dynamic15", ["duration=2"])
+    scenario = load_scenario("dynamic15", [REACTIVE, "duration=2"])
     full = run(scenario, engine="compiled")
     monkeypatch.setattr(log_module, "MAX_OBSTACLE_VALUES", 10)
     small = run(scenario, engine="compiled")

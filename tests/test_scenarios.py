@@ -14,6 +14,7 @@ from quadcbf.runner import geometry_of
 from quadcbf.scenarios import builtin_names, load_scenario, resolve
 
 BUILTINS = builtin_names()
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
 
 
 def true_min_gap(name: str, *overrides: str) -> float:
@@ -67,7 +68,7 @@ def test_fields_are_really_dense_or_dynamic(name: str) -> None:
 
 def test_strict_oscillates_more_than_lenient() -> None:
     """Paper §III-A: the strict setting shows more roll and moment oscillation."""
-    lenient, strict = flown("lenient").metrics, flown("strict").metrics
+    lenient, strict = flown("lenient", REACTIVE).metrics, flown("strict", REACTIVE).metrics
     assert strict["roll_rate_rms"] > 1.5 * lenient["roll_rate_rms"]
     assert strict["u2_total_variation"] > lenient["u2_total_variation"]
 
@@ -78,7 +79,7 @@ def test_clearance_ordering_of_strict_and_lenient_follows_hocbf_theory() -> None
     ``λ₁`` a root of ``s² + βs + α``, and the roots of (8, 7) (-1.44, -5.56) are faster than
     those of (1, 2.5) (-0.5, -2): strict lets the vehicle come closer before it deflects.
     We assert what the maths and our flights show, and document the divergence."""
-    lenient, strict = flown("lenient").metrics, flown("strict").metrics
+    lenient, strict = flown("lenient", REACTIVE).metrics, flown("strict", REACTIVE).metrics
     assert lenient["min_clearance_m"] > strict["min_clearance_m"]
     # and strict is the more aggressive flight: it reaches the goal sooner
     assert strict["time_to_goal"] < lenient["time_to_goal"]
@@ -102,6 +103,7 @@ def test_nominal_controller_without_barriers_hits_the_obstacles() -> None:
         "tuned",
         "controller.position.obstacle_barrier=none",
         "controller.attitude.obstacle_barrier=false",
+        REACTIVE,
     ).metrics
     assert m["collision"] and m["outcome"] == "collision"
 

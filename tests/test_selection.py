@@ -19,6 +19,8 @@ from quadcbf.scenarios import Scenario, build, load_scenario, resolve
 from quadcbf.scenarios.build import make_arena, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 SOLVERS = [COMPILED, "daqp"]
 FLIGHTS = [
     ("dense12", []),
@@ -64,7 +66,7 @@ def kernel_rows(
 def test_selection_never_leaves_out_a_row_the_full_qp_needs(
     name: str, overrides: list[str], solver: str
 ) -> None:
-    scenario = resolve(load_scenario(name, overrides))
+    scenario = resolve(load_scenario(name, [REACTIVE, *overrides]))
     assert scenario.controller.position.selection
     field = build(scenario).obstacles
     log = run(scenario, engine="compiled").log  # the recorded states
@@ -102,7 +104,7 @@ def test_selection_never_leaves_out_a_row_the_full_qp_needs(
 def test_a_left_out_row_that_the_answer_violates_is_put_back(solver: str) -> None:
     """Force selection to leave out every row: the verification must find the violated
     ones, re-solve, and return the full answer."""
-    scenario = resolve(load_scenario("tuned"))
+    scenario = resolve(load_scenario("tuned", [REACTIVE]))
     state = np.array([2.0, 1.5, 2.2, 1.5, 0.0, 0.0])  # flying at obstacle 0
     snap = build(scenario).obstacles.at(0.0)
     ref = controller(scenario, solver, False).step(0.0, state, snap, part="position")
@@ -133,8 +135,8 @@ def test_a_left_out_row_that_the_answer_violates_is_put_back(solver: str) -> Non
 @pytest.mark.parametrize("name", ["dense12", "dynamic15", "crossing"])
 def test_flights_with_and_without_selection_are_the_same(name: str, engine: str) -> None:
     extra = [] if engine == "compiled" else ["controller.solver=daqp"]
-    on = run(load_scenario(name, extra), engine=engine)
-    off = run(load_scenario(name, [*extra, "controller.position.selection=false"]),
+    on = run(load_scenario(name, [REACTIVE, *extra]), engine=engine)
+    off = run(load_scenario(name, [REACTIVE, *extra, "controller.position.selection=false"]),
               engine=engine)
     assert on.engine == off.engine == engine
     assert on.simulation.outcome == off.simulation.outcome
@@ -151,7 +153,7 @@ def test_flights_with_and_without_selection_are_the_same(name: str, engine: str)
 )
 def test_the_kernel_rows_equal_the_numpy_certificates(overrides: list[str]) -> None:
     """The compiled rows are the readable certificates' rows (the reference)."""
-    scenario = resolve(load_scenario("dynamic15", overrides))
+    scenario = resolve(load_scenario("dynamic15", [REACTIVE, *overrides]))
     setup = build(scenario)
     ctrl = setup.controller
     oracle = PositionQP(scenario.controller.position, scenario.vehicle, setup.arena)

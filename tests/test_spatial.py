@@ -17,6 +17,8 @@ from quadcbf.scenarios import Scenario, build, load_scenario, resolve
 from quadcbf.scenarios.build import make_arena, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 
 def random_table(rng: np.random.Generator, n: int, spread: float = 20.0) -> np.ndarray:
     position = rng.uniform(-spread, spread, (n, 2))
@@ -79,7 +81,7 @@ def rows(ctrl: HierarchicalController, x: np.ndarray, table: np.ndarray, guess: 
 
 @pytest.mark.parametrize("n", [30, 2000])
 def test_indexed_rows_equal_the_unindexed_rows_bit_for_bit(n: int) -> None:
-    scenario = resolve(load_scenario("dynamic15"))
+    scenario = resolve(load_scenario("dynamic15", [REACTIVE]))
     plain = controller(scenario, True, False)
     indexed = controller(scenario, True, True)
     rng = np.random.default_rng(n)
@@ -98,7 +100,7 @@ def test_indexed_rows_equal_the_unindexed_rows_bit_for_bit(n: int) -> None:
 
 @pytest.mark.parametrize("count", [100, 10_000])
 def test_the_indexed_answer_equals_the_full_qp_on_recorded_states(count: int) -> None:
-    scenario = resolve(load_scenario("dynamic15", [
+    scenario = resolve(load_scenario("dynamic15", [REACTIVE,
         f"random_obstacles.count={count}", "random_obstacles.radius=[0.02, 0.05]",
         "random_obstacles.clearance=0.3", "duration=1.0", "arena.y_min=-40", "arena.y_max=50",
         "arena.z_min=-40", "arena.z_max=50",

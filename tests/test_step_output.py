@@ -27,6 +27,8 @@ from quadcbf.scenarios import build, load_scenario, resolve
 from quadcbf.scenarios.build import make_arena, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
+REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
+
 PARTS = ("natural", "full", "position", "attitude")
 VARIANTS = (
     [],
@@ -38,7 +40,7 @@ VARIANTS = (
 def make(overrides: list[str], solver: str | None = None) -> tuple[HierarchicalController, object]:
     """A controller of the 15-mover scenario without timings (solve times would differ
     between two controllers) and the scenario's obstacle field."""
-    sc = resolve(load_scenario("dynamic15", overrides))
+    sc = resolve(load_scenario("dynamic15", [REACTIVE, *overrides]))
     if solver is not None:
         sc = sc.model_copy(
             update={"controller": sc.controller.model_copy(update={"solver": solver})}
@@ -193,7 +195,7 @@ def test_a_compiled_flight_neither_leaks_nor_drops_references(
     the step there carry numba's reference count, unlike a step's own call from Python);
     and every array numba allocates during the flight (the lag's predicted state and
     table, the escape search's buffers) is freed by the end of it."""
-    sc = resolve(load_scenario("dynamic15", [*overrides, "duration=1.0"]))
+    sc = resolve(load_scenario("dynamic15", [REACTIVE, *overrides, "duration=1.0"]))
     setup = build(sc)
     ctrl = setup.controller
     run_flight(setup.simulator, sc.start_state(), "compiled")  # compiled, buffers sized
@@ -261,7 +263,7 @@ def test_exact_types_take_the_compiled_entry_point_and_others_the_dispatcher(
 
 
 def test_refusals_are_unchanged_on_the_fast_path() -> None:
-    sc = load_scenario("tuned", [])
+    sc = load_scenario("tuned", [REACTIVE])
     ctrl = HierarchicalController(
         sc.controller, sc.vehicle, make_reference(sc), make_arena(sc), sc.rates
     )

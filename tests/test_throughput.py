@@ -33,7 +33,7 @@ SPEC = """
 name: throughput_small
 trials: 3
 seed: 40
-set: {duration: 1.5}
+set: {duration: 1.5, planner.kind: none}  # the compiled loop flies the reactive controller
 families:
   - name: dynamic15
     scenario: dynamic15

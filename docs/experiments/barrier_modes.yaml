@@ -5,6 +5,7 @@ description: >-
   the first-order collision-cone CBF. Same fields (seeds) for every setting.
 trials: 40
 seed: 1000
+set: {planner.kind: none}  # the reactive safety filter alone
 families:
   - name: dynamic_15
     scenario: dynamic15

@@ -5,6 +5,12 @@ description: >-
 trials: 100
 seed: 100
 set:
+  # the time law and mover settings these numbers were measured with (since changed)
+  planner.tracking: time_law
+  planner.horizon: 4.0
+  planner.stall_window: 3.0
+  planner.conflict_rule: latest
+  planner.replan_from: rest
   duration: 30.0
   start: [1.0, 1.0]
   goal: [9.0, 9.0]

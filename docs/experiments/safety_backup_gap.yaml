@@ -5,6 +5,7 @@ description: >-
   challenging relaxed answers whose given row is nearer than 0.25 m or 1 m (the default).
 trials: 1000
 seed: 1000
+set: {planner.kind: none}  # the reactive safety filter alone
 families:
   - name: dynamic_15
     scenario: dynamic15

@@ -5,6 +5,7 @@ description: >-
   no lag compensation). Its first 1000 seeds are the fields of safety_backup_gap.
 trials: 2000
 seed: 1000
+set: {planner.kind: none}  # the reactive safety filter alone
 families:
   - name: dynamic_15
     scenario: dynamic15

@@ -5,6 +5,7 @@ description: >-
   backup_gap of its time (0.05 m). Its first 1000 seeds pair with safety_backup_gap.
 trials: 2000
 seed: 1000
+set: {planner.kind: none}  # the reactive safety filter alone
 families:
   - name: dynamic_15
     scenario: dynamic15

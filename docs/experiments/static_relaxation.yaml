@@ -6,6 +6,7 @@ description: >-
 trials: 100
 seed: 0
 set:
+  planner.kind: none  # the reactive safety filter alone
   duration: 30.0
   start: [1.0, 1.0]
   goal: [9.0, 9.0]

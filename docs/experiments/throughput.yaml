@@ -6,6 +6,7 @@ description: >-
 trials: 1000
 seed: 0
 set:
+  planner.kind: none  # the reactive safety filter alone
   duration: 10.0
 families:
   - name: dynamic15

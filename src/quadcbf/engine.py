@@ -81,6 +81,7 @@ def warm_up() -> float:
     scenario = Scenario(
         duration=0.05,
         obstacles=[{"radius": 0.5, "position": (5.0, 5.0)}],  # type: ignore[list-item]
+        planner={"kind": "none"},  # type: ignore[arg-type]
     )
     setup = build(scenario)
     run_flight(setup.simulator, scenario.start_state(), "compiled")

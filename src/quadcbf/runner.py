@@ -131,7 +131,7 @@ def planner_metrics(
     search of ~0.1 s: not paid by the reactive runs of a campaign)."""
     from quadcbf.planning.planner import PLANNER_METRIC_KEYS, PlannedReference
 
-    out: dict[str, Any] = {"planner_kind": scenario.planner.kind,
+    out: dict[str, Any] = {"planner_kind": scenario.planner_kind,
                            **dict.fromkeys(PLANNER_METRIC_KEYS)}
     if isinstance(reference, PlannedReference):
         out.update(reference.metrics())

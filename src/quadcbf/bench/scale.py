@@ -53,7 +53,8 @@ def field(n: int, seed: int, moving: bool = True) -> np.ndarray:
 def measure(n: int, index: bool, repeats: int, states: int = 5) -> tuple[float, np.ndarray]:
     """(median µs per full step, the answers ``a`` at each state)."""
     scenario = resolve(load_scenario("dynamic15", ["arena.y_min=-1000", "arena.y_max=1000",
-                                                   "arena.z_min=-1000", "arena.z_max=1000"]))
+                                                   "arena.z_min=-1000", "arena.z_max=1000",
+                                                   "planner.kind=none"]))
     ctrl = HierarchicalController(scenario.controller, scenario.vehicle,
                                   make_reference(scenario), make_arena(scenario),
                                   scenario.rates)

@@ -101,7 +101,8 @@ _PART_CODES = {p.name.lower(): int(p.value) for p in StepPart}
 
 def bench_scenario(n: int, duration: float = 10.0, seed: int = 0) -> Scenario:
     """``n`` moving obstacles (sinusoidal sweeps and patrols) on the 10 m arena, smaller the
-    more there are so that they fit."""
+    more there are so that they fit; the reactive controller (``planner.kind: none``: the
+    bench times the safety filter, and the planner has its own bench)."""
     r_hi = 0.5 if n <= 15 else (0.3 if n <= 30 else 0.12)
     return load_scenario(
         "dynamic15",
@@ -112,6 +113,7 @@ def bench_scenario(n: int, duration: float = 10.0, seed: int = 0) -> Scenario:
             f"duration={duration}",
             f"seed={seed}",
             f"name=bench{n}",
+            "planner.kind=none",
         ],
     )
 
@@ -157,10 +159,18 @@ class Recording:
         )
 
 
+def reactive(scenario: Scenario) -> Scenario:
+    """``scenario`` with ``planner.kind: none``: the paper's reactive controller, the one the
+    bench times (the planner has its own bench, ``docs/experiments/planner_replan_bench.py``)."""
+    planner = scenario.planner.model_copy(update={"kind": "none"})
+    return scenario.model_copy(update={"planner": planner})
+
+
 def record(scenario: Scenario, samples: int, seconds: float = 3.0) -> Recording:
-    """Fly ``scenario`` (resolved, default controller) for ``seconds`` and keep ``samples``
-    evenly spaced position periods (fewer if the flight has fewer)."""
-    sc = resolve(scenario.model_copy(update={"duration": seconds}))
+    """Fly ``scenario`` (resolved, default controller, the reactive reference: the bench
+    times the safety filter) for ``seconds`` and keep ``samples`` evenly spaced position
+    periods (fewer if the flight has fewer)."""
+    sc = resolve(reactive(scenario).model_copy(update={"duration": seconds}))
     setup = build(sc)
     from quadcbf.engine import run_flight
 
@@ -200,9 +210,9 @@ def record(scenario: Scenario, samples: int, seconds: float = 3.0) -> Recording:
 
 
 def default_controller(scenario: Scenario, solver: str | None = None) -> HierarchicalController:
-    """The controller of resolved ``scenario`` (its own rates), with QP backend ``solver``
-    instead of the default when given."""
-    sc = scenario
+    """The controller of resolved ``scenario`` (its own rates, the reactive reference), with
+    QP backend ``solver`` instead of the default when given."""
+    sc = reactive(scenario)
     if solver is not None:
         sc = scenario.model_copy(
             update={"controller": scenario.controller.model_copy(update={"solver": solver})}

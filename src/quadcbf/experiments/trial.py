@@ -18,7 +18,7 @@ from quadcbf.experiments.plan import Trial, canonical_json, config_columns
 
 #: Columns whose values are measured wall-clock times: they differ from run to run by
 #: nature, so they are kept in the table but left out of every identity and equality check.
-WALL_CLOCK_EXACT = ("wall_time_s",)
+WALL_CLOCK_EXACT = ("wall_time_s", "planner_time_p50_ms", "planner_time_max_ms")
 WALL_CLOCK_SUFFIX = "_us"
 
 #: The columns that describe the trial (before the metrics), in table order.
@@ -31,7 +31,8 @@ TRACEBACK_KEY = "_traceback"
 
 
 def nondeterministic(column: str) -> bool:
-    """Whether ``column`` holds a wall-clock measurement (solve, step and trial times)."""
+    """Whether ``column`` holds a wall-clock measurement (solve, step, planner and trial
+    times)."""
     return column in WALL_CLOCK_EXACT or column.endswith(WALL_CLOCK_SUFFIX)
 
 

@@ -425,6 +425,8 @@ class LogColumn(Ordered):
     phi_d = auto()
     a_y = auto()
     a_z = auto()
+    ref_y = auto()  # the position CLF's reference p_ref (the set-point, line or planner's)
+    ref_z = auto()
     V_p = auto()
     V_o = auto()
     delta_p_clf = auto()

@@ -13,10 +13,12 @@ Theta* aims at), see :func:`shortcut`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -29,6 +31,74 @@ Shape = Disc | Ellipse
 
 # (di, dj, length in cells) of the 8-connected moves
 _MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
+
+
+@njit(cache=True)
+def _stamp(gap: Array, y0: float, z0: float, h: float, clearance: float, centres: Array,
+           radii: Array) -> None:
+    """Lower each cell's ``gap`` (in place) to its centre's distance from disc ``k``
+    (``|centre − centres[k]| − radii[k]``), for the cells within ``radii[k] + clearance +
+    h`` of it (the box of cells around the disc)."""
+    nz, ny = gap.shape
+    for k in range(len(radii)):
+        cy, cz, r = centres[k, 0], centres[k, 1], radii[k]
+        reach = r + clearance + h
+        j0 = max(0, math.floor((cy - reach - y0) / h))
+        j1 = min(ny, math.ceil((cy + reach - y0) / h) + 1)
+        i0 = max(0, math.floor((cz - reach - z0) / h))
+        i1 = min(nz, math.ceil((cz + reach - z0) / h) + 1)
+        for i in range(i0, i1):
+            dz = z0 + (i + 0.5) * h - cz
+            for j in range(j0, j1):
+                d = math.hypot(y0 + (j + 0.5) * h - cy, dz) - r
+                if d < gap[i, j]:
+                    gap[i, j] = d
+
+
+@njit(cache=True)
+def _grid_sight(origin: Array, targets: Array, step: float, gap: Array, y0: float, z0: float,
+                h: float, clearance: float) -> tuple[NDArray[np.bool_], Array, NDArray[np.int64]]:
+    """The grid's verdict on the segments from ``origin`` to each of ``targets``, sampled
+    at ``k / (n − 1)`` of the way, ``n = max(2, ⌈length / step⌉ + 1)``: a sample's gap lies
+    within the nearest cell centre's gap ± the distance to it (the gap is 1-Lipschitz).
+    Returns ``blocked`` (a sample proven below ``clearance``) and the samples left unsure
+    (their lower bound below ``clearance``) of the other segments, with their segments."""
+    nz, ny = gap.shape
+    total = 0
+    for k in range(len(targets)):
+        dy, dz = targets[k, 0] - origin[0], targets[k, 1] - origin[1]
+        total += max(2, math.ceil(math.sqrt(dy * dy + dz * dz) / step) + 1)
+    blocked = np.zeros(len(targets), dtype=np.bool_)
+    unsure = np.empty((total, 2))
+    owner = np.empty(total, dtype=np.int64)
+    n = 0
+    for k in range(len(targets)):
+        dy, dz = targets[k, 0] - origin[0], targets[k, 1] - origin[1]
+        count = max(2, math.ceil(math.sqrt(dy * dy + dz * dz) / step) + 1)
+        first = n
+        for m in range(count):
+            s = m / (count - 1)
+            py, pz = origin[0] + s * dy, origin[1] + s * dz
+            j, i = math.floor((py - y0) / h), math.floor((pz - z0) / h)
+            inside = 0 <= j < ny and 0 <= i < nz
+            j, i = min(max(j, 0), ny - 1), min(max(i, 0), nz - 1)
+            ey, ez = py - (y0 + (j + 0.5) * h), pz - (z0 + (i + 0.5) * h)
+            dist = math.sqrt(ey * ey + ez * ez)
+            lower = gap[i, j] - dist if inside else -np.inf
+            upper = gap[i, j] + dist if inside else np.inf
+            if upper < clearance:
+                blocked[k] = True
+                n = first  # its unsure samples need no exact check
+                break
+            if lower < clearance:
+                unsure[n, 0], unsure[n, 1] = py, pz
+                owner[n] = k
+                n += 1
+    return blocked, unsure[:n], owner[:n]
+
+
+#: point-shape pairs per batch of :meth:`World.clearance` (three float arrays of this size)
+_PAIRS = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -58,11 +128,16 @@ class World:
         )
         if not self.shapes:
             return walls
-        k = len(p)
-        cy = np.ascontiguousarray(np.broadcast_to(self.centres[:, 0], (k, len(self.shapes))))
-        cz = np.ascontiguousarray(np.broadcast_to(self.centres[:, 1], (k, len(self.shapes))))
-        g = gaps(self.shapes, cy, cz, p[:, 0], p[:, 1], 0.0)
-        return np.minimum(walls, g.min(axis=1))
+        n = len(self.shapes)
+        nearest = np.empty(len(p))
+        chunk = max(1, _PAIRS // n)  # points × shapes per batch, so memory stays bounded
+        for a in range(0, len(p), chunk):
+            k = len(p[a:a + chunk])
+            cy = np.ascontiguousarray(np.broadcast_to(self.centres[:, 0], (k, n)))
+            cz = np.ascontiguousarray(np.broadcast_to(self.centres[:, 1], (k, n)))
+            nearest[a:a + k] = gaps(self.shapes, cy, cz, p[a:a + chunk, 0], p[a:a + chunk, 1],
+                                    0.0).min(axis=1)
+        return np.minimum(walls, nearest)
 
     def segment_free(self, a: Array, b: Array, clearance: float, step: float) -> bool:
         """Whether every sample (spacing ≤ ``step``) of the segment ``a``-``b`` keeps
@@ -103,18 +178,9 @@ class Grid:
         out.world = world
         gap = self.gap.copy()
         y0, z0 = self.origin
-        for c, r in zip(np.asarray(centres, float).reshape(-1, 2), np.ravel(radii), strict=True):
-            reach = float(r) + self.clearance + self.h
-            j0 = max(0, int(np.floor((c[0] - reach - y0) / self.h)))
-            j1 = min(self.ny, int(np.ceil((c[0] + reach - y0) / self.h)) + 1)
-            i0 = max(0, int(np.floor((c[1] - reach - z0) / self.h)))
-            i1 = min(self.nz, int(np.ceil((c[1] + reach - z0) / self.h)) + 1)
-            if j0 >= j1 or i0 >= i1:
-                continue
-            yy = y0 + (np.arange(j0, j1) + 0.5) * self.h
-            zz = z0 + (np.arange(i0, i1) + 0.5) * self.h
-            d = np.hypot(yy[None, :] - c[0], zz[:, None] - c[1]) - float(r)
-            np.minimum(gap[i0:i1, j0:j1], d, out=gap[i0:i1, j0:j1])
+        _stamp(gap, float(y0), float(z0), self.h, self.clearance,
+               np.ascontiguousarray(np.asarray(centres, float).reshape(-1, 2)),
+               np.ascontiguousarray(np.ravel(radii), dtype=float))
         out.gap = gap
         out.free = gap >= self.clearance
         out._graph = out._edges(out.free)
@@ -220,30 +286,41 @@ def shortcut(
         cand = np.arange(i + 2, n)
         nxt = i + 1
         if cand.size:
-            d = path[cand] - path[i]
-            counts = np.maximum(2, np.ceil(np.linalg.norm(d, axis=1) / step).astype(int) + 1)
-            seg = np.repeat(np.arange(cand.size), counts)
-            starts = np.repeat(np.cumsum(counts) - counts, counts)
-            s = (np.arange(seg.size) - starts) / np.repeat(counts - 1, counts)
-            pts = path[i] + s[:, None] * d[seg]
-            if grid is None:
-                bad = world.clearance(pts) < clearance
-            else:  # proven free / proven blocked by the grid; exact checks for the rest
-                lo, hi = grid.bounds(pts)
-                bad = hi < clearance
-                gone = np.zeros(cand.size, dtype=bool)
-                np.logical_or.at(gone, seg, bad)
-                unsure = np.flatnonzero((lo < clearance) & ~bad & ~gone[seg])
-                if unsure.size:
-                    bad[unsure] = world.clearance(pts[unsure]) < clearance
-            blocked = np.zeros(cand.size, dtype=bool)
-            np.logical_or.at(blocked, seg, bad)
-            ok = np.flatnonzero(~blocked)
+            ok = np.flatnonzero(visible(world, path[i], path[cand], clearance, step, grid))
             if ok.size:
                 nxt = int(cand[ok[-1]])
         out.append(path[nxt])
         i = nxt
     return np.array(out)
+
+
+def visible(world: World, origin: Array, targets: Array, clearance: float, step: float,
+            grid: Grid | None = None) -> NDArray[np.bool_]:
+    """For each of ``targets`` (K×2): whether the straight segment from ``origin`` keeps
+    ``clearance`` of the true geometry at samples every ``step`` (all segments in one
+    batch). With the ``grid`` of ``world``, samples its gap field proves free or blocked
+    (:meth:`Grid.bounds`, the gap being 1-Lipschitz) skip the true-geometry check (same
+    answer, faster)."""
+    origin = np.ascontiguousarray(origin, dtype=float)
+    targets = np.ascontiguousarray(targets, dtype=float).reshape(-1, 2)
+    if grid is None:
+        d = targets - origin
+        counts = np.maximum(2, np.ceil(np.linalg.norm(d, axis=1) / step).astype(int) + 1)
+        seg = np.repeat(np.arange(len(targets)), counts)
+        starts = np.repeat(np.cumsum(counts) - counts, counts)
+        s = (np.arange(seg.size) - starts) / np.repeat(counts - 1, counts)
+        bad = world.clearance(origin + s[:, None] * d[seg]) < clearance
+        blocked = np.zeros(len(targets), dtype=bool)
+        np.logical_or.at(blocked, seg, bad)
+        return ~blocked
+    # proven free / proven blocked by the grid's bounds (compiled, a segment stops at its
+    # first sample proven blocked); exact checks for the samples left unsure
+    blocked, unsure, owner = _grid_sight(origin, targets, float(step), grid.gap,
+                                         float(grid.origin[0]), float(grid.origin[1]),
+                                         grid.h, float(clearance))
+    if owner.size:
+        np.logical_or.at(blocked, owner, world.clearance(unsure) < clearance)
+    return ~blocked
 
 
 def path_length(path: Array) -> float:

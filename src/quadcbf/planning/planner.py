@@ -7,10 +7,15 @@ position CLF tracks (the controller writes it into its memory every step,
 position; :class:`~quadcbf.planning.hook.PlanningController` calls it before each control
 step. The CBF-QP stays the safety filter: nothing here touches a barrier.
 
+**Tracking.** ``tracking: pursuit`` (the default) hands the CLF a set-point: the farthest
+point of the plan in sight (:mod:`quadcbf.planning.pursuit`); the moving obstacles are the
+barriers' business, and no space-time check runs. ``tracking: time_law`` hands it the plan
+flown in time (below).
+
 Every ``1 / replan_hz`` seconds the planner *checks* its plan:
 
-- **space-time check**: the plan's ``p_ref`` over the next ``horizon`` seconds against the
-  moving obstacles' predicted centres (their motion laws are known:
+- **space-time check** (``time_law`` only): the plan's ``p_ref`` over the next ``horizon``
+  seconds against the moving obstacles' predicted centres (their motion laws are known:
   ``ObstacleField.at(t)``); a conflict is a predicted gap below the vehicle radius + safety
   margin + ``mover_inflation``;
 - **progress** (the deadlock measure): ``D(p)``, the grid cost-to-go from the vehicle's cell
@@ -18,10 +23,15 @@ Every ``1 / replan_hz`` seconds the planner *checks* its plan:
   ``stall_progress`` metres below its best value for ``stall_window`` seconds (away from
   the goal).
 
-On a conflict it replans (space-time): the candidates are the static shortest path started
-now or after a wait of 0.5, 1, 2 or 3 s, and a path around the movers' predicted discs over
-the next 2 s; it takes the first candidate (in that order) free of conflicts over the
-horizon, else the one whose first conflict comes latest. On a stall it *escapes*: the
+On a conflict (``conflict_rule: keep``, :meth:`PlannedReference._resolve_conflict`) the
+plan is replaced only by a candidate that clears the movers: a different static path, a
+way round the movers' predicted discs over the next 2 s (at most 1.25× the static path's
+length), or the current way after a wait of 0.5, 1, 2 or 3 s (each checked over its wait
+plus the horizon); else the plan stands and the barriers meet the mover. A new plan of a
+moving vehicle starts at its speed (``replan_from: motion``). ``conflict_rule: latest``
+is the first version: the static path started now or after a wait, then the way round,
+the first free of conflicts over the horizon, else the one whose first conflict comes
+latest. On a stall it *escapes*: the
 disc of radius ``escape_radius`` around the plan point one metre ahead of the vehicle is
 made taboo for ``escape_time`` seconds, and it replans around the taboo discs and the
 movers (a different way round). A search that finds no path, or that takes longer than
@@ -49,6 +59,7 @@ from numpy.typing import NDArray
 
 from quadcbf.planning.governor import Governor
 from quadcbf.planning.grid import Grid, World, grid_path, path_length, shortcut
+from quadcbf.planning.pursuit import Pursuit
 from quadcbf.planning.trajectory import Blend, Hold, Polyline, SmoothPath, State, TimedPath
 from quadcbf.world.geometry import gaps
 from quadcbf.world.obstacles import Disc, Ellipse, ObstacleField
@@ -56,6 +67,29 @@ from quadcbf.world.obstacles import Disc, Ellipse, ObstacleField
 Array = NDArray[np.float64]
 Plan = Polyline | SmoothPath
 _WAITS = (0.5, 1.0, 2.0, 3.0)
+
+
+#: ``conflict_rule: keep``: a way round the movers is a candidate only up to this many
+#: times the static path's length (a longer one is a detour the barriers do better)
+_DETOUR = 1.25
+
+
+def _length(points: Array) -> float:
+    """The polyline's length."""
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def _without_sides(world: World) -> World:
+    """``world``'s shapes in an arena too large to matter (the open-space test of the
+    pursuit looks at the obstacles, not at the sides)."""
+    return World(world.shapes, world.centres, (-1e9, 1e9, -1e9, 1e9))
+
+
+def _same_way(points: Array, plan_points: Array) -> bool:
+    """Whether a new path from the vehicle keeps the plan's way (the same vertices after
+    the first, which is where the vehicle was when each was made)."""
+    return bool(len(points) == len(plan_points)
+                and np.allclose(points[1:], plan_points[1:], atol=1e-6))
 
 
 #: The keys of :meth:`PlannedReference.metrics` (a flight without a planner reports each as
@@ -77,9 +111,9 @@ class PlannerOptions:
     replan_hz: float = 2.0
     speed: float = 0.8
     accel: float = 1.0
-    horizon: float = 4.0
+    horizon: float = 1.0
     mover_inflation: float = 0.2
-    stall_window: float = 3.0
+    stall_window: float = 6.0
     stall_progress: float = 0.2
     escape_radius: float = 0.6
     escape_time: float = 6.0
@@ -88,9 +122,15 @@ class PlannerOptions:
     time_law: str = "smooth"  # smooth (through the corners) | stop (at rest at each vertex)
     corner: float = 1.0  # m, longest corner blend (smooth)
     smooth: float = 0.4  # s, window of the speed profile's average (smooth)
-    governor: bool = False  # the reference's time slows down while the vehicle lags
+    tracking: str = "pursuit"  # pursuit (the farthest plan point in sight) | time_law
+    pursuit_hz: float = 20.0  # how often the pursuit's set-point is updated
+    pursuit_lookahead: float = 2.0  # m along the plan, unless in sight through open space
+    pursuit_open: float = 1.0  # m beyond the safe distance: open space around a sight line
+    governor: bool = True  # the reference's time slows down while the vehicle lags
     governor_error_m: float = 0.3  # m, tracking error where the reference starts to slow
     governor_stop_m: float = 1.0  # m, tracking error where the reference waits
+    conflict_rule: str = "keep"  # keep (the plan stands unless a new way clears) | latest
+    replan_from: str = "motion"  # motion (a replan starts at the vehicle's speed) | rest
 
 
 @dataclass
@@ -157,12 +197,19 @@ class PlannedReference:
             snap0.position[statics].reshape(-1, 2),
             arena,
         )
+        self.shapes_only = _without_sides(self.world)
         self.clearance = self.safe + o.inflation
         self.grid = Grid(self.world, o.resolution, self.clearance)
         self.cost = self.grid.cost_to_go(self.goal)
         self.stats = PlannerStats()
+        self.pursuit = (
+            Pursuit(0.25, 8, self.safe + 0.5 * o.inflation, o.resolution / 3,
+                    o.pursuit_lookahead, self.safe + o.pursuit_open)
+            if o.tracking == "pursuit" else None
+        )
         self.governor = (
-            Governor(o.governor_error_m, o.governor_stop_m) if o.governor else None
+            Governor(o.governor_error_m, o.governor_stop_m)
+            if o.governor and self.pursuit is None else None
         )
         self.reset()
 
@@ -177,6 +224,8 @@ class PlannedReference:
         self.t_progress = 0.0
         self.taboo: list[tuple[Array, float]] = []  # (centre, until)
         self.last_position = self.start.copy()
+        self.last_velocity = np.zeros(2)
+        self.next_carrot = -np.inf
         if self.governor is not None:
             self.governor.reset(0.0)
 
@@ -185,6 +234,10 @@ class PlannedReference:
         the governor, the plan at the reference's time ``τ(t)``, chain rule applied."""
         if self.current is None:
             self._replan(float(t), self.last_position, "initial")
+        if self.pursuit is not None:
+            if self.next_carrot == -np.inf:  # not yet observed: aim from the start
+                self._pursue(float(t), self.last_position)
+            return self.pursuit.carrot.copy(), np.zeros(2), np.zeros(2)
         if self.governor is not None:
             return self.governor.state(float(t), self._law)
         return self._law(float(t))
@@ -205,9 +258,12 @@ class PlannedReference:
         the governor) advances the reference's clock and sets its rate from the lag."""
         p = np.array([state[0], state[2]], dtype=float)
         self.last_position = p
+        self.last_velocity = np.array([state[1], state[3]], dtype=float)
         self._check(t, p)
+        if self.pursuit is not None and t + 1e-9 >= self.next_carrot:
+            self._pursue(t, p)
         if self.governor is not None:
-            self.governor.observe(t, p, np.array([state[1], state[3]], dtype=float), self._law)
+            self.governor.observe(t, p, self.last_velocity, self._law)
 
     def _check(self, t: float, p: Array) -> None:
         """The periodic check: progress (stall → escape), then conflicts (→ replan)."""
@@ -225,10 +281,13 @@ class PlannedReference:
         if not near_goal and t - self.t_progress > self.options.stall_window:
             self._escape(t, p)
             return
-        if self.plan is not None and self.movers:
+        if self.plan is not None and self.movers and self.pursuit is None:
             first = self._first_conflict(self.plan, t)
             if first < np.inf:
-                self._replan(t, p, "conflict")
+                if self.options.conflict_rule == "keep":
+                    self._resolve_conflict(t, p)
+                else:
+                    self._replan(t, p, "conflict")
 
     def progress(self, p: Array) -> float:
         """``D(p)``: grid cost-to-go from ``p``'s cell to the goal on the static field
@@ -239,9 +298,10 @@ class PlannedReference:
         return float(self.cost[0][cell]) if cell is not None else float("inf")
 
     # -- planning -----------------------------------------------------------------------
-    def _predicted(self, t: float) -> tuple[Array, Array, Array]:
-        """Times over the horizon and the movers' predicted centres (T×M each axis)."""
-        times = t + np.arange(0.0, self.options.horizon + 1e-9, 0.1)
+    def _predicted(self, t: float, span: float | None = None) -> tuple[Array, Array, Array]:
+        """Times over ``span`` s (default: the horizon) and the movers' predicted centres
+        (T×M each axis)."""
+        times = t + np.arange(0.0, (self.options.horizon if span is None else span) + 1e-9, 0.1)
         cy = np.zeros((len(times), len(self.movers)))
         cz = np.zeros_like(cy)
         for k, tk in enumerate(times):
@@ -249,8 +309,58 @@ class PlannedReference:
             cy[k], cz[k] = pos[:, 0], pos[:, 1]
         return times, cy, cz
 
-    def _first_conflict(self, path: TimedPath, t: float, pred: Any = None) -> float:
-        """Time of the plan's first predicted conflict with a mover (``inf``: none)."""
+    def _resolve_conflict(self, t: float, p: Array) -> None:
+        """A conflict under ``conflict_rule: keep``: the first candidate that clears the
+        movers replaces the plan: a static path other than the current one, a way round
+        the movers' predicted discs, then the current way after a wait of 0.5, 1, 2 or
+        3 s, each checked over its wait plus ``horizon``. The current way re-timed from
+        now is not a candidate (a restart only slows the vehicle: what the barriers do
+        anyway). If none clears, the plan stands, the barriers meet the mover, and the
+        conflict is counted as unresolved."""
+        assert self.plan is not None
+        started = time.perf_counter()
+        now = self._clock(t)
+        pred = self._predicted(t, self.options.horizon + _WAITS[-1])
+
+        def clears(plan: Plan, wait: float = 0.0) -> bool:
+            return self._first_conflict(plan, t, pred, self.options.horizon + wait) == np.inf
+
+        chosen: Plan | None = None
+        static = self._search(None, p)
+        if static is not None and not _same_way(static, self.plan.points):
+            first = self._timed(static, now)
+            chosen = first if clears(first) else None
+        if chosen is None:  # (the candidates are built only when they are needed)
+            around = self._search(self._mover_world(t, []), p)
+            if (around is not None and not _same_way(around, self.plan.points)
+                    and (static is None or _length(around) <= _DETOUR * _length(static))):
+                way = self._timed(around, now)
+                chosen = way if clears(way) else None
+        if chosen is None and static is not None:
+            waiting = self._timed(static, now, at_rest=True)
+            chosen = next((later for w in _WAITS
+                           if clears(later := self._later(waiting, now + w), w)), None)
+        elapsed = time.perf_counter() - started
+        self.stats.plan_times.append(elapsed)
+        if elapsed > self.options.timeout:  # as any replan: the set-point, counted
+            self.stats.failures += 1
+            self.stats.events.append({"t": t, "kind": "failure", "reason": "conflict",
+                                      "why": f"timeout ({elapsed:.3f} s)"})
+            self._switch(t, Hold(self.goal), None)
+            return
+        if chosen is None:
+            self.stats.conflicts_unresolved += 1
+            self.stats.events.append({"t": t, "kind": "kept", "reason": "conflict"})
+            return
+        self.stats.replans += 1
+        self.stats.events.append({"t": t, "kind": "conflict", "start_time": chosen.t0,
+                                  "path": chosen.points.round(4).tolist()})
+        self._switch(t, chosen, chosen)
+
+    def _first_conflict(self, path: TimedPath, t: float, pred: Any = None,
+                        window: float | None = None) -> float:
+        """Time of the plan's first predicted conflict with a mover within ``window``
+        seconds (default ``horizon``; ``inf``: none)."""
         if not self.movers:
             return float("inf")
         times, cy, cz = pred if pred is not None else self._predicted(t)
@@ -262,6 +372,8 @@ class PlannedReference:
         g = gaps(self.mover_shapes, cy, cz, p[:, 0], p[:, 1], self.safe)
         bad = np.flatnonzero(g.min(axis=1) < self.options.mover_inflation)
         bad = bad[times[bad] > t + 0.2]  # the first instants are the CBF's business
+        if window is not None:
+            bad = bad[times[bad] <= t + window + 1e-9]
         return float(times[bad[0]]) if bad.size else float("inf")
 
     def _search(self, extra: tuple[World, Array, Array] | None, p: Array) -> Array | None:
@@ -353,27 +465,39 @@ class PlannedReference:
         })
         self._switch(t, chosen, chosen)
 
-    def _timed(self, points: Array, t0: float) -> Plan:
+    def _timed(self, points: Array, t0: float, at_rest: bool = False) -> Plan:
         """The time law over a shortcut path: through the corners (``smooth``, the blends
         checked against the static field at the safe distance + half the inflation) or at
-        rest at every vertex (``stop``)."""
+        rest at every vertex (``stop``). A smooth path starts at the vehicle's speed along
+        its first leg (``replan_from: motion``, unless ``at_rest``), else from rest."""
         o = self.options
         if o.time_law == "stop":
             return Polyline(points, t0, o.speed, o.accel)
+        start_speed = 0.0
+        if o.replan_from == "motion" and not at_rest and len(points) > 1:
+            leg = np.asarray(points[1], float) - np.asarray(points[0], float)
+            norm = float(np.hypot(leg[0], leg[1]))
+            if norm > 1e-9:
+                start_speed = max(0.0, float(self.last_velocity @ leg) / norm)
         return SmoothPath(points, t0, o.speed, o.accel, corner=o.corner, smooth=o.smooth,
-                          world=self.world, clearance=self.safe + 0.5 * o.inflation)
+                          world=self.world, clearance=self.safe + 0.5 * o.inflation,
+                          start_speed=start_speed)
 
     def _later(self, plan: Plan, t0: float) -> Plan:
-        """``plan`` started at ``t0`` instead (the same geometry and time law)."""
-        if isinstance(plan, SmoothPath):
+        """``plan`` started at ``t0`` instead, from rest (the same geometry and time law:
+        the vehicle waits there for the gap)."""
+        if isinstance(plan, SmoothPath) and plan.start_speed == 0.0:
             return plan.shifted(t0)
-        return self._timed(plan.points, t0)
+        return self._timed(plan.points, t0, at_rest=True)
 
     def _taboo_world(self, taboo: list[Array]) -> tuple[World, Array, Array]:
         c = np.asarray(taboo, float).reshape(-1, 2)
         return self._with_discs(c, np.full(len(c), self.options.escape_radius))
 
     def _switch(self, t: float, new: TimedPath, plan: Plan | None) -> None:
+        if self.pursuit is not None and plan is not None:
+            self.pursuit.follow(plan.points)
+            self.next_carrot = -np.inf if self.current is None else t  # aim at once
         old = self.current if self.current is not None else Hold(self.last_position)
         now = self._clock(t)
         self.current = Blend(old, new, now, self.options.blend) if self.options.blend > 0 else new
@@ -396,6 +520,21 @@ class PlannedReference:
         self.stats.events.append({"t": t, "kind": "escape", "taboo": [
             c.round(3).tolist() for c, _ in self.taboo]})
         self._replan(t, p, "escape", [c for c, _ in self.taboo])
+
+    def _pursue(self, t: float, p: Array) -> None:
+        """Aim the pursuit from ``p`` (the set-point ``goal`` after a failure), against the
+        static field and the taboo discs alive at ``t``."""
+        assert self.pursuit is not None
+        self.next_carrot = t + 1.0 / self.options.pursuit_hz
+        if self.plan is None:
+            self.pursuit.carrot = self.goal.copy()
+            return
+        taboo = [c for c, until in self.taboo if until > t]
+        if taboo:  # the static grid does not know the taboo discs: exact checks
+            world = self._taboo_world(taboo)[0]
+            self.pursuit.update(p, world, None, _without_sides(world))
+        else:
+            self.pursuit.update(p, self.world, self.grid, self.shapes_only)
 
     def _ahead(self, p: Array, distance: float) -> Array | None:
         """The point ``distance`` metres along the current plan past its point nearest

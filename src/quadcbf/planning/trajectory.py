@@ -133,7 +133,8 @@ def _bezier5(points: Array, sigma: Array) -> tuple[Array, Array, Array]:
 
 
 class SmoothPath:
-    """The vertices ``points`` (K×2) flown *through* their corners, from rest at ``t0``.
+    """The vertices ``points`` (K×2) flown *through* their corners, from ``t0`` at
+    ``start_speed`` (0: from rest) to rest at the last vertex.
 
     **Geometry.** Each interior corner is replaced by a quintic Bézier blend whose first
     three and last three control points lie on the incoming and outgoing legs, at up to
@@ -149,6 +150,14 @@ class SmoothPath:
     [t - smooth, t]``), which makes ``s̈`` continuous and keeps ``|ṡ| ≤ speed`` and
     ``|s̈| ≤ accel``. ``p_ref = P(s)``, ``v_ref = ṡ T(s)``, ``a_ref = s̈ T(s) + ṡ² κN(s)``
     are continuous and ``p_ref`` stays on the checked path.
+
+    **Starting in motion** (a replan of a moving vehicle). With ``start_speed = v₀ > 0``
+    (capped by the speed limit at the start) the forward pass starts from ``v₀²`` instead
+    of 0, and before ``t0`` the profile is taken as ``s₀(t) = v₀ (t − t0)``: motion at
+    ``v₀`` along the first tangent ``T₀``, on the straight lead-in ``P(s) = P(0) + s T₀``
+    (``s < 0``). The window's average is then continuous through ``t0`` as well: the
+    reference starts ``v₀·smooth/2`` behind the first vertex, at speed ``v₀`` and with no
+    acceleration, so a replan does not brake the vehicle to rest.
     """
 
     def __init__(
@@ -164,7 +173,10 @@ class SmoothPath:
         clearance: float = 0.0,
         ds: float = 0.01,
         dt: float = 0.01,
+        start_speed: float = 0.0,
     ) -> None:
+        if not (np.isfinite(start_speed) and start_speed >= 0.0):
+            raise ValueError(f"start_speed: must be finite and >= 0, got {start_speed}")
         pts = np.asarray(points, dtype=float)
         keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
         self.points = pts[keep]
@@ -179,7 +191,8 @@ class SmoothPath:
         curv = np.linalg.norm(kap, axis=1)
         vmax = np.minimum(speed, np.sqrt(accel / np.maximum(curv, 1e-12)))
         cap = vmax**2
-        cap[0] = cap[-1] = 0.0
+        self.start_speed = min(float(start_speed), float(vmax[0]))
+        cap[0], cap[-1] = self.start_speed**2, 0.0
         # forward-backward pass in v²: w_i = min_j (cap_j + 2a|s_i - s_j|) over j before
         # (forward) and after (backward) i, exactly, by running minima
         two_a_s = 2.0 * accel * self.s
@@ -188,6 +201,7 @@ class SmoothPath:
         v = np.sqrt(np.maximum(np.minimum(fwd, bwd), 0.0))
         dsi = np.diff(self.s)
         if self.length <= 1e-9:
+            self.start_speed = 0.0
             self.times = np.array([0.0, dt])
             self.sr = np.zeros(2)
             self.vr = np.zeros(2)
@@ -204,8 +218,10 @@ class SmoothPath:
         scale = self.length / max(float(s0[-1]), 1e-12)
         s0, v0 = s0 * scale, v0 * scale
         if m:
-            pad_s = np.concatenate([np.zeros(m), s0])
-            pad_v = np.concatenate([np.zeros(m), v0])
+            # before t0: at rest (start_speed 0) or moving at it, s₀(t) = v₀ (t − t0)
+            v_in = self.start_speed * scale
+            pad_s = np.concatenate([v_in * dt * np.arange(-m, 0), s0])
+            pad_v = np.concatenate([np.full(m, v_in), v0])
             cum = np.concatenate([[0.0], np.cumsum(0.5 * (pad_s[1:] + pad_s[:-1]) * dt)])
             tau = m * dt
             sr = (cum[m:] - cum[:-m]) / tau
@@ -279,13 +295,18 @@ class SmoothPath:
         """``(p_ref, v_ref, a_ref)`` at ``t``."""
         tau = float(t) - self.t0
         if tau <= 0.0:
-            return self.points[0].copy(), np.zeros(2), np.zeros(2)
+            if self.start_speed == 0.0:
+                return self.points[0].copy(), np.zeros(2), np.zeros(2)
+            s = self.sr[0] + self.vr[0] * tau  # on the lead-in, at the start speed
+            return self.points[0] + s * self.tan[0], self.vr[0] * self.tan[0], np.zeros(2)
         if tau >= self._duration:
             return self.points[-1].copy(), np.zeros(2), np.zeros(2)
         s = float(np.interp(tau, self.times, self.sr))
         ds = float(np.interp(tau, self.times, self.vr))
         dds = float(np.interp(tau, self.times, self.ar))
         p = np.array([np.interp(s, self.s, self.p[:, 0]), np.interp(s, self.s, self.p[:, 1])])
+        if s < 0.0:  # the lead-in of a path started in motion
+            p = p + s * self.tan[0]
         u = np.array([np.interp(s, self.s, self.tan[:, 0]), np.interp(s, self.s, self.tan[:, 1])])
         k = np.array([np.interp(s, self.s, self.kap[:, 0]), np.interp(s, self.s, self.kap[:, 1])])
         return p, ds * u, dds * u + ds * ds * k
@@ -293,6 +314,8 @@ class SmoothPath:
     def sample(self, times: Array) -> Array:
         """``p_ref`` at each of ``times`` (K×2)."""
         tau = np.asarray(times, dtype=float) - self.t0
-        s = np.interp(tau, self.times, self.sr, left=0.0, right=self.length)
+        s = np.interp(tau, self.times, self.sr, right=self.length)
+        s = np.where(tau < 0.0, self.sr[0] + self.vr[0] * np.minimum(tau, 0.0), s)
+        lead = np.minimum(s, 0.0)[:, None] * self.tan[0]  # zero unless started in motion
         return np.column_stack([np.interp(s, self.s, self.p[:, 0]),
-                                np.interp(s, self.s, self.p[:, 1])])
+                                np.interp(s, self.s, self.p[:, 1])]) + lead

@@ -52,6 +52,8 @@ UNITS: dict[str, str] = {
     "phi_d": "rad",
     "a_y": "m/s²",
     "a_z": "m/s²",
+    "ref_y": "m",
+    "ref_z": "m",
     "V_p": "CLF value (q-weighted m², m²/s²)",
     "V_o": "CLF value (q-weighted rad², rad²/s²)",
     "delta_p_clf": "CLF value/s",

@@ -64,11 +64,11 @@ def make_obstacles(scenario: Scenario) -> ObstacleField:
 
 
 def make_reference(scenario: Scenario, obstacles: ObstacleField | None = None) -> Reference:
-    """The reference of the position CLF: the planner's (``planner.kind`` other than
-    ``none``; it reads the world, ``obstacles``, built here if not given), else the
-    set-point or the line."""
+    """The reference of the position CLF: the planner's (:attr:`Scenario.planner_kind`
+    other than ``none``; it reads the world, ``obstacles``, built here if not given), else
+    the set-point or the line."""
     goal = np.array(scenario.goal)
-    if scenario.planner.kind != "none":
+    if scenario.planner_kind != "none":
         a = scenario.arena
         return PlannedReference(
             np.array(scenario.start),

@@ -215,7 +215,11 @@ def map_obstacles(scenario: Scenario) -> list[ObstacleSpec]:
 
 def resolve(scenario: Scenario) -> Scenario:
     """The scenario with its random field and its map expanded into explicit obstacles
-    (``seed`` kept), so that the resolved file alone reproduces the run."""
+    (``seed`` kept) and ``planner.kind: auto`` replaced by the kind it flies
+    (:attr:`Scenario.planner_kind`), so that the resolved file alone reproduces the run."""
+    if scenario.planner.kind == "auto":
+        planner = scenario.planner.model_copy(update={"kind": scenario.planner_kind})
+        scenario = scenario.model_copy(update={"planner": planner})
     if scenario.random_obstacles is None and scenario.map is None:
         return scenario
     extra = generate(scenario) + map_obstacles(scenario)

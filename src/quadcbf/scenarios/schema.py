@@ -394,8 +394,19 @@ class PlantSpec(Strict):
         return self
 
 
+#: ``planner.kind: auto`` plans for at most this many obstacles (the grid planner's build
+#: costs grid cells × obstacles; a map, a forest or a point cloud asks for it by name)
+AUTO_PLANNER_MAX_OBSTACLES = 100
+
+
 class PlannerSpec(Strict):
-    """The planning layer above the position CLF (``docs/planner.md``): ``none`` flies the
+    """The planning layer above the position CLF (``docs/planner.md``): ``auto`` (the
+    default) is ``grid_astar`` wherever the controller sees the world as it is, and ``none``
+    for a flight with a ``sensor:``, ``sensing:`` or ``plant:`` block (the planner reads the
+    obstacles' true motion laws, which such a flight's controller never sees), a
+    ``reference.kind: line`` (the user asked for that reference), a ``map:`` or more than
+    :data:`AUTO_PLANNER_MAX_OBSTACLES` obstacles (the grid's build costs cells × obstacles);
+    :attr:`Scenario.planner_kind` is the kind flown. ``none`` flies the
     paper's reactive controller; ``grid_astar`` plans on an inflated occupancy grid of the
     static obstacles (cell size ``resolution``, extra clearance ``inflation`` beyond the
     vehicle radius and the safety margin), checks the plan against the moving obstacles'
@@ -405,17 +416,26 @@ class PlannerSpec(Strict):
     rest at every vertex (``stop``: minimum-jerk legs, the first version's law).
     ``governor: true`` slows the reference's own time while the vehicle lags: its rate is
     1 up to a tracking error of ``governor_error_m``, falls smoothly to 0 at
-    ``governor_stop_m`` (the reference waits there), and ``false`` flies today's planner."""
+    ``governor_stop_m`` (the reference waits there; on by default), and ``false`` flies the
+    planner's first clock, the flight's own. ``conflict_rule``: what a conflict check does:
+    ``keep`` (the default) replaces the plan only by a candidate that clears the movers (a
+    different way, a way round their predicted discs, or a wait), else keeps it and leaves
+    the mover to the barriers; ``latest`` (the first version) also re-times the current way
+    and, when nothing clears, takes the candidate whose first conflict comes latest.
+    ``replan_from``: a new plan of a moving vehicle starts at its speed along the plan's
+    first leg (``motion``, the default) or at rest (``rest``, the first version). The first
+    version's settings are ``horizon: 4``, ``stall_window: 3``, ``conflict_rule: latest``,
+    ``replan_from: rest``, ``governor: false``."""
 
-    kind: Literal["none", "grid_astar"] = "none"
+    kind: Literal["auto", "none", "grid_astar"] = "auto"
     resolution: Annotated[float, Field(gt=0.01, le=1.0, allow_inf_nan=False)] = 0.1
     inflation: NonNegFloat = 0.2
     replan_hz: Annotated[float, Field(ge=2.0, le=100.0, allow_inf_nan=False)] = 2.0
     speed: PositiveFloat = 0.8
     accel: PositiveFloat = 1.0
-    horizon: PositiveFloat = 4.0
+    horizon: PositiveFloat = 1.0
     mover_inflation: NonNegFloat = 0.2
-    stall_window: PositiveFloat = 3.0
+    stall_window: PositiveFloat = 6.0
     stall_progress: PositiveFloat = 0.2
     escape_radius: PositiveFloat = 0.6
     escape_time: PositiveFloat = 6.0
@@ -424,9 +444,15 @@ class PlannerSpec(Strict):
     time_law: Literal["smooth", "stop"] = "smooth"
     corner: PositiveFloat = 1.0
     smooth: NonNegFloat = 0.4
-    governor: bool = False
+    tracking: Literal["pursuit", "time_law"] = "pursuit"
+    pursuit_hz: Annotated[float, Field(ge=1.0, le=1000.0, allow_inf_nan=False)] = 20.0
+    pursuit_lookahead: PositiveFloat = 2.0
+    pursuit_open: NonNegFloat = 1.0
+    governor: bool = True
     governor_error_m: NonNegFloat = 0.3
     governor_stop_m: PositiveFloat = 1.0
+    conflict_rule: Literal["keep", "latest"] = "keep"
+    replan_from: Literal["motion", "rest"] = "motion"
 
     @model_validator(mode="after")
     def _governor(self) -> PlannerSpec:
@@ -474,6 +500,21 @@ class Scenario(Strict):
     sensor: SensorSpec | None = None
 
     @property
+    def planner_kind(self) -> Literal["none", "grid_astar"]:
+        """The planner this scenario flies: ``planner.kind``, with ``auto`` resolved
+        (``none`` with a ``sensor:``, ``sensing:`` or ``plant:`` block or a line reference,
+        else ``grid_astar``; :class:`PlannerSpec`)."""
+        if self.planner.kind != "auto":
+            return self.planner.kind
+        if self.sensor is not None or self.sensed or self.reference.kind != "setpoint":
+            return "none"
+        count = len(self.obstacles) + (self.random_obstacles.count
+                                       if self.random_obstacles is not None else 0)
+        if self.map is not None or count > AUTO_PLANNER_MAX_OBSTACLES:
+            return "none"  # the grid's build costs cells × obstacles: ask for it by name
+        return "grid_astar"
+
+    @property
     def sensed(self) -> bool:
         """Whether the scenario has a ``sensing:`` or ``plant:`` block (flown by
         :func:`quadcbf.sensed.run_sensed`)."""
@@ -495,9 +536,17 @@ class Scenario(Strict):
             raise ValueError("sensor: a lidar flight takes no sensing: or plant: block (the "
                              "lidar replaces the obstacle detections; the vehicle state is "
                              "the truth)")
-        if self.planner.kind != "none":
+        if self.planner.kind == "grid_astar":
             raise ValueError("sensor: needs planner.kind: none (the planner would plan on "
                              "the true obstacles, which a lidar flight never shows)")
+        return self
+
+    @model_validator(mode="after")
+    def _one_reference(self) -> Scenario:
+        # the planner replaces the reference: a line asked for as well would be ignored
+        if self.planner.kind == "grid_astar" and self.reference.kind != "setpoint":
+            raise ValueError(f"reference.kind: '{self.reference.kind}' needs planner.kind: "
+                             "none (a planner makes the reference itself)")
         return self
 
     @model_validator(mode="after")

@@ -5,7 +5,7 @@ description: >-
   are refused by validation and skipped (listed in the report).
 trials: 20
 seed: 0
-set: {duration: 30.0}
+set: {duration: 30.0, planner.kind: none}  # the reactive safety filter alone
 families:
   - name: dense
     set: {random_obstacles: {kind: dense, count: 12, radius: [0.3, 0.5]}}

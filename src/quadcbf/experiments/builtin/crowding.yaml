@@ -7,6 +7,7 @@ trials: 20
 seed: 0
 set:
   duration: 30.0
+  planner.kind: none  # the reactive safety filter alone
   random_obstacles: {kind: dynamic, count: 10, radius: [0.3, 0.5], speed: [0.3, 0.8], clearance: 0.6}
 families:
   - name: dynamic

@@ -8,6 +8,7 @@ seed: 0
 paper_comparison: true
 set:
   duration: 30.0
+  planner.kind: none  # the paper's reactive controller
   start: [1.0, 1.0]
   goal: [9.0, 9.0]
 families:

@@ -5,6 +5,7 @@ description: >-
   beta = 4). Collisions, which kind of thing was hit, and the relaxation counters.
 trials: 40
 seed: 1000
+set: {planner.kind: none}  # the reactive safety filter alone
 families:
   - name: dynamic_15
     scenario: dynamic15

@@ -8,6 +8,7 @@ description: >-
   Python engine (sensed flights), about 5 s a flight.
 trials: 20
 seed: 9000
+set: {planner.kind: none}  # perfect sensing too: the reactive controller under test
 families:
   - name: dynamic15
     scenario: dynamic15

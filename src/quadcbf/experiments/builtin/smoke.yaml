@@ -2,7 +2,7 @@ name: smoke
 description: A few short trials of a sparse, a dense and a dynamic field (checks the whole chain in about a minute)
 trials: 3
 seed: 0
-set: {duration: 8.0}
+set: {duration: 8.0, planner.kind: none}  # the compiled loop, quick
 families:
   - name: sparse
     set: {random_obstacles: {kind: sparse, count: 4}}

@@ -6,6 +6,7 @@ trials: 1000
 seed: 0
 set:
   duration: 10.0
+  planner.kind: none  # the compiled whole-flight loop
 families:
   - name: dynamic_15
     scenario: dynamic15
