@@ -399,6 +399,10 @@ class Memory(Ordered):
     ATT_FULL_QP = auto()
     # issue 8: the backup manoeuvre keeps deciding every position update until this time
     BACKUP_UNTIL = auto()
+    # the p_ref of the last position update (logged: an external reference is written
+    # every step, a built-in law only at updates, and only updates read it)
+    UPDATE_REF_Y = auto()
+    UPDATE_REF_Z = auto()
 
 
 MEMORY_SIZE = len(Memory)
@@ -425,7 +429,7 @@ class LogColumn(Ordered):
     phi_d = auto()
     a_y = auto()
     a_z = auto()
-    ref_y = auto()  # the position CLF's reference p_ref (the set-point, line or planner's)
+    ref_y = auto()  # p_ref of the last position update (set-point, line or planner's)
     ref_z = auto()
     V_p = auto()
     V_o = auto()

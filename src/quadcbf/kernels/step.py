@@ -188,6 +188,8 @@ def begin_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-unty
     if due:
         memory[Memory.NEXT_UPDATE] = next_period(memory[Memory.NEXT_UPDATE], t, period)
         reference_state(t, params, flags[Flag.REFERENCE], memory)
+        memory[Memory.UPDATE_REF_Y] = memory[Memory.REF_PY]
+        memory[Memory.UPDATE_REF_Z] = memory[Memory.REF_PZ]
         position.start(memory, params, flags)
         memory[Memory.PHASE] = Phase.POSITION_QP.value
     else:
