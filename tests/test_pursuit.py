@@ -100,6 +100,20 @@ def test_progress_never_runs_backwards() -> None:
     assert pursuit.progress <= 8
 
 
+def test_bad_planner_options_are_refused_by_name() -> None:
+    from quadcbf.errors import QuadcbfError
+    from quadcbf.planning import PlannedReference, PlannerOptions
+    from quadcbf.world import ObstacleField
+
+    for field, bad in (("tracking", "pursiut"), ("conflict_rule", "never"),
+                       ("replan_from", "standstill"), ("time_law", "fast")):
+        with pytest.raises(QuadcbfError, match=rf"^planner\.{field}: must be one of"):
+            PlannedReference(np.array([1.0, 1.0]), np.array([9.0, 9.0]), ObstacleField([]),
+                             (0.0, 10.0, 0.0, 10.0), 0.1, 0.05, PlannerOptions(**{field: bad}))
+    with pytest.raises(QuadcbfError, match=r"planner\.tracking"):
+        validate({**MOVERS_ONLY, "planner": {"kind": "grid_astar", "tracking": "pursiut"}})
+
+
 def test_bad_pursuit_settings_are_refused() -> None:
     for args in ((0.0, 8, 0.1, 0.05), (0.25, 0, 0.1, 0.05), (0.25, 8, -1.0, 0.05),
                  (0.25, 8, 0.1, float("nan"))):

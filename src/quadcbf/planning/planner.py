@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcbf.errors import QuadcbfError
 from quadcbf.planning.governor import Governor
 from quadcbf.planning.grid import Grid, World, grid_path, path_length, shortcut
 from quadcbf.planning.pursuit import Pursuit
@@ -72,11 +73,6 @@ _WAITS = (0.5, 1.0, 2.0, 3.0)
 #: ``conflict_rule: keep``: a way round the movers is a candidate only up to this many
 #: times the static path's length (a longer one is a detour the barriers do better)
 _DETOUR = 1.25
-
-
-def _length(points: Array) -> float:
-    """The polyline's length."""
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
 def _without_sides(world: World) -> World:
@@ -186,6 +182,13 @@ class PlannedReference:
         self.field = obstacles
         self.options = options or PlannerOptions()
         o = self.options
+        for name, value, allowed in (("tracking", o.tracking, ("pursuit", "time_law")),
+                                     ("conflict_rule", o.conflict_rule, ("keep", "latest")),
+                                     ("replan_from", o.replan_from, ("motion", "rest")),
+                                     ("time_law", o.time_law, ("smooth", "stop"))):
+            if value not in allowed:
+                raise QuadcbfError(f"planner.{name}: must be one of {', '.join(allowed)}, "
+                                   f"got {value!r}")
         self.safe = vehicle_radius + safety_margin
         snap0 = obstacles.at(0.0)
         statics = [j for j, ob in enumerate(obstacles.obstacles) if ob.is_static]
@@ -333,7 +336,8 @@ class PlannedReference:
         if chosen is None:  # (the candidates are built only when they are needed)
             around = self._search(self._mover_world(t, []), p)
             if (around is not None and not _same_way(around, self.plan.points)
-                    and (static is None or _length(around) <= _DETOUR * _length(static))):
+                    and (static is None
+                         or path_length(around) <= _DETOUR * path_length(static))):
                 way = self._timed(around, now)
                 chosen = way if clears(way) else None
         if chosen is None and static is not None:
