@@ -114,6 +114,15 @@ def test_bad_planner_options_are_refused_by_name() -> None:
         validate({**MOVERS_ONLY, "planner": {"kind": "grid_astar", "tracking": "pursiut"}})
 
 
+def test_the_planners_compiled_loops_are_compiled_on_import() -> None:
+    # the planner's timeout is wall-clock: a compilation inside the first replan of a fresh
+    # process would count as planning and could turn it into a set-point fallback
+    from quadcbf.planning import grid
+
+    for loop in (grid._stamp, grid._grid_sight):
+        assert len(loop.signatures) == 1  # compiled when the module was imported
+
+
 def test_bad_pursuit_settings_are_refused() -> None:
     for args in ((0.0, 8, 0.1, 0.05), (0.25, 0, 0.1, 0.05), (0.25, 8, -1.0, 0.05),
                  (0.25, 8, 0.1, float("nan"))):

@@ -33,7 +33,10 @@ Shape = Disc | Ellipse
 _MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
 
 
-@njit(cache=True)
+# Both compiled loops are compiled when this module is imported (explicit signatures), never
+# inside a replan: the planner's timeout is wall-clock, and a first call that compiled
+# would count the compilation as planning (a fresh process's first flight would fall back).
+@njit("void(f8[:, ::1], f8, f8, f8, f8, f8[:, ::1], f8[::1])", cache=True)
 def _stamp(gap: Array, y0: float, z0: float, h: float, clearance: float, centres: Array,
            radii: Array) -> None:
     """Lower each cell's ``gap`` (in place) to its centre's distance from disc ``k``
@@ -55,7 +58,8 @@ def _stamp(gap: Array, y0: float, z0: float, h: float, clearance: float, centres
                     gap[i, j] = d
 
 
-@njit(cache=True)
+@njit("Tuple((b1[::1], f8[:, ::1], i8[::1]))(f8[::1], f8[:, ::1], f8, f8[:, ::1], f8, f8, "
+      "f8, f8)", cache=True)
 def _grid_sight(origin: Array, targets: Array, step: float, gap: Array, y0: float, z0: float,
                 h: float, clearance: float) -> tuple[NDArray[np.bool_], Array, NDArray[np.int64]]:
     """The grid's verdict on the segments from ``origin`` to each of ``targets``, sampled
