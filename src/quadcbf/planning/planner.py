@@ -347,18 +347,26 @@ class PlannedReference:
         elapsed = time.perf_counter() - started
         self.stats.plan_times.append(elapsed)
         if elapsed > self.options.timeout:  # as any replan: the set-point, counted
-            self.stats.failures += 1
-            self.stats.events.append({"t": t, "kind": "failure", "reason": "conflict",
-                                      "why": f"timeout ({elapsed:.3f} s)"})
-            self._switch(t, Hold(self.goal), None)
-            return
-        if chosen is None:
+            self._fail(t, "conflict", f"timeout ({elapsed:.3f} s)")
+        elif chosen is None:
             self.stats.conflicts_unresolved += 1
             self.stats.events.append({"t": t, "kind": "kept", "reason": "conflict"})
-            return
+        else:
+            self._adopt(t, "conflict", chosen)
+
+    def _fail(self, t: float, reason: str, why: str) -> None:
+        """A failed replan: the set-point reference (the goal), logged and counted."""
+        self.stats.failures += 1
+        self.stats.events.append({"t": t, "kind": "failure", "reason": reason, "why": why})
+        self._switch(t, Hold(self.goal), None)
+
+    def _adopt(self, t: float, reason: str, chosen: Plan) -> None:
+        """Fly ``chosen`` from ``t`` on, logged and counted as a replan for ``reason``."""
         self.stats.replans += 1
-        self.stats.events.append({"t": t, "kind": "conflict", "start_time": chosen.t0,
-                                  "path": chosen.points.round(4).tolist()})
+        self.stats.events.append({
+            "t": t, "kind": reason, "start_time": chosen.t0,
+            "path": chosen.points.round(4).tolist(),
+        })
         self._switch(t, chosen, chosen)
 
     def _first_conflict(self, path: TimedPath, t: float, pred: Any = None,
@@ -457,17 +465,9 @@ class PlannedReference:
         elapsed = time.perf_counter() - started
         self.stats.plan_times.append(elapsed)
         if chosen is None or elapsed > o.timeout:
-            self.stats.failures += 1
-            why = "no path" if chosen is None else f"timeout ({elapsed:.3f} s)"
-            self.stats.events.append({"t": t, "kind": "failure", "reason": reason, "why": why})
-            self._switch(t, Hold(self.goal), None)
+            self._fail(t, reason, "no path" if chosen is None else f"timeout ({elapsed:.3f} s)")
             return
-        self.stats.replans += 1
-        self.stats.events.append({
-            "t": t, "kind": reason, "start_time": chosen.t0,
-            "path": chosen.points.round(4).tolist(),
-        })
-        self._switch(t, chosen, chosen)
+        self._adopt(t, reason, chosen)
 
     def _timed(self, points: Array, t0: float, at_rest: bool = False) -> Plan:
         """The time law over a shortcut path: through the corners (``smooth``, the blends
