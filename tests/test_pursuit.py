@@ -138,7 +138,9 @@ MOVERS_ONLY = {
 
 
 def test_a_field_without_static_obstacles_flies_the_reactive_flight() -> None:
-    planned = run(validate(MOVERS_ONLY), engine="python")
+    # the final approach off (its own flights: tests/test_final_approach.py)
+    plain_carrot = {"goal_lead": 0.0, "goal_gain": 0.0}
+    planned = run(validate({**MOVERS_ONLY, "planner": plain_carrot}), engine="python")
     reactive = run(validate({**MOVERS_ONLY, "planner": {"kind": "none"}}), engine="python")
     assert planned.metrics["planner_kind"] == "grid_astar"
     assert reactive.metrics["planner_kind"] == "none"
@@ -158,14 +160,18 @@ def test_pursuit_flight_reaches_goal_in_a_dense_field_with_its_carrot_in_sight()
     assert min_gap(r.scenario, r.log) > 0.0  # on the true geometry
     assert m["planner_governor_delay_s"] is None  # pursuit runs no governor
     assert m["path_length_ratio"] < 1.3
-    # the log's reference is the carrot: always a sample of the (one) plan, the goal last
+    # the log's reference is the carrot: always a sample of the (one) plan before the
+    # final approach (within 2 m of the goal: tests/test_final_approach.py)
     assert len(m["planner_plans"]) == 1
     q = samples_along(np.asarray(m["planner_path"]), 0.25)
     ref = np.column_stack([r.log["ref_y"], r.log["ref_z"]])
+    p = np.column_stack([r.log["y"], r.log["z"]])
+    before = np.hypot(*(p - np.asarray(s.goal)).T) > 2.1
     distance = np.min(np.hypot(*(ref[:, None, :] - q[None, :, :]).transpose(2, 0, 1)), axis=1)
-    assert distance.max() < 1e-3  # (the plan's vertices are stored to 0.1 mm)
-    np.testing.assert_array_equal(ref[-1], s.goal)
-    assert len(np.unique(ref, axis=0)) > 5  # and it moved along the plan
+    assert before.sum() > 0.8 * len(before)
+    assert distance[before].max() < 1e-3  # (the plan's vertices are stored to 0.1 mm)
+    assert np.hypot(*(ref[-1] - np.asarray(s.goal))) < 0.2  # shaped about the goal
+    assert len(np.unique(ref[before], axis=0)) > 5  # and it moved along the plan
 
 
 def test_the_log_holds_the_reference_of_every_kind() -> None:

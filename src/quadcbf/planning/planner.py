@@ -60,7 +60,7 @@ from numpy.typing import NDArray
 from quadcbf.errors import QuadcbfError
 from quadcbf.planning.governor import Governor
 from quadcbf.planning.grid import Grid, World, grid_path, path_length, shortcut
-from quadcbf.planning.pursuit import Pursuit
+from quadcbf.planning.pursuit import Pursuit, final_approach
 from quadcbf.planning.trajectory import Blend, Hold, Polyline, SmoothPath, State, TimedPath
 from quadcbf.world.geometry import gaps
 from quadcbf.world.obstacles import Disc, Ellipse, ObstacleField
@@ -122,6 +122,9 @@ class PlannerOptions:
     pursuit_hz: float = 20.0  # how often the pursuit's set-point is updated
     pursuit_lookahead: float = 2.0  # m along the plan, unless in sight through open space
     pursuit_open: float = 1.0  # m beyond the safe distance: open space around a sight line
+    goal_lead: float = 1.5  # s: the final approach's set-point leads by the velocity
+    goal_gain: float = 1.0  # the final approach's set-point lies past the goal by gain·(g - p)
+    goal_approach: float = 2.0  # m from the goal: where the final approach starts
     governor: bool = True  # the reference's time slows down while the vehicle lags
     governor_error_m: float = 0.3  # m, tracking error where the reference starts to slow
     governor_stop_m: float = 1.0  # m, tracking error where the reference waits
@@ -189,6 +192,10 @@ class PlannedReference:
             if value not in allowed:
                 raise QuadcbfError(f"planner.{name}: must be one of {', '.join(allowed)}, "
                                    f"got {value!r}")
+        for name in ("goal_lead", "goal_gain", "goal_approach"):
+            number = getattr(o, name)
+            if not (np.isfinite(number) and number >= 0.0):
+                raise QuadcbfError(f"planner.{name}: must be a finite number >= 0, got {number!r}")
         self.safe = vehicle_radius + safety_margin
         snap0 = obstacles.at(0.0)
         statics = [j for j, ob in enumerate(obstacles.obstacles) if ob.is_static]
@@ -240,7 +247,11 @@ class PlannedReference:
         if self.pursuit is not None:
             if self.next_carrot == -np.inf:  # not yet observed: aim from the start
                 self._pursue(float(t), self.last_position)
-            return self.pursuit.carrot.copy(), np.zeros(2), np.zeros(2)
+            o = self.options
+            set_point = final_approach(self.pursuit.carrot, self.goal, self.last_position,
+                                       self.last_velocity, o.goal_gain, o.goal_lead,
+                                       o.goal_approach)
+            return set_point, np.zeros(2), np.zeros(2)
         if self.governor is not None:
             return self.governor.state(float(t), self._law)
         return self._law(float(t))

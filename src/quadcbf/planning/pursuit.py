@@ -18,6 +18,17 @@ static obstacle, from the first step). The segment to ``c`` keeps ``clearance`` 
 static shape, so the CLF never pulls the vehicle into one; moving obstacles are left to the
 barriers, and a vehicle that stalls among them is handled by the planner's escape rule.
 This is carrot chasing (pure pursuit with the look-ahead set by line of sight).
+
+**Final approach** (:func:`final_approach`). Once the carrot is the goal ``g`` and the
+vehicle (at ``p``, velocity ``v``) is within ``goal_approach`` (2 m) of it, the set-point
+is shaped: ``c = g + k(g - p) - τv`` (``k = goal_gain`` = 1, ``τ = goal_lead`` = 1.5 s).
+The CLF's error is then ``p - c = (1 + k)(p - g) + τv``: a stiffer position term and a
+velocity lead, so it brakes before it coasts through the goal instead of after. Why: the
+set-point CLF's min-norm answer lets the vehicle coast while ``V`` falls fast enough
+(``a = 0``), so it crosses the goal region faster than ``goal_speed`` and creeps back; with
+its slack cost saturated it is the critically damped ``a = -(e + 2ė)`` of time constant
+1 s. The goal is still the only rest point (``p = g, v = 0`` gives ``c = g``), and the
+barriers filter every command as before.
 """
 
 from __future__ import annotations
@@ -94,3 +105,16 @@ class Pursuit:
             j = k + int(far[-1])
         self.carrot = q[j].copy()
         return self.carrot
+
+
+def final_approach(carrot: Array, goal: Array, position: Array, velocity: Array,
+                   gain: float, lead: float, radius: float) -> Array:
+    """The set-point handed to the CLF for ``carrot``: ``carrot`` itself, except on the
+    final approach (``carrot`` is ``goal`` and ``|goal - position| <= radius``), where it is
+    ``goal + gain·(goal - position) - lead·velocity``. ``gain = lead = 0`` gives the
+    carrot, bit for bit."""
+    at_goal = bool(carrot[0] == goal[0] and carrot[1] == goal[1])
+    if (at_goal and (gain > 0.0 or lead > 0.0)
+            and float(np.linalg.norm(goal - position)) <= radius):
+        return np.asarray(goal + gain * (goal - position) - lead * velocity, dtype=float)
+    return np.array(carrot, dtype=float)

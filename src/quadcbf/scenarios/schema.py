@@ -448,6 +448,9 @@ class PlannerSpec(Strict):
     pursuit_hz: Annotated[float, Field(ge=1.0, le=1000.0, allow_inf_nan=False)] = 20.0
     pursuit_lookahead: PositiveFloat = 2.0
     pursuit_open: NonNegFloat = 1.0
+    goal_lead: Annotated[float, Field(ge=0.0, le=10.0, allow_inf_nan=False)] = 1.5
+    goal_gain: Annotated[float, Field(ge=0.0, le=10.0, allow_inf_nan=False)] = 1.0
+    goal_approach: NonNegFloat = 2.0
     governor: bool = True
     governor_error_m: NonNegFloat = 0.3
     governor_stop_m: PositiveFloat = 1.0
