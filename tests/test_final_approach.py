@@ -7,6 +7,8 @@ min-norm coasting overshoots (still 0.09 m out at 30 s) reaches the goal with it
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -32,7 +34,7 @@ def _walk(ref: PlannedReference, points: np.ndarray, speed: float
     ``(position, velocity, carrot, set_point)`` at each update."""
     out = []
     t = 0.0
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         direction = (b - a) / np.linalg.norm(b - a)
         for s in np.arange(0.0, float(np.linalg.norm(b - a)), 0.05 * speed):
             p, v = a + s * direction, speed * direction
