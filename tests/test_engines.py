@@ -126,8 +126,11 @@ def test_daqp_on_the_python_engine_is_v0_1_0(name: str) -> None:
     result = flight(name, "python", "controller.solver=daqp", UNIFORM, BRAKE, REACTIVE)
     assert str(result.simulation.outcome) == str(old["outcome"])
     assert len(result.log) == len(old["t"])
-    for col in FIXTURE_COLUMNS:  # measured: bit for bit
-        np.testing.assert_allclose(result.log[col], old[col], rtol=0, atol=1e-12, err_msg=col)
+    for col in FIXTURE_COLUMNS:
+        # bit for bit until the CLF row was written once for both layers (kernels/clf.py):
+        # the attitude layer's V now rounds as the position layer's, and a flight drifts
+        # from v0.1.0's by rounding only (measured: at most 2e-12 in any column)
+        np.testing.assert_allclose(result.log[col], old[col], rtol=0, atol=1e-10, err_msg=col)
 
 
 RANDOM_FIELDS = [

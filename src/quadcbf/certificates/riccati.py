@@ -12,8 +12,8 @@ and ``P = P₂ ⊗ I_k``, so that
     V̇  = 2ėᵀ(p₁₁e + p₁₂ė) + 2wᵀ(p₁₂e + p₂₂ė).
 
 The CLF condition ``V̇ + γV <= δ`` is linear in ``w``: ``Lᵀw <= c + δ`` with
-``L = 2(p₁₂e + p₂₂ė)`` and ``c = -γV - 2ėᵀ(p₁₁e + p₁₂ė)``: the CLF rows of
-:mod:`quadcbf.kernels.position` and :mod:`quadcbf.kernels.attitude`, with ``Q = diag(q_pos,
+``L = 2(p₁₂e + p₂₂ė)`` and ``c = -γV - 2ėᵀ(p₁₁e + p₁₂ė)``: the CLF row of both layers,
+written once in :mod:`quadcbf.kernels.clf`, with ``Q = diag(q_pos,
 q_vel)`` and ``R = r`` from the settings.
 """
 

@@ -31,9 +31,9 @@ import math
 from numba import njit
 
 from quadcbf.kernels import relax, selection
+from quadcbf.kernels.clf import clf_row
 from quadcbf.kernels.layout import (
     RELAX_TOL,
-    VIOLATION_TOL,
     Fallback,
     Flag,
     Mapping,
@@ -90,9 +90,6 @@ def assemble(  # type: ignore[no-untyped-def]
     omega = x[State.OMEGA]
     u1d = memory[Memory.U1D]
     phi_d = memory[Memory.PHI_D]
-    p_pos = params[Param.ROLL_P_POS]
-    p_cross = params[Param.ROLL_P_CROSS]
-    p_vel = params[Param.ROLL_P_VEL]
     roll_per_newton = params[Param.ARM] / params[Param.INERTIA]  # φ̈ per newton of μ
     mass = params[Param.MASS]
     g = params[Param.GRAVITY]
@@ -114,15 +111,13 @@ def assemble(  # type: ignore[no-untyped-def]
     lb[3] = 0.0
     ub[3] = math.inf
     e = math.atan2(math.sin(phi - phi_d), math.cos(phi - phi_d))
-    V = p_pos * e * e + 2.0 * p_cross * e * omega + p_vel * omega * omega
-    L = 2.0 * (p_cross * e + p_vel * omega)
-    cV = -params[Param.ROLL_GAMMA] * V - 2.0 * omega * (p_pos * e + p_cross * omega)
+    V, clf_grad, _, clf_bound = clf_row(params, Param.ROLL_P_POS, e, 0.0, omega, 0.0)
     A[0, 0] = 0.0
-    A[0, 1] = L * roll_per_newton
+    A[0, 1] = clf_grad * roll_per_newton
     A[0, 2] = -1.0
     A[0, 3] = 0.0
     lower[0] = -math.inf
-    upper[0] = cV
+    upper[0] = clf_bound
     row_kind[0] = RowKind.CLF.value
     row_index[0] = 0
     m = 1
@@ -207,32 +202,10 @@ def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def violated_rows(n_rows, G, c, keep, phi, mass, g, u1, slack):  # type: ignore[no-untyped-def]
-    """Put back every left-out barrier row that ``(u1, δ_CBF)`` violates; returns how many."""
-    by = -math.sin(phi)
-    bz = math.cos(phi)
-    added = 0
-    for j in range(n_rows):
-        if keep[j] != 0:
-            continue
-        lhs = (G[j, 0] * by + G[j, 1] * bz) / mass * u1 + slack
-        rhs = c[j] + g * G[j, 1]
-        if lhs < rhs - VIOLATION_TOL * (1.0 + abs(rhs)):
-            keep[j] = 1
-            added += 1
-    return added
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def start(memory):  # type: ignore[no-untyped-def]
     """Begin the layer: no re-solve yet."""
-    memory[Memory.QP_FIRST] = 1.0
-    memory[Memory.ATT_RESOLVES] = 0.0
-    memory[Memory.ATT_SOLVE_TIME] = 0.0
-    memory[Memory.ATT_STAGE] = 0.0
-    memory[Memory.ATT_RELAX_MAX] = 0.0
-    memory[Memory.ATT_RELAX_ROW] = -1.0
-    memory[Memory.ATT_FULL_QP] = 0.0
+    selection.begin_layer(memory, Memory.ATT_RESOLVES, Memory.ATT_SOLVE_TIME, Memory.ATT_STAGE,
+                          Memory.ATT_RELAX_MAX, Memory.ATT_RELAX_ROW, Memory.ATT_FULL_QP)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -267,16 +240,9 @@ def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x
     if (
         barriers
         and stage == 0
-        and violated_rows(
-            n_rows,
-            G,
-            c,
-            keep,
-            x[State.PHI],
-            params[Param.MASS],
-            params[Param.GRAVITY],
-            qp_x[0],
-            qp_x[3],
+        and selection.put_back_violated(
+            n_rows, G, c, keep, -math.sin(x[State.PHI]), math.cos(x[State.PHI]),
+            params[Param.MASS], qp_x[0], qp_x[3], params[Param.GRAVITY],
         )
     ):
         selection.count_resolve(memory, Memory.ATT_RESOLVES, Memory.ATT_FULL_QP, n_rows, keep)

@@ -257,7 +257,9 @@ class Param(Ordered):
     ROTOR_FORCE_MAX = auto()  # F_max of one rotor (inf: unlimited)
     VEHICLE_RADIUS = auto()
     # position layer
-    CLF_P_POS = auto()  # Riccati P = [[p_pos, p_cross], [p_cross, p_vel]] per axis
+    # Riccati P = [[p_pos, p_cross], [p_cross, p_vel]] per axis, then γ: in this order
+    # (kernels.clf.clf_row reads the four from CLF_P_POS, or from ROLL_P_POS, on)
+    CLF_P_POS = auto()
     CLF_P_CROSS = auto()
     CLF_P_VEL = auto()
     CLF_GAMMA = auto()

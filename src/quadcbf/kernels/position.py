@@ -34,10 +34,10 @@ import math
 from numba import njit
 
 from quadcbf.kernels import escape, relax, selection
+from quadcbf.kernels.clf import clf_row
 from quadcbf.kernels.layout import (
     ACCEL_MARGIN,
     BRAKE_GAIN,
-    VIOLATION_TOL,
     Fallback,
     Flag,
     Memory,
@@ -63,10 +63,6 @@ def assemble(  # type: ignore[no-untyped-def]
     descriptor and returns ``(n, m, V_p)``."""
     slack_mode = int(memory[Memory.QP_SLACK_MODE])
     slack_weight = memory[Memory.QP_SLACK_WEIGHT]
-    p_pos = params[Param.CLF_P_POS]
-    p_cross = params[Param.CLF_P_CROSS]
-    p_vel = params[Param.CLF_P_VEL]
-    gamma = params[Param.CLF_GAMMA]
     ey = x[State.Y] - memory[Memory.REF_PY]
     ez = x[State.Z] - memory[Memory.REF_PZ]
     edy = x[State.VY] - memory[Memory.REF_VY]
@@ -92,16 +88,7 @@ def assemble(  # type: ignore[no-untyped-def]
     for i in range(2, 4):
         lb[i] = 0.0
         ub[i] = math.inf
-    V = (
-        p_pos * (ey * ey + ez * ez)
-        + 2.0 * p_cross * (ey * edy + ez * edz)
-        + p_vel * (edy * edy + edz * edz)
-    )
-    Ly = 2.0 * (p_cross * ey + p_vel * edy)
-    Lz = 2.0 * (p_cross * ez + p_vel * edz)
-    cV = -gamma * V - 2.0 * (
-        edy * (p_pos * ey + p_cross * edy) + edz * (p_pos * ez + p_cross * edz)
-    )
+    V, clf_grad_y, clf_grad_z, clf_bound = clf_row(params, Param.CLF_P_POS, ey, ez, edy, edz)
     m = 0
     if flags[Flag.OBJECTIVE] == Objective.NOMINAL.value:
         # |a - a_nom|² = |a|² - 2 a_nomᵀa + const: no CLF row, no reference
@@ -109,12 +96,14 @@ def assemble(  # type: ignore[no-untyped-def]
         cost[1] = -2.0 * memory[Memory.NOMINAL_AZ]
         V = math.nan
     else:
-        A[0, 0] = Ly
-        A[0, 1] = Lz
+        A[0, 0] = clf_grad_y
+        A[0, 1] = clf_grad_z
         A[0, 2] = -1.0
         A[0, 3] = 0.0
         lower[0] = -math.inf
-        upper[0] = cV + (Ly * memory[Memory.REF_AY] + Lz * memory[Memory.REF_AZ])
+        upper[0] = clf_bound + (
+            clf_grad_y * memory[Memory.REF_AY] + clf_grad_z * memory[Memory.REF_AZ]
+        )
         row_kind[0] = RowKind.CLF.value
         row_index[0] = 0
         m = 1
@@ -194,17 +183,6 @@ def assemble_relaxed(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def violated_rows(n_rows, G, c, keep, ay, az):  # type: ignore[no-untyped-def]
-    """Put back every left-out row that ``a`` violates; returns how many."""
-    added = 0
-    for j in range(n_rows):
-        if keep[j] == 0 and G[j, 0] * ay + G[j, 1] * az < c[j] - VIOLATION_TOL * (1.0 + abs(c[j])):
-            keep[j] = 1
-            added += 1
-    return added
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def record_active(n, m, duals, row_kind, row_index, active_kind, active_index):  # type: ignore[no-untyped-def]
     """Copy the constraints with a non-zero multiplier (the CLF row, each barrier row, the
     tilt cone once, the thrust bounds once) into ``active_*``; returns how many."""
@@ -230,18 +208,13 @@ def record_active(n, m, duals, row_kind, row_index, active_kind, active_index): 
 @njit(cache=True, error_model="numpy", inline="always")
 def start(memory, params, flags):  # type: ignore[no-untyped-def]
     """Begin the layer: the configured slack mode, no fallback, no re-solve yet."""
+    selection.begin_layer(memory, Memory.POS_RESOLVES, Memory.POS_SOLVE_TIME, Memory.RELAX_STAGE,
+                          Memory.POS_RELAX_MAX, Memory.POS_RELAX_ROW, Memory.POS_FULL_QP)
     memory[Memory.QP_SLACK_MODE] = flags[Flag.SLACK_MODE]
     memory[Memory.QP_SLACK_WEIGHT] = params[Param.CBF_SLACK_WEIGHT]
-    memory[Memory.QP_FIRST] = 1.0
     memory[Memory.POS_FALLBACK] = Fallback.NONE.value
-    memory[Memory.POS_RESOLVES] = 0.0
-    memory[Memory.POS_SOLVE_TIME] = 0.0
-    memory[Memory.RELAX_STAGE] = 0.0
     memory[Memory.RELAX_CANDIDATE] = -1.0
-    memory[Memory.POS_RELAX_MAX] = 0.0
-    memory[Memory.POS_RELAX_ROW] = -1.0
     memory[Memory.POS_RELAX_ROWS] = 0.0
-    memory[Memory.POS_FULL_QP] = 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -274,8 +247,8 @@ def digest(  # type: ignore[no-untyped-def]
         keep[int(memory[Memory.RELAX_CANDIDATE])] = 1 if status == QPStatus.OPTIMAL.value else 2
         return _next_trial(x, obstacles, memory, params, flags, n_rows, keep)
     if status == QPStatus.OPTIMAL.value:
-        if stage == 0 and flags[Flag.SELECTION] != 0 and violated_rows(
-            n_rows, G, c, keep, qp_x[0], qp_x[1]
+        if stage == 0 and flags[Flag.SELECTION] != 0 and selection.put_back_violated(
+            n_rows, G, c, keep, qp_x[0], qp_x[1], 1.0, 1.0, 0.0, 0.0
         ):
             selection.count_resolve(memory, Memory.POS_RESOLVES, Memory.POS_FULL_QP, n_rows,
                                     keep)

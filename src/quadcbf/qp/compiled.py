@@ -2,9 +2,9 @@
 
 Problem (the form of :class:`quadcbf.qp.QP`, with a *diagonal* Hessian)::
 
-    minimise ½ xᵀ diag(h) x + fᵀx   s.t.   lb <= x <= ub,   lower <= A x <= upper,
+    minimise ½ xᵀ diag(hess) x + fᵀx   s.t.   lb <= x <= ub,   lower <= A x <= upper,
 
-``n`` (3 or 4 here, at most :data:`N_MAX`) variables, ``m`` rows. ``h >= 0``: a zero entry is
+``n`` (3 or 4 here, at most :data:`N_MAX`) variables, ``m`` rows. ``hess >= 0``: a zero entry is
 a slack with a linear cost (``h_i = 0``, ``f_i > 0``, ``lb_i = 0``), which makes the
 Hessian only semidefinite. Bounds of magnitude ``>= 1e30`` (or infinite) are absent, as in
 DAQP.
@@ -25,7 +25,7 @@ Method
    dual is unbounded).
 3. **Exact polish**: the working set ``W`` of the inner solution identifies the answer. The
    KKT system of the *unregularised* problem on ``W``,
-   ``diag(h) x + f = N_Wᵀλ``, ``N_W x = b_W``, is solved by Gaussian elimination with
+   ``diag(hess) x + f = N_Wᵀλ``, ``N_W x = b_W``, is solved by Gaussian elimination with
    partial pivoting. If it is regular, ``λ >= 0`` and ``x`` satisfies every constraint (to
    ``1e-9`` of the constraint's scale, or the primal tolerance), ``x`` is the optimum (the
    KKT conditions of a convex QP hold) and is returned. Otherwise the outer iteration
@@ -35,7 +35,7 @@ Method
 The answer is thus the solution of a linear system of at most 8 unknowns on the optimal
 active set. Two ways to find that set (argument ``ptol`` of :func:`solve_qp`):
 
-- **exact** (``ptol = 0``): ``ε = 1e-6 · max(1, max h)``, the inner solve starts from the
+- **exact** (``ptol = 0``): ``ε = 1e-6 · max(1, max hess)``, the inner solve starts from the
   face where every slack sits at its lower bound (dual feasible since their costs are
   positive), and a constraint is added when violated by more than ``1e-12`` of its scale.
 - **DAQP-compatible** (``ptol = DAQP_PRIMAL_TOL``, what the flights use): DAQP's choices,
@@ -75,7 +75,7 @@ Array = NDArray[np.float64]
 NAME = "goldfarb-idnani"
 N_MAX = 4
 BIG = 1e30  # |bound| >= BIG is no bound (DAQP's convention)
-EPS_PROX = 1e-6  # exact mode: ε of the semi-proximal weight, relative to max(1, max h)
+EPS_PROX = 1e-6  # exact mode: ε of the semi-proximal weight, relative to max(1, max hess)
 MAX_OUTER = 60
 PRIMAL_TOL = 1e-12  # a constraint is added when violated by more than this (relative)
 DAQP_PRIMAL_TOL = 1e-6  # DAQP's default primal_tol: an absolute violation, in row units
@@ -102,9 +102,9 @@ _KS = _K + 2 * N_MAX * _KW
 _FW_FIXED = _KS + 2 * N_MAX
 # int workspace: active constraint index [N_MAX], side [N_MAX], working-set size, then
 # per-constraint side marks
-IW_Q = 2 * N_MAX
-_IW_FIXED = 2 * N_MAX + 1
-U_OFFSET = _U  # fw[U_OFFSET + j]: multiplier of active constraint j at the answer
+INT_WORK_Q = 2 * N_MAX
+_INT_WORK_FIXED = 2 * N_MAX + 1
+U_OFFSET = _U  # float_work[U_OFFSET + j]: multiplier of active constraint j at the answer
 
 
 @njit(cache=True)
@@ -116,7 +116,7 @@ def float_workspace_size(m_max):  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def int_workspace_size(m_max):  # type: ignore[no-untyped-def]
     """Length of the int workspace of :func:`solve_qp` for up to ``m_max`` rows."""
-    return _IW_FIXED + m_max + N_MAX
+    return _INT_WORK_FIXED + m_max + N_MAX
 
 
 def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
@@ -127,13 +127,13 @@ def make_workspace(m_max: int) -> tuple[Array, NDArray[np.int64]]:
 
 
 @njit(**UNCOUNTED)
-def multipliers(n, m, fw, iw, duals):  # type: ignore[no-untyped-def]
+def multipliers(n, m, float_work, int_work, duals):  # type: ignore[no-untyped-def]
     """``duals[:n + m]``: the multiplier of each bound and row at the last answer of
     :func:`solve_qp` (0 for the inactive ones)."""
     for i in range(n + m):
         duals[i] = 0.0
-    for j in range(iw[IW_Q]):
-        duals[iw[j]] = fw[U_OFFSET + j]
+    for j in range(int_work[INT_WORK_Q]):
+        duals[int_work[j]] = float_work[U_OFFSET + j]
 
 
 @njit(**UNCOUNTED)
@@ -172,24 +172,34 @@ def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
+def _givens(a, b):  # type: ignore[no-untyped-def]
+    """``(ρ, cos, sin)`` of the rotation taking ``(a, b)`` to ``(ρ, 0)``, ``ρ = |(a, b)|``."""
+    rho = math.hypot(a, b)
+    return rho, a / rho, b / rho
+
+
+@njit(**UNCOUNTED)
+def _rotate_columns(M, first, stop, i, j, cos, sin):  # type: ignore[no-untyped-def]
+    """Columns ``i``, ``j`` of ``M[first:stop]`` become ``cos·Mᵢ + sin·Mⱼ``,
+    ``-sin·Mᵢ + cos·Mⱼ`` (rows: pass ``M.T``)."""
+    for r in range(first, stop):
+        mi = M[r, i]
+        mj = M[r, j]
+        M[r, i] = cos * mi + sin * mj
+        M[r, j] = -sin * mi + cos * mj
+
+
+@njit(**UNCOUNTED)
 def _add_active(n, q, J, R, d):  # type: ignore[no-untyped-def]
     """Rotate ``d[q:]`` onto ``d[q]`` (columns of ``J`` follow) and append column ``q`` of
     ``R``. Returns ``False`` if the new normal depends on the active ones."""
     for i in range(n - 1, q, -1):
-        a = d[i - 1]
-        b = d[i]
-        if b == 0.0:
+        if d[i] == 0.0:
             continue
-        rho = math.hypot(a, b)
-        c = a / rho
-        s = b / rho
+        rho, cos, sin = _givens(d[i - 1], d[i])
         d[i - 1] = rho
         d[i] = 0.0
-        for k in range(n):
-            j1 = J[k, i - 1]
-            j2 = J[k, i]
-            J[k, i - 1] = c * j1 + s * j2
-            J[k, i] = -s * j1 + c * j2
+        _rotate_columns(J, 0, n, i - 1, i, cos, sin)
     for k in range(q + 1):
         R[k, q] = d[k]
     return d[q] != 0.0
@@ -207,50 +217,54 @@ def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
     for i in range(q):
         R[i, q - 1] = 0.0
     for i in range(k, q - 1):
-        a = R[i, i]
-        b = R[i + 1, i]
-        if b == 0.0:
+        if R[i + 1, i] == 0.0:
             continue
-        rho = math.hypot(a, b)
-        c = a / rho
-        s = b / rho
-        for j in range(i, q - 1):
-            r1 = R[i, j]
-            r2 = R[i + 1, j]
-            R[i, j] = c * r1 + s * r2
-            R[i + 1, j] = -s * r1 + c * r2
-        for r in range(n):
-            j1 = J[r, i]
-            j2 = J[r, i + 1]
-            J[r, i] = c * j1 + s * j2
-            J[r, i + 1] = -s * j1 + c * j2
+        _, cos, sin = _givens(R[i, i], R[i + 1, i])
+        _rotate_columns(R.T, i, q - 1, i, i + 1, cos, sin)  # rows i, i + 1 of R
+        _rotate_columns(J, 0, n, i, i + 1, cos, sin)
     return q - 1
 
 
 @njit(**UNCOUNTED)
+def _dual_step(q, t, u, r):  # type: ignore[no-untyped-def]
+    """A step of length ``t`` along the dual direction: ``u[:q] -= t·r[:q]``, ``u[q] += t``."""
+    for k in range(q):
+        u[k] -= t * r[k]
+    u[q] += t
+
+
+@njit(**UNCOUNTED)
+def _drop_carrying(n, q, k, J, R, u, act, side, mark):  # type: ignore[no-untyped-def]
+    """Drop active constraint number ``k`` (:func:`_drop_active`), carrying the entering
+    constraint's multiplier ``u[q]`` to its new slot; returns the new ``q``."""
+    entering = u[q]
+    mark[act[k]] = 0
+    q = _drop_active(n, q, k, J, R, u, act, side)
+    u[q] = entering
+    return q
+
+
+@njit(**UNCOUNTED)
 def _goldfarb_idnani(  # type: ignore[no-untyped-def]
-    n, m, h, g, f, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, ptol
+    n, m, hess, g, f, A, lower, upper, lb, ub, rnorm, cscale, x, float_work, int_work, ptol
 ):
     """Dual active-set solve of the strictly convex QP with Hessian ``diag(g)``.
 
-    Returns ``(status, q)``; the working set is ``iw[:q]`` (constraint numbers, bounds first
-    then rows) with sides ``iw[N_MAX:N_MAX+q]`` and multipliers ``fw[_U:_U+q]``.
+    Returns ``(status, q)``; the working set is ``int_work[:q]`` (constraint numbers, bounds first
+    then rows) with sides ``int_work[N_MAX:N_MAX+q]`` and multipliers ``float_work[_U:_U+q]``.
     """
-    J = fw[_J : _J + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
-    R = fw[_R : _R + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
-    u = fw[_U : _U + N_MAX + 1]
-    d = fw[_D : _D + N_MAX]
-    z = fw[_Z : _Z + N_MAX]
-    r = fw[_RR : _RR + N_MAX]
-    act = iw[0:N_MAX]
-    side = iw[N_MAX : 2 * N_MAX]
-    mark = iw[_IW_FIXED : _IW_FIXED + n + m]
-    for i in range(n + m):
-        mark[i] = 0
-    for i in range(N_MAX):
-        for k in range(N_MAX):
-            J[i, k] = 0.0
-            R[i, k] = 0.0
+    J = float_work[_J : _J + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
+    R = float_work[_R : _R + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
+    u = float_work[_U : _U + N_MAX + 1]
+    d = float_work[_D : _D + N_MAX]
+    z = float_work[_Z : _Z + N_MAX]
+    r = float_work[_RR : _RR + N_MAX]
+    act = int_work[0:N_MAX]
+    side = int_work[N_MAX : 2 * N_MAX]
+    mark = int_work[_INT_WORK_FIXED : _INT_WORK_FIXED + n + m]
+    mark[:] = 0
+    J[:, :] = 0.0
+    R[:, :] = 0.0
     for i in range(n):
         J[i, i] = 1.0 / math.sqrt(g[i])
         x[i] = -f[i] / g[i]
@@ -259,7 +273,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     # dual feasible start that keeps the iterates at the problem's scale; the
     # DAQP-compatible mode starts from the unconstrained minimum, as DAQP does
     for i in range(n):
-        if ptol == 0.0 and h[i] == 0.0 and lb[i] > -BIG and x[i] < lb[i]:
+        if ptol == 0.0 and hess[i] == 0.0 and lb[i] > -BIG and x[i] < lb[i]:
             mult = g[i] * lb[i] + f[i]
             if mult >= 0.0:
                 _jt_normal(i, 1, n, A, J, d)
@@ -279,34 +293,19 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
         sp = 0
         for c in range(n + m):
             nrm = rnorm[c]
-            if c < n:
-                val = x[c]
-                lo = lb[c]
-                hi = ub[c]
-            else:
-                j = c - n
-                val = 0.0
-                for i in range(n):
-                    val += A[j, i] * x[i]
-                lo = lower[j]
-                hi = upper[j]
+            val = _dot_row(c, 1, n, A, x)
             tol = max(PRIMAL_TOL * cscale[c], ptol)
-            if mark[c] != 1 and lo > -BIG and lo - val > tol:
-                if nrm == 0.0:
-                    return INFEASIBLE, q
-                v = (lo - val) / nrm
-                if v > best:
-                    best = v
-                    p = c
-                    sp = 1
-            if mark[c] != -1 and hi < BIG and val - hi > tol:
-                if nrm == 0.0:
-                    return INFEASIBLE, q
-                v = (val - hi) / nrm
-                if v > best:
-                    best = v
-                    p = c
-                    sp = -1
+            for sense in (1, -1):  # the lower bound, then the upper one
+                bound = _bound_of(c, sense, n, lb, ub, lower, upper)
+                shortfall = bound - sense * val
+                if mark[c] != sense and bound > -BIG and shortfall > tol:
+                    if nrm == 0.0:
+                        return INFEASIBLE, q
+                    v = shortfall / nrm
+                    if v > best:
+                        best = v
+                        p = c
+                        sp = sense
         if p < 0:
             return OPTIMAL, q
         bp = _bound_of(p, sp, n, lb, ub, lower, upper)
@@ -346,13 +345,8 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             if dependent:
                 if kdrop < 0:
                     return INFEASIBLE, q
-                for k in range(q):
-                    u[k] -= t1 * r[k]
-                u[q] += t1
-                up = u[q]
-                mark[act[kdrop]] = 0
-                q = _drop_active(n, q, kdrop, J, R, u, act, side)
-                u[q] = up
+                _dual_step(q, t1, u, r)
+                q = _drop_carrying(n, q, kdrop, J, R, u, act, side, mark)
                 continue
             viol = bp - _dot_row(p, sp, n, A, x)
             t2 = viol / d2
@@ -361,9 +355,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             t = t2 if t2 <= t1 else t1
             for i in range(n):
                 x[i] += t * z[i]
-            for k in range(q):
-                u[k] -= t * r[k]
-            u[q] += t
+            _dual_step(q, t, u, r)
             if t2 <= t1:
                 up = u[q]
                 if not _add_active(n, q, J, R, d):
@@ -374,28 +366,25 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
                 mark[p] = sp
                 q += 1
                 break
-            up = u[q]
-            mark[act[kdrop]] = 0
-            q = _drop_active(n, q, kdrop, J, R, u, act, side)
-            u[q] = up
+            q = _drop_carrying(n, q, kdrop, J, R, u, act, side, mark)
 
 
 @njit(**UNCOUNTED)
-def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  # type: ignore[no-untyped-def]
+def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, int_work, ptol):  # type: ignore[no-untyped-def]
     """Solve the unregularised KKT system on the working set; ``x`` gets the answer if it is
     regular, primal feasible and dual feasible. Returns whether it was accepted."""
-    act = iw[0:N_MAX]
-    side = iw[N_MAX : 2 * N_MAX]
-    K = fw[_K : _K + 2 * N_MAX * _KW].reshape((2 * N_MAX, _KW))
-    sol = fw[_KS : _KS + 2 * N_MAX]
-    xp = fw[_XP : _XP + N_MAX]
+    act = int_work[0:N_MAX]
+    side = int_work[N_MAX : 2 * N_MAX]
+    K = float_work[_K : _K + 2 * N_MAX * _KW].reshape((2 * N_MAX, _KW))
+    sol = float_work[_KS : _KS + 2 * N_MAX]
+    xp = float_work[_XP : _XP + N_MAX]
     size = n + q
     for i in range(size):
         for j in range(size + 1):
             K[i, j] = 0.0
     # stationarity rows: h_i x_i - Σ_j λ_j N_ji = -f_i ; active rows: N_j x = b_j
     for i in range(n):
-        K[i, i] = h[i]
+        K[i, i] = hess[i]
         K[i, size] = -f[i]
     for jj in range(q):
         c = act[jj]
@@ -454,23 +443,13 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  #
         if abs(xp[i]) > xmax:
             xmax = abs(xp[i])
     for c in range(n + m):
-        if c < n:
-            val = xp[c]
-            lo = lb[c]
-            hi = ub[c]
-        else:
-            j = c - n
-            val = 0.0
-            for i in range(n):
-                val += A[j, i] * xp[i]
-            lo = lower[j]
-            hi = upper[j]
+        val = _dot_row(c, 1, n, A, xp)
         tol = max(CHECK_TOL * cscale[c] * (1.0 + xmax), ptol)
-        if lo > -BIG and lo - val > tol:
-            return False
-        if hi < BIG and val - hi > tol:
-            return False
-    u = fw[_U : _U + N_MAX + 1]
+        for sense in (1, -1):
+            bound = _bound_of(c, sense, n, lb, ub, lower, upper)
+            if bound > -BIG and bound - sense * val > tol:
+                return False
+    u = float_work[_U : _U + N_MAX + 1]
     for i in range(n):
         x[i] = xp[i]
     for jj in range(q):
@@ -479,12 +458,12 @@ def _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, ptol):  #
 
 
 @njit(**UNCOUNTED)
-def _metric(n, m, h, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
+def _metric(n, m, hess, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
     """The regularised Hessian ``g`` and every constraint's norm in its metric,
     ``|N diag(g)^-1/2|``, by which the most violated constraint is chosen (DAQP's
     normalised slack)."""
     for i in range(n):
-        g[i] = eps if h[i] == 0.0 else h[i]
+        g[i] = eps if hess[i] == 0.0 else hess[i]
         rnorm[i] = 1.0 / math.sqrt(g[i])
     for j in range(m):
         acc = 0.0
@@ -494,39 +473,45 @@ def _metric(n, m, h, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type: ignore[no-untyped-def]
+def _finite_magnitude(lo, hi):  # type: ignore[no-untyped-def]
+    """The larger of ``|lo|`` and ``|hi|`` among the finite bounds (0 if neither is)."""
+    b = 0.0
+    if abs(lo) < BIG:
+        b = abs(lo)
+    if abs(hi) < BIG and abs(hi) > b:
+        b = abs(hi)
+    return b
+
+
+@njit(**UNCOUNTED)
+def solve_qp(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
 
     ``A`` may be a larger buffer: only ``A[:m, :n]``, ``lower[:m]``, ``upper[:m]``,
-    ``h[:n]`` ... are read. ``fw, iw`` come from :func:`make_workspace`. Returns the status
-    code (0 optimal, 1 infeasible, 2 failed).
+    ``hess[:n]`` ... are read. ``float_work, int_work`` come from :func:`make_workspace`.
+    Returns the status code (0 optimal, 1 infeasible, 2 failed).
     """
-    g = fw[_G : _G + N_MAX]
-    fr = fw[_F : _F + N_MAX]
-    xb = fw[_XB : _XB + N_MAX]
+    g = float_work[_G : _G + N_MAX]
+    fr = float_work[_F : _F + N_MAX]
+    xb = float_work[_XB : _XB + N_MAX]
     base = _FW_FIXED
-    rnorm = fw[base : base + n + m]
-    cscale = fw[base + n + m : base + 2 * (n + m)]
+    rnorm = float_work[base : base + n + m]
+    cscale = float_work[base + n + m : base + 2 * (n + m)]
     if n > N_MAX or n < 1:
         return FAILED
     hmax = 1.0
     for i in range(n):
-        if not (math.isfinite(h[i]) and math.isfinite(f[i])) or h[i] < 0.0:
+        if not (math.isfinite(hess[i]) and math.isfinite(f[i])) or hess[i] < 0.0:
             return FAILED
-        if h[i] > hmax:
-            hmax = h[i]
+        if hess[i] > hmax:
+            hmax = hess[i]
         if math.isnan(lb[i]) or math.isnan(ub[i]):
             return FAILED
     n_prox = 0
     for i in range(n):
-        if h[i] == 0.0:
+        if hess[i] == 0.0:
             n_prox += 1
-        b = 0.0
-        if abs(lb[i]) < BIG:
-            b = abs(lb[i])
-        if abs(ub[i]) < BIG and abs(ub[i]) > b:
-            b = abs(ub[i])
-        cscale[i] = 1.0 + b
+        cscale[i] = 1.0 + _finite_magnitude(lb[i], ub[i])
     for j in range(m):
         acc = 0.0
         for i in range(n):
@@ -536,27 +521,24 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
             acc += a * a
         if math.isnan(lower[j]) or math.isnan(upper[j]):
             return FAILED
-        b = 0.0
-        if abs(lower[j]) < BIG:
-            b = abs(lower[j])
-        if abs(upper[j]) < BIG and abs(upper[j]) > b:
-            b = abs(upper[j])
-        cscale[n + j] = 1.0 + b + math.sqrt(acc)
+        cscale[n + j] = 1.0 + _finite_magnitude(lower[j], upper[j]) + math.sqrt(acc)
     mode_tol = ptol
     eps = DAQP_EPS_PROX if mode_tol > 0.0 else EPS_PROX * hmax
-    _metric(n, m, h, A, eps, g, rnorm)
+    _metric(n, m, hess, A, eps, g, rnorm)
     for i in range(n):
         xb[i] = 0.0
     for _outer in range(MAX_OUTER):
         for i in range(n):
-            fr[i] = f[i] - eps * xb[i] if h[i] == 0.0 else f[i]
+            fr[i] = f[i] - eps * xb[i] if hess[i] == 0.0 else f[i]
         status, q = _goldfarb_idnani(
-            n, m, h, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, fw, iw, mode_tol
+            n, m, hess, g, fr, A, lower, upper, lb, ub, rnorm, cscale, x, float_work, int_work,
+            mode_tol
         )
-        iw[IW_Q] = q
+        int_work[INT_WORK_Q] = q
         if status != OPTIMAL:
             return status
-        if _polish(n, m, h, f, A, lower, upper, lb, ub, cscale, q, x, fw, iw, mode_tol):
+        if _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, int_work,
+                   mode_tol):
             return OPTIMAL
         if n_prox == 0:
             return OPTIMAL
@@ -565,7 +547,7 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
             # proximal steps): finish in the exact mode, from this point
             mode_tol = 0.0
             eps = EPS_PROX * hmax
-            _metric(n, m, h, A, eps, g, rnorm)
+            _metric(n, m, hess, A, eps, g, rnorm)
         diff = 0.0
         scale = 1.0
         for i in range(n):
@@ -580,13 +562,14 @@ def solve_qp(h, f, A, lower, upper, lb, ub, n, m, x, fw, iw, ptol=0.0):  # type:
 
 
 @njit(cache=True, error_model="numpy")
-def solve_batch(h, f, A, lower, upper, lb, ub, n, m, x, status, ptol=0.0):  # type: ignore[no-untyped-def]
+def solve_batch(hess, f, A, lower, upper, lb, ub, n, m, x, status, ptol=0.0):  # type: ignore[no-untyped-def]
     """Solve ``K`` padded instances (leading axis) in one compiled loop."""
-    fw = np.zeros(float_workspace_size(A.shape[1]))
-    iw = np.zeros(int_workspace_size(A.shape[1]), dtype=np.int64)
-    for k in range(h.shape[0]):
+    float_work = np.zeros(float_workspace_size(A.shape[1]))
+    int_work = np.zeros(int_workspace_size(A.shape[1]), dtype=np.int64)
+    for k in range(hess.shape[0]):
         status[k] = solve_qp(
-            h[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x[k], fw, iw, ptol
+            hess[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x[k], float_work,
+            int_work, ptol
         )
 
 
@@ -594,10 +577,10 @@ def diagonal_of(H: Array) -> Array:
     """The diagonal of ``H``; raises :class:`QuadcbfError` if ``H`` is not diagonal with a
     non-negative diagonal (the only Hessians this solver takes)."""
     H = np.asarray(H, dtype=float)
-    h = np.diag(H).copy()
-    if np.any(H - np.diag(h)) or np.any(h < 0):
+    hess = np.diag(H).copy()
+    if np.any(H - np.diag(hess)) or np.any(hess < 0):
         raise QuadcbfError(f"solver: {NAME} needs a diagonal Hessian with non-negative entries")
-    return h
+    return hess
 
 
 def solve(qp: QP, primal_tol: float = 0.0) -> QPResult:
@@ -605,15 +588,15 @@ def solve(qp: QP, primal_tol: float = 0.0) -> QPResult:
     n, m = qp.n, qp.m
     if n > N_MAX:
         raise QuadcbfError(f"solver: {NAME} takes at most {N_MAX} variables (got {n})")
-    h = diagonal_of(qp.H)
-    fw, iw = make_workspace(m)
+    hess = diagonal_of(qp.H)
+    float_work, int_work = make_workspace(m)
     x = np.zeros(n)
     A = np.ascontiguousarray(qp.A, dtype=float).reshape(m, n)
     t0 = time.perf_counter()
     code = solve_qp(
-        h, np.asarray(qp.f, dtype=float), A, np.asarray(qp.lower, dtype=float),
+        hess, np.asarray(qp.f, dtype=float), A, np.asarray(qp.lower, dtype=float),
         np.asarray(qp.upper, dtype=float), np.asarray(qp.lb, dtype=float),
-        np.asarray(qp.ub, dtype=float), n, m, x, fw, iw, primal_tol,
+        np.asarray(qp.ub, dtype=float), n, m, x, float_work, int_work, primal_tol,
     )
     elapsed = time.perf_counter() - t0
     status = QPStatus(int(code))
