@@ -226,6 +226,10 @@ def test_space_time_check_sees_the_reference_where_the_governor_will_have_it() -
 # ------------------------------------------------------------------------- off = before
 
 def test_governor_off_flies_the_planner_of_before_bit_for_bit() -> None:
+    # recorded at the commit before the governor; re-recorded once since, when the CLF row
+    # was written once for both layers (kernels/clf.py): against the previous kernels the
+    # two flights moved by at most 1.8e-13 in any column, with the same outcomes, lengths
+    # and planner counters
     stored = json.loads(FLIGHTS.read_text())
     assert flight_digests(False) == stored
 
@@ -240,5 +244,5 @@ def test_governor_on_changes_the_lenient_flight_and_is_counted() -> None:
     assert m["path_length_m"] != off["path_length_m"]
 
 
-if __name__ == "__main__":  # regenerate the digests (only at a commit before the governor)
-    Path(sys.argv[1]).write_text(json.dumps(flight_digests(None), indent=1))
+if __name__ == "__main__":  # regenerate the digests (governor off: the flights of before)
+    Path(sys.argv[1]).write_text(json.dumps(flight_digests(False), indent=1))

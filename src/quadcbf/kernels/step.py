@@ -67,7 +67,8 @@ def _refuse(t, x, obstacles, memory):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untyped-def]
-    """Assemble the QP of the current phase into the buffers of regions ``r``."""
+    """Assemble the QP of the current phase into the buffers of regions ``r``; returns the
+    phase (``int``)."""
     n_rows = int(memory[Memory.ROW_COUNT])
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         if memory[Memory.RELAX_STAGE] != 0.0:
@@ -85,7 +86,7 @@ def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untype
         memory[Memory.QP_N] = n
         memory[Memory.QP_M] = m
         memory[Memory.POS_V] = lyapunov
-        return
+        return int(memory[Memory.PHASE])
     m, lyapunov, tilt_h = attitude.assemble(
         x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess, r.qp_cost,
         r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind, r.qp_row_index,
@@ -99,6 +100,7 @@ def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untype
     memory[Memory.QP_M] = m
     memory[Memory.ATT_V] = lyapunov
     memory[Memory.ATT_TILT_H] = tilt_h
+    return int(memory[Memory.PHASE])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -194,8 +196,7 @@ def begin_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-unty
         memory[Memory.PHASE] = Phase.POSITION_QP.value
     else:
         _start_attitude(x, memory, params, flags)
-    _assemble(x, obstacles, memory, params, flags, r)
-    return int(memory[Memory.PHASE])
+    return _assemble(x, obstacles, memory, params, flags, r)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -222,8 +223,7 @@ def advance_in(status, x, obstacles, params, flags, memory, r):  # type: ignore[
         r.qp_x, m,
     ):
         return _finish(x, obstacles, params, flags, memory, r)
-    _assemble(x, obstacles, memory, params, flags, r)
-    return int(memory[Memory.PHASE])
+    return _assemble(x, obstacles, memory, params, flags, r)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -75,26 +75,23 @@ def integrate(x, u1, u2, step, substeps, plant, mismatch):  # type: ignore[no-un
             rigid_integrate(x[:STATE_SIZE], u1, u2, step, substeps, plant)
             return
     n = TRUE_STATE_SIZE
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
+    rates = np.empty((4, n))  # the stages' k1 … k4
     trial = x.copy()
     half = 0.5 * step
     sixth = step / 6.0
     for _ in range(substeps):
-        _eval(x, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k1)
         for i in range(n):
-            trial[i] = x[i] + half * k1[i]
-        _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k2)
+            trial[i] = x[i]
+        for stage in range(4):  # k1 = f(x), k2 = f(x + h/2 k1), k3 = f(x + h/2 k2), k4
+            _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, rates[stage])
+            if stage < 3:
+                weight = half if stage < 2 else step
+                for i in range(n):
+                    trial[i] = x[i] + weight * rates[stage, i]
         for i in range(n):
-            trial[i] = x[i] + half * k2[i]
-        _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k3)
-        for i in range(n):
-            trial[i] = x[i] + step * k3[i]
-        _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, k4)
-        for i in range(n):
-            x[i] = x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            x[i] = x[i] + sixth * (
+                rates[0, i] + 2.0 * rates[1, i] + 2.0 * rates[2, i] + rates[3, i]
+            )
 
 
 @njit(**COUNTED)
