@@ -262,9 +262,13 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     act = int_work[0:N_MAX]
     side = int_work[N_MAX : 2 * N_MAX]
     mark = int_work[_INT_WORK_FIXED : _INT_WORK_FIXED + n + m]
-    mark[:] = 0
-    J[:, :] = 0.0
-    R[:, :] = 0.0
+    # explicit loops: numba's slice assignment (J[:, :] = 0) measured 3 % slower here
+    for i in range(n + m):
+        mark[i] = 0
+    for i in range(N_MAX):
+        for k in range(N_MAX):
+            J[i, k] = 0.0
+            R[i, k] = 0.0
     for i in range(n):
         J[i, i] = 1.0 / math.sqrt(g[i])
         x[i] = -f[i] / g[i]
@@ -295,7 +299,8 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             nrm = rnorm[c]
             val = _dot_row(c, 1, n, A, x)
             tol = max(PRIMAL_TOL * cscale[c], ptol)
-            for sense in (1, -1):  # the lower bound, then the upper one
+            for lower_first in range(2):  # the lower bound, then the upper one
+                sense = 1 - 2 * lower_first
                 bound = _bound_of(c, sense, n, lb, ub, lower, upper)
                 shortfall = bound - sense * val
                 if mark[c] != sense and bound > -BIG and shortfall > tol:
@@ -445,7 +450,8 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
     for c in range(n + m):
         val = _dot_row(c, 1, n, A, xp)
         tol = max(CHECK_TOL * cscale[c] * (1.0 + xmax), ptol)
-        for sense in (1, -1):
+        for lower_first in range(2):
+            sense = 1 - 2 * lower_first
             bound = _bound_of(c, sense, n, lb, ub, lower, upper)
             if bound > -BIG and bound - sense * val > tol:
                 return False
