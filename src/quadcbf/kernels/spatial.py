@@ -71,8 +71,11 @@ def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats):  # type
     ``stats`` is ``(n_y n_z, CELL_STATS)``."""
     n_cells = n_y * n_z
     n = table.shape[0]
-    starts[: n_cells + 1] = 0
-    stats[:n_cells, :CELL_STATS] = 0.0
+    for q in range(n_cells + 1):
+        starts[q] = 0
+    for q in range(n_cells):
+        for s in range(CELL_STATS):
+            stats[q, s] = 0.0
     for j in range(n):
         q = cell_index(table[j, Obstacle.CENTRE_Y], table[j, Obstacle.CENTRE_Z], y0, z0, cell,
                        n_y, n_z)

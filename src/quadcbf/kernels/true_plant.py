@@ -75,7 +75,7 @@ def integrate(x, u1, u2, step, substeps, plant, mismatch):  # type: ignore[no-un
             rigid_integrate(x[:STATE_SIZE], u1, u2, step, substeps, plant)
             return
     n = TRUE_STATE_SIZE
-    rates = np.empty((4, n))  # the stages' k1 … k4
+    stage_rates = np.empty((4, n))  # the stages' k1 … k4
     trial = x.copy()
     half = 0.5 * step
     sixth = step / 6.0
@@ -83,15 +83,14 @@ def integrate(x, u1, u2, step, substeps, plant, mismatch):  # type: ignore[no-un
         for i in range(n):
             trial[i] = x[i]
         for stage in range(4):  # k1 = f(x), k2 = f(x + h/2 k1), k3 = f(x + h/2 k2), k4
-            _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, rates[stage])
+            _eval(trial, u1, u2, f_left_cmd, f_right_cmd, tau, plant, mismatch, stage_rates[stage])
             if stage < 3:
                 weight = half if stage < 2 else step
                 for i in range(n):
-                    trial[i] = x[i] + weight * rates[stage, i]
+                    trial[i] = x[i] + weight * stage_rates[stage, i]
         for i in range(n):
-            x[i] = x[i] + sixth * (
-                rates[0, i] + 2.0 * rates[1, i] + 2.0 * rates[2, i] + rates[3, i]
-            )
+            x[i] = x[i] + sixth * (stage_rates[0, i] + 2.0 * stage_rates[1, i]
+                                   + 2.0 * stage_rates[2, i] + stage_rates[3, i])
 
 
 @njit(**COUNTED)
