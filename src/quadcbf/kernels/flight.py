@@ -27,6 +27,7 @@ from quadcbf.kernels.layout import (
     State,
 )
 from quadcbf.kernels.motion import obstacle_states
+from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.plant import finite_state, integrate, saturate
 from quadcbf.kernels.regions import views
 from quadcbf.kernels.step import step_in
@@ -129,12 +130,16 @@ def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world,
     return u1, u2, FLYING, hit, hit_index
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**UNCOUNTED)
 def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder):  # type: ignore[no-untyped-def]  # noqa: E501
     """Fly from ``x`` (updated in place) until a stop condition holds, ``dt`` s a tick.
 
     ``world`` is :func:`settle`'s; ``obstacles`` holds the shape columns, the motion laws
     fill the rest each tick. Returns ``(rows, Outcome, k_end, Hit, hit index)``.
+
+    Compiled :data:`~quadcbf.kernels.options.UNCOUNTED`: it allocates nothing, and the step's
+    kernels inlined into it would otherwise inherit numba's reference counting (it made the
+    loop's control step ~2.5× slower per tick; docs/performance.md).
     """
     regions = views(scratch_f, scratch_i)
     timing = flags[Flag.TIMING] != 0
