@@ -139,6 +139,18 @@ def test_exact_solver_agrees_with_quadprog_and_the_layer() -> None:
         assert fast(x, snap, u) == pytest.approx(a, abs=1e-12)
 
 
+def test_exact_solver_names_an_infeasible_problem() -> None:
+    pytest.importorskip("daqp")
+    # a_y >= 1 and -a_y >= 1 cannot both hold; no box (unlimited thrust)
+    lb, ub = peers._box_bounds(None)
+    assert np.all(lb == -np.inf) and np.all(ub == np.inf)
+    pr = peers.FilterProblem(
+        np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([1.0, 1.0]), lb, ub, np.zeros(2)
+    )
+    with pytest.raises(ValueError, match=r"the safety-filter QP was not solved \(DAQP exit flag"):
+        peers.solve_exact(pr)
+
+
 def test_kernel_rows_are_the_numpy_rows() -> None:
     from quadcbf.controllers.params import controller_params
     from quadcbf.kernels.barriers import barrier_rows

@@ -130,6 +130,17 @@ def actuator_box(
     return np.array([-ay_max, -g]), np.array([ay_max, az_max])
 
 
+def _box_bounds(box: tuple[Array, Array] | None) -> tuple[Array, Array]:
+    """``box`` as ``(lb, ub)``, or the unbounded box ``(-∞, ∞)²`` for ``None`` (unlimited
+    thrust, :func:`actuator_box`)."""
+    return box if box is not None else (np.full(2, -math.inf), np.full(2, math.inf))
+
+
+def _unsolved_error(flag: int) -> ValueError:
+    """The error raised when DAQP ends with exit ``flag`` other than 1 or 2 (solved)."""
+    return ValueError(f"the safety-filter QP was not solved (DAQP exit flag {flag})")
+
+
 def nominal_input(
     state: Array, settings: PositionSettings, reference: Reference, t: float = 0.0
 ) -> Array:
@@ -164,7 +175,7 @@ def filter_problem(
     )
     if box is None:
         box = actuator_box(settings, vehicle)
-    lb, ub = box if box is not None else (np.full(2, -math.inf), np.full(2, math.inf))
+    lb, ub = _box_bounds(box)
     return FilterProblem(G, c, lb, ub, np.asarray(u_nom, dtype=float))
 
 
@@ -185,7 +196,7 @@ def layer_filter(
     del reference
     full = ControllerSettings(position=settings.model_copy(update={"selection": False}))
     params, flags = controller_params(full, vehicle, arena, Rates(), None, True, False)
-    lb, ub = box if box is not None else (np.full(2, -math.inf), np.full(2, math.inf))
+    lb, ub = _box_bounds(box)
     lb = np.maximum(lb, -_BIG)
     ub = np.minimum(ub, _BIG)
     H = 2.0 * np.eye(2)
@@ -208,7 +219,7 @@ def layer_filter(
         sense = np.zeros(2 + m, dtype=np.int32)
         x, _fval, flag, _info = daqp.solve(H, -2.0 * u_nom, G[:m], upper, lower, sense)
         if flag not in (1, 2):
-            raise ValueError(f"the safety-filter QP was not solved (DAQP exit flag {flag})")
+            raise _unsolved_error(flag)
         return np.asarray(x)
 
     return solve
@@ -247,7 +258,7 @@ def solve_exact(problem: FilterProblem) -> tuple[Array, Array]:
     sense = np.zeros(upper.shape[0], dtype=np.int32)
     x, _fval, flag, info = daqp.solve(H, f, np.ascontiguousarray(problem.G), upper, lower, sense)
     if flag not in (1, 2):
-        raise ValueError(f"the safety-filter QP was not solved (DAQP exit flag {flag})")
+        raise _unsolved_error(flag)
     return np.asarray(x, dtype=float), np.asarray(info["lam"], dtype=float)
 
 
