@@ -25,6 +25,11 @@ MAX_TRIES = 20000  # rejection-sampling attempts per field, at least (see _tries
 TRIES_PER_OBSTACLE = 20  # ... and per obstacle asked for, for large fields
 CROSS_LEAD = 15.0  # s: how long before reaching its arena point a crossing obstacle starts
 
+#: a box ``(y_min, y_max, z_min, z_max)`` (m)
+Box = tuple[float, float, float, float]
+#: discs ``(centre, radius)`` no obstacle may enter
+KeepOut = list[tuple[np.ndarray, float]]
+
 
 def _place(field: RandomField, draw: Callable[[], ObstacleSpec | None]) -> list[ObstacleSpec]:
     """Call ``draw`` (one rejection-sampling attempt: an obstacle or ``None``) until the
@@ -69,14 +74,20 @@ class _Placed:
         self.cells.setdefault(self._key(c), []).append((c, radius))
 
 
-def _keepout(scenario: Scenario, field: RandomField) -> list[tuple[np.ndarray, float]]:
+def _keepout(scenario: Scenario, field: RandomField) -> KeepOut:
     """Discs around the start and goal that no obstacle may enter: the vehicle's radius plus
     the field's ``clearance`` (no controller setting shapes the field)."""
     margin = scenario.vehicle.collision_radius + field.clearance
     return [(np.array(scenario.start), margin), (np.array(scenario.goal), margin)]
 
 
-def _arena_box(scenario: Scenario, inset: float) -> tuple[float, float, float, float]:
+def _pair(v: np.ndarray) -> tuple[float, float]:
+    """The first two entries of ``v`` as a pair of Python floats (a schema ``Vec2``)."""
+    return float(v[0]), float(v[1])
+
+
+def _arena_box(scenario: Scenario, inset: float) -> Box:
+    """The arena shrunk by ``inset`` on every side."""
     a = scenario.arena
     return a.y_min + inset, a.y_max - inset, a.z_min + inset, a.z_max - inset
 
@@ -110,9 +121,63 @@ def _static_field(
         if placed.clashes(c, radius, field.spacing):
             return None
         placed.add(c, radius)
-        return ObstacleSpec(radius=radius, position=(float(c[0]), float(c[1])))
+        return ObstacleSpec(radius=radius, position=_pair(c))
 
     return _place(field, draw)
+
+
+def _sweep(rng: np.random.Generator, speed: float, box: Box, radius: float,
+           keep: KeepOut) -> SinusoidMotion | None:
+    """One draw of a sinusoidal sweep along a random direction at peak ``speed``; ``None``
+    where its whole path (one period) leaves ``box`` or comes within the keep-out."""
+    y0, y1, z0, z1 = box
+    heading = rng.uniform(0, math.pi)
+    amp = rng.uniform(1.0, 3.0)
+    centre = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+    d = np.array([math.cos(heading), math.sin(heading)])
+    omega = speed / amp
+    phase = rng.uniform(0, 2 * math.pi)
+    motion = SinusoidMotion(
+        kind="sinusoid",
+        center=_pair(centre),
+        amplitude=_pair(amp * d),
+        omega=(omega, omega),
+        phase=(phase, phase),
+    )
+    # its whole path: one period, whatever the scenario's duration
+    path = centre[None, :] + np.outer(np.sin(np.linspace(0, 2 * math.pi, 200)), amp * d)
+    if not (
+        np.all(path[:, 0] >= y0)
+        and np.all(path[:, 0] <= y1)
+        and np.all(path[:, 1] >= z0)
+        and np.all(path[:, 1] <= z1)
+    ):
+        return None
+    if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
+        return None
+    return motion
+
+
+def _crossing(rng: np.random.Generator, speed: float, box: Box, radius: float,
+              keep: KeepOut) -> ConstantVelocityMotion | None:
+    """One draw of a crossing: constant velocity ``speed`` along a random line through a
+    random point of ``box``, first seen up to ``CROSS_LEAD`` seconds before it reaches that
+    point; ``None`` where the line comes within the keep-out."""
+    y0, y1, z0, z1 = box
+    heading = rng.uniform(0, 2 * math.pi)
+    d = np.array([math.cos(heading), math.sin(heading)])
+    through = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+    lead = rng.uniform(0.0, CROSS_LEAD)
+    p0 = through - d * speed * lead
+    motion = ConstantVelocityMotion(
+        kind="constant_velocity", position=_pair(p0), velocity=_pair(speed * d)
+    )
+    # the line's closest approach to the start and the goal is what matters
+    for p, m in keep:
+        off = p - through
+        if abs(off[0] * d[1] - off[1] * d[0]) < radius + m:
+            return None
+    return motion
 
 
 def _dynamic_field(
@@ -123,61 +188,14 @@ def _dynamic_field(
     def draw() -> ObstacleSpec | None:
         radius = float(rng.uniform(*field.radius))
         speed = float(rng.uniform(*field.speed))
-        y0, y1, z0, z1 = _arena_box(scenario, radius)
+        box = _arena_box(scenario, radius)
+        y0, y1, z0, z1 = box
         if y1 <= y0 or z1 <= z0:
             return None
-        if rng.uniform() < 0.5:
-            # a sinusoidal sweep along a random direction, peak speed = speed
-            heading = rng.uniform(0, math.pi)
-            amp = rng.uniform(1.0, 3.0)
-            centre = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
-            d = np.array([math.cos(heading), math.sin(heading)])
-            omega = speed / amp
-            phase = rng.uniform(0, 2 * math.pi)
-            spec = ObstacleSpec(
-                radius=radius,
-                motion=SinusoidMotion(
-                    kind="sinusoid",
-                    center=(float(centre[0]), float(centre[1])),
-                    amplitude=(float(amp * d[0]), float(amp * d[1])),
-                    omega=(omega, omega),
-                    phase=(phase, phase),
-                ),
-            )
-            # its whole path: one period, whatever the scenario's duration
-            path = centre[None, :] + np.outer(np.sin(np.linspace(0, 2 * math.pi, 200)), amp * d)
-        else:
-            # a crossing: constant velocity along a random line through the arena, first
-            # seen up to CROSS_LEAD seconds before it reaches a random point of the arena
-            heading = rng.uniform(0, 2 * math.pi)
-            d = np.array([math.cos(heading), math.sin(heading)])
-            through = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
-            lead = rng.uniform(0.0, CROSS_LEAD)
-            p0 = through - d * speed * lead
-            spec = ObstacleSpec(
-                radius=radius,
-                motion=ConstantVelocityMotion(
-                    kind="constant_velocity",
-                    position=(float(p0[0]), float(p0[1])),
-                    velocity=(float(speed * d[0]), float(speed * d[1])),
-                ),
-            )
-            # the line's closest approach to the start and the goal is what matters
-            for p, m in keep:
-                off = p - through
-                if abs(off[0] * d[1] - off[1] * d[0]) < radius + m:
-                    return None
-            return spec
-        if not (
-            np.all(path[:, 0] >= y0)
-            and np.all(path[:, 0] <= y1)
-            and np.all(path[:, 1] >= z0)
-            and np.all(path[:, 1] <= z1)
-        ):
-            return None
-        if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
-            return None
-        return spec
+        # half sinusoidal sweeps, half crossings
+        make = _sweep if rng.uniform() < 0.5 else _crossing
+        motion = make(rng, speed, box, radius, keep)
+        return None if motion is None else ObstacleSpec(radius=radius, motion=motion)
 
     return _place(field, draw)
 
@@ -210,7 +228,7 @@ def map_obstacles(scenario: Scenario) -> list[ObstacleSpec]:
     grid = read_grid(path, spec.threshold)
     points = occupied_points(grid, spec.resolution, spec.origin)
     radius = spec.resolution / math.sqrt(2.0)
-    return [ObstacleSpec(radius=radius, position=(float(p[0]), float(p[1]))) for p in points]
+    return [ObstacleSpec(radius=radius, position=_pair(p)) for p in points]
 
 
 def resolve(scenario: Scenario) -> Scenario:
