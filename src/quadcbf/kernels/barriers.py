@@ -405,6 +405,23 @@ def shape_gap(py, pz, obstacles, j, radius):  # type: ignore[no-untyped-def]
     return math.sqrt(oy * oy + oz * oz) - obstacles[j, Obstacle.SIZE_A] - radius
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _disc_beyond(py, pz, obstacles, j, radius, gap_min):  # type: ignore[no-untyped-def]
+    """Whether disc ``j``'s gap to the vehicle's disc is certainly larger than ``gap_min``,
+    decided without a square root: ``|d| > gap_min + r_j + r_v`` is tested as
+    ``|d|² > reach²`` with a margin far above the gap's rounding, so a disc it passes
+    over could never have been the smallest gap."""
+    size = obstacles[j, Obstacle.SIZE_A] + radius
+    reach = gap_min + size
+    margin = 1e-9 * (1.0 + abs(reach) + size)
+    if reach + margin < 0.0:
+        return True  # |d| >= 0 > reach
+    oy = obstacles[j, Obstacle.CENTRE_Y] - py
+    oz = obstacles[j, Obstacle.CENTRE_Z] - pz
+    limit = reach + margin
+    return oy * oy + oz * oz > limit * limit
+
+
 @njit(**UNCOUNTED)
 def collision_clearance(x, obstacles, radius, arena):  # type: ignore[no-untyped-def]
     """:func:`collision`'s ``(Hit, index)``, then the smallest gap to any obstacle's true
@@ -415,6 +432,10 @@ def collision_clearance(x, obstacles, radius, arena):  # type: ignore[no-untyped
     j_min = -1
     gap_min = math.inf
     for j in range(n):
+        if j > 0 and obstacles[j, Obstacle.SHAPE] != Shape.ELLIPSE.value and _disc_beyond(
+            py, pz, obstacles, j, radius, gap_min
+        ):
+            continue
         gap = shape_gap(py, pz, obstacles, j, radius)
         if j == 0 or gap < gap_min:
             gap_min = gap

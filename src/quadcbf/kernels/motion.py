@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
+from quadcbf.kernels.finite import all_finite
 from quadcbf.kernels.layout import Memory, MotionKind, Param, ReferenceKind
 from quadcbf.kernels.options import UNCOUNTED
 
@@ -39,11 +40,7 @@ MPAR_WIDTH = 8
 @njit(cache=True, error_model="numpy", inline="always")
 def finite_table(obstacles):  # type: ignore[no-untyped-def]
     """Whether every entry of an obstacle table is finite."""
-    for j in range(obstacles.shape[0]):
-        for col in range(obstacles.shape[1]):
-            if not math.isfinite(obstacles[j, col]):
-                return False
-    return True
+    return all_finite(obstacles)
 
 
 @njit(**UNCOUNTED)
@@ -109,12 +106,18 @@ def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore
             out[j, 4] = 0.0
             out[j, 5] = 0.0
         elif kd == MotionKind.SINUSOID.value:
+            arg = p[4] * t + p[6]
+            s = math.sin(arg)
+            c = math.cos(arg)
             for ax in range(2):
-                arg = p[4 + ax] * t + p[6 + ax]
-                s = math.sin(arg)
-                c = math.cos(arg)
-                amp = p[2 + ax]
                 w = p[4 + ax]
+                if ax == 1 and (w != p[4] or p[7] != p[6]):
+                    # the z axis has its own frequency or phase (the generators' sweeps share
+                    # them: one sin and cos then serve both axes, bit for bit the same)
+                    arg = w * t + p[7]
+                    s = math.sin(arg)
+                    c = math.cos(arg)
+                amp = p[2 + ax]
                 out[j, ax] = p[ax] + amp * s
                 out[j, 2 + ax] = amp * w * c
                 out[j, 4 + ax] = -amp * (w * w) * s

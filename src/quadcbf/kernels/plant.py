@@ -16,6 +16,7 @@ import math
 
 from numba import njit
 
+from quadcbf.kernels.finite import all_finite
 from quadcbf.kernels.layout import STATE_SIZE, PlantParam, State
 from quadcbf.kernels.options import UNCOUNTED
 
@@ -23,10 +24,7 @@ from quadcbf.kernels.options import UNCOUNTED
 @njit(cache=True, error_model="numpy", inline="always")
 def finite_state(x):  # type: ignore[no-untyped-def]
     """Whether every entry of the state is finite."""
-    for i in range(STATE_SIZE):  # noqa: SIM110 (a loop numba compiles)
-        if not math.isfinite(x[i]):
-            return False
-    return True
+    return all_finite(x[:STATE_SIZE])
 
 
 @njit(**UNCOUNTED)

@@ -214,7 +214,8 @@ class ObstacleField:
         self.builtin = [
             j for j, ob in enumerate(self.obstacles) if isinstance(ob.motion, BuiltinMotion)
         ]
-        self.custom = [j for j in range(n) if j not in set(self.builtin)]
+        builtin = set(self.builtin)  # once: a set per obstacle made this O(N²)
+        self.custom = [j for j in range(n) if j not in builtin]
         motions = [self.obstacles[j].motion for j in self.builtin]
         self.law, self.parameters, self.wp_pts, self.wp_len, self.wp_cum = pack_motions(
             [m for m in motions if isinstance(m, BuiltinMotion)]
