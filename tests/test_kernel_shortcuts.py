@@ -137,3 +137,47 @@ def test_sinusoid_with_shared_and_separate_axes_matches_the_closed_form() -> Non
         np.testing.assert_array_equal(out[:, 0:2], params[:, 0:2] + amp * sin)
         np.testing.assert_array_equal(out[:, 2:4], amp * omega * cos)
         np.testing.assert_array_equal(out[:, 4:6], -amp * (omega * omega) * sin)
+
+
+#: what an unwritten log entry would hold in the test below
+SENTINEL = 1.2345e300
+NO_BARRIER = "controller.position.obstacle_barrier=none"
+
+
+@pytest.mark.parametrize(
+    "engine, name, overrides",
+    [
+        # a time limit among moving obstacles, reactive in both engines, planned in python's
+        ("compiled", "dynamic15", ["duration=1.5", "planner.kind=none"]),
+        ("python", "dynamic15", ["duration=1.5", "planner.kind=none"]),
+        ("python", "dynamic15", ["duration=1.5"]),
+        ("compiled", "tuned", ["duration=0.6", "planner.kind=none"]),
+        # a collision ends the flight (no obstacle barrier: it hits obstacle 0 at 5.9 s)
+        ("compiled", "crossing", ["planner.kind=none", NO_BARRIER]),
+        ("python", "crossing", ["planner.kind=none", NO_BARRIER]),
+    ],
+)
+def test_a_flight_writes_every_entry_of_every_row_it_records(
+    monkeypatch: pytest.MonkeyPatch, engine: str, name: str, overrides: list[str]
+) -> None:
+    """The recorder's arrays are not pre-filled (results/log.py): a flight must write every
+    column of each row it hands over, in both engines."""
+    from quadcbf.results.log import Recorder, RunLog
+    from quadcbf.runner import run
+    from quadcbf.scenarios import load_scenario
+
+    made: list[Recorder] = []
+
+    def filled(capacity: int, n_obstacles: int) -> Recorder:
+        recorder = Recorder(capacity, n_obstacles)
+        for array in recorder.arrays:
+            array.fill(SENTINEL)
+        made.append(recorder)
+        return recorder
+
+    monkeypatch.setattr(RunLog, "recorder", staticmethod(filled))
+    result = run(load_scenario(name, overrides), engine=engine)
+    assert len(made) == 1 and result.log.length == made[0].length > 0
+    assert result.metrics["outcome"] == ("collision" if name == "crossing" else "time_limit")
+    for column, values in result.log.trimmed().items():
+        assert not np.any(values == SENTINEL), column

@@ -184,7 +184,7 @@ def _ellipse_obstacle_row(x, obstacles, j, params, time_varying):  # type: ignor
     return h, ny, nz, c, h, -hdot, math.sqrt(ay * ay + az * az), 1.0
 
 
-@njit(**UNCOUNTED)
+@njit(cache=True, error_model="numpy", inline="always")
 def obstacle_row(x, obstacles, j, params, mode):  # type: ignore[no-untyped-def]
     """``(h, G_y, G_z, c, gap, closing, |ö|, |G|)`` of obstacle ``j``'s row at state ``x``
     under barrier mode ``mode`` (a ``BarrierMode`` value; ``NONE`` reads as time-varying).
@@ -285,6 +285,8 @@ def _indexed_rows(x, obstacles, params, time_varying, accel_guess, G, c, h, keep
             _put_row(G, c, h, j, gy, gz, cj, hj)
             keep[j] = 0
             continue
+        # the dispatch unrolled here: obstacle_row inlined into this counted kernel
+        # measured 1.5-1.7x slower (bench.scale, index on, 10³-10⁴ obstacles)
         if ellipse_shape:
             hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _ellipse_obstacle_row(
                 x, obstacles, j, params, time_varying
@@ -325,22 +327,10 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
                           accel_guess, G, c, h, keep)
     elif mode != BarrierMode.NONE.value:
         # the collision cone takes this path (far_cell's bound is the disc row's)
-        time_varying = mode != BarrierMode.TIME_INVARIANT.value
         for j in range(obstacles.shape[0]):
-            # the shape dispatch here, each branch unpacked: the disc path calls nothing
-            # that is not inlined, and compiles tight
-            if obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value:
-                hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _ellipse_obstacle_row(
-                    x, obstacles, j, params, time_varying
-                )
-            elif cone:
-                hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _cone_row(
-                    x, obstacles, j, params
-                )
-            else:
-                hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _disc_row(
-                    x, obstacles, j, params, time_varying
-                )
+            hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = obstacle_row(
+                x, obstacles, j, params, mode
+            )
             _put_row(G, c, h, k, gy, gz, cj, hj)
             if selecting:
                 keep[k] = selection.selected(gap, closing, obstacle_accel, cj, g_norm, params,

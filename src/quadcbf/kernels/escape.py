@@ -72,12 +72,9 @@ def clearance(x, table, radius, arena):  # type: ignore[no-untyped-def]
     ``(y_min, y_max, z_min, z_max)`` and to every obstacle of ``table``."""
     py = x[State.Y]
     pz = x[State.Z]
-    low = min(py - arena[0], arena[1] - py, pz - arena[2], arena[3] - pz) - radius
-    for j in range(table.shape[0]):
-        gap = barriers.shape_gap(py, pz, table, j, radius)
-        if gap < low:
-            low = gap
-    return low
+    walls = min(py - arena[0], arena[1] - py, pz - arena[2], arena[3] - pz) - radius
+    obstacle_gap = barriers.collision_clearance(x, table, radius, arena)[2]
+    return min(walls, obstacle_gap)
 
 
 @njit(**COUNTED)

@@ -17,6 +17,8 @@ from numba import njit
 from quadcbf.kernels.barriers import collision_clearance
 from quadcbf.kernels.clock import cycles
 from quadcbf.kernels.layout import (
+    LOGGED_MEMORY,
+    STATE_SIZE,
     Flag,
     Hit,
     LogColumn,
@@ -42,47 +44,17 @@ def record(  # type: ignore[no-untyped-def]
     per-obstacle and per-wall columns."""
     row = log[k]
     row[LogColumn.t] = t
-    row[LogColumn.y] = x[State.Y]
-    row[LogColumn.vy] = x[State.VY]
-    row[LogColumn.z] = x[State.Z]
-    row[LogColumn.vz] = x[State.VZ]
-    row[LogColumn.phi] = x[State.PHI]
-    row[LogColumn.omega] = x[State.OMEGA]
+    for i in range(STATE_SIZE):  # the state's columns stand in State order
+        row[LogColumn.y + i] = x[i]
     row[LogColumn.u1] = u1
     row[LogColumn.u2] = u2
-    row[LogColumn.u1_cmd] = memory[Memory.U1]
-    row[LogColumn.u2_cmd] = memory[Memory.U2]
     row[LogColumn.saturated] = 1.0 if saturated else 0.0
-    row[LogColumn.u1d] = memory[Memory.U1D]
-    row[LogColumn.phi_d] = memory[Memory.PHI_D]
-    row[LogColumn.a_y] = memory[Memory.ACCEL_Y]
-    row[LogColumn.a_z] = memory[Memory.ACCEL_Z]
-    row[LogColumn.ref_y] = memory[Memory.UPDATE_REF_Y]
-    row[LogColumn.ref_z] = memory[Memory.UPDATE_REF_Z]
-    row[LogColumn.V_p] = memory[Memory.POS_V]
-    row[LogColumn.V_o] = memory[Memory.ATT_V]
-    row[LogColumn.delta_p_clf] = memory[Memory.POS_CLF_SLACK]
-    row[LogColumn.delta_p_cbf] = memory[Memory.POS_CBF_SLACK]
-    row[LogColumn.delta_o_clf] = memory[Memory.ATT_CLF_SLACK]
-    row[LogColumn.delta_o_cbf] = memory[Memory.ATT_CBF_SLACK]
-    row[LogColumn.status_p] = memory[Memory.POS_STATUS]
-    row[LogColumn.status_o] = memory[Memory.ATT_STATUS]
-    row[LogColumn.fallback_p] = memory[Memory.POS_FALLBACK]
-    row[LogColumn.fallback_o] = memory[Memory.ATT_FALLBACK]
+    for column, slot in LOGGED_MEMORY:
+        row[column] = memory[slot]
     updated = memory[Memory.POSITION_UPDATED] != 0.0
     row[LogColumn.position_updated] = 1.0 if updated else 0.0
-    row[LogColumn.n_active_p] = memory[Memory.POS_N_ACTIVE]
     row[LogColumn.solve_time_p] = memory[Memory.POS_SOLVE_TIME] if updated else math.nan
-    row[LogColumn.solve_time_o] = memory[Memory.ATT_SOLVE_TIME]
     row[LogColumn.step_time] = step_time
-    row[LogColumn.h_tilt] = memory[Memory.ATT_TILT_H]
-    row[LogColumn.relax_p] = memory[Memory.POS_RELAX_MAX]
-    row[LogColumn.relax_row_p] = memory[Memory.POS_RELAX_ROW]
-    row[LogColumn.relax_rows_p] = memory[Memory.POS_RELAX_ROWS]
-    row[LogColumn.relax_o] = memory[Memory.ATT_RELAX_MAX]
-    row[LogColumn.relax_row_o] = memory[Memory.ATT_RELAX_ROW]
-    row[LogColumn.full_qp_p] = memory[Memory.POS_FULL_QP]
-    row[LogColumn.full_qp_o] = memory[Memory.ATT_FULL_QP]
     n = obstacles.shape[0]
     for j in range(min(n, obs_y.shape[1])):  # the recorder may keep none (results/log.py)
         obs_y[k, j] = obstacles[j, Obstacle.CENTRE_Y]

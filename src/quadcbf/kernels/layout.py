@@ -461,6 +461,32 @@ class LogColumn(Ordered):
 
 
 LOG_WIDTH = len(LogColumn)
+# the log row holds the state in the columns y .. omega, in State order (flight.record)
+if [int(LogColumn[c]) - int(LogColumn.y) for c in ("y", "vy", "z", "vz", "phi", "omega")] != [
+    int(s) for s in State
+]:
+    raise AssertionError("LogColumn: the state's columns must follow State's order")
+
+#: The log columns that are one memory slot as it stands after a step, ``(column, slot)``
+#: (:func:`quadcbf.kernels.flight.record` copies them; the state, the applied input, the
+#: flags and the timings it writes itself).
+LOGGED_MEMORY = tuple(
+    (int(LogColumn[column]), int(Memory[slot]))
+    for column, slot in (
+        ("u1_cmd", "U1"), ("u2_cmd", "U2"), ("u1d", "U1D"), ("phi_d", "PHI_D"),
+        ("a_y", "ACCEL_Y"), ("a_z", "ACCEL_Z"), ("ref_y", "UPDATE_REF_Y"),
+        ("ref_z", "UPDATE_REF_Z"), ("V_p", "POS_V"), ("V_o", "ATT_V"),
+        ("delta_p_clf", "POS_CLF_SLACK"), ("delta_p_cbf", "POS_CBF_SLACK"),
+        ("delta_o_clf", "ATT_CLF_SLACK"), ("delta_o_cbf", "ATT_CBF_SLACK"),
+        ("status_p", "POS_STATUS"), ("status_o", "ATT_STATUS"), ("fallback_p", "POS_FALLBACK"),
+        ("fallback_o", "ATT_FALLBACK"), ("n_active_p", "POS_N_ACTIVE"),
+        ("solve_time_o", "ATT_SOLVE_TIME"), ("h_tilt", "ATT_TILT_H"),
+        ("relax_p", "POS_RELAX_MAX"), ("relax_row_p", "POS_RELAX_ROW"),
+        ("relax_rows_p", "POS_RELAX_ROWS"), ("relax_o", "ATT_RELAX_MAX"),
+        ("relax_row_o", "ATT_RELAX_ROW"), ("full_qp_p", "POS_FULL_QP"),
+        ("full_qp_o", "ATT_FULL_QP"),
+    )
+)
 
 #: Emergency brake of the position layer, ``a = -k v`` (within the tilt and thrust bounds).
 BRAKE_GAIN = 2.0

@@ -83,23 +83,24 @@ def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untype
                 r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind,
                 r.qp_row_index,
             )
-        memory[Memory.QP_N] = n
-        memory[Memory.QP_M] = m
-        memory[Memory.POS_V] = lyapunov
-        return int(memory[Memory.PHASE])
-    m, lyapunov, tilt_h = attitude.assemble(
-        x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess, r.qp_cost,
-        r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind, r.qp_row_index,
-    )
-    if memory[Memory.ATT_STAGE] != 0.0:
-        attitude.reweight(
-            x, obstacles, params, flags, n_rows, r.rows_G, r.rows_keep, r.qp_A, r.qp_lower, m,
-            r.qp_row_kind, r.qp_row_index,
+        lyapunov_slot = Memory.POS_V
+    else:
+        m, lyapunov, tilt_h = attitude.assemble(
+            x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess,
+            r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind,
+            r.qp_row_index,
         )
-    memory[Memory.QP_N] = 4
+        if memory[Memory.ATT_STAGE] != 0.0:
+            attitude.reweight(
+                x, obstacles, params, flags, n_rows, r.rows_G, r.rows_keep, r.qp_A, r.qp_lower,
+                m, r.qp_row_kind, r.qp_row_index,
+            )
+        n = 4
+        memory[Memory.ATT_TILT_H] = tilt_h
+        lyapunov_slot = Memory.ATT_V
+    memory[Memory.QP_N] = n
     memory[Memory.QP_M] = m
-    memory[Memory.ATT_V] = lyapunov
-    memory[Memory.ATT_TILT_H] = tilt_h
+    memory[lyapunov_slot] = lyapunov
     return int(memory[Memory.PHASE])
 
 

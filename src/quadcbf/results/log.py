@@ -52,11 +52,13 @@ class Recorder:
 
     def __init__(self, capacity: int, n_obstacles: int) -> None:
         kept = logged_obstacles(capacity, n_obstacles)
-        self.matrix = np.full((capacity, LOG_WIDTH), np.nan)
-        self.obs_y = np.full((capacity, kept), np.nan)
-        self.obs_z = np.full((capacity, kept), np.nan)
-        self.h_obstacle = np.full((capacity, kept), np.nan)
-        self.h_wall = np.full((capacity, 4), np.nan)
+        # not filled: a flight writes every entry of each row it records (record() and
+        # settle(); tests/test_kernel_shortcuts.py), and only those rows are handed over
+        self.matrix = np.empty((capacity, LOG_WIDTH))
+        self.obs_y = np.empty((capacity, kept))
+        self.obs_z = np.empty((capacity, kept))
+        self.h_obstacle = np.empty((capacity, kept))
+        self.h_wall = np.empty((capacity, 4))
         self.n_obstacles = n_obstacles
         self.length = 0
 
