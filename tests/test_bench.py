@@ -203,3 +203,37 @@ def test_silenced_drops_what_c_code_prints(capfd: pytest.CaptureFixture[str]) ->
     captured = capfd.readouterr()
     assert "banner" not in captured.out and "warning" not in captured.err
     assert "after" in captured.out
+
+
+def test_growth_exponent_recovers_a_power_law() -> None:
+    from quadcbf.bench.scale import ScalingRow, growth_exponent
+
+    rows = [ScalingRow(n, True, 3.0 * n**0.5) for n in (15, 100, 1000, 10000, 100000)]
+    rows += [ScalingRow(n, False, 0.2 * n**1.1 + 0.0) for n in (1000, 100000)]
+    k_moving = growth_exponent(rows, True)
+    k_static = growth_exponent(rows, False)
+    assert k_moving is not None and abs(k_moving - 0.5) < 1e-12  # only N >= 1000 fitted
+    assert k_static is not None and abs(k_static - 1.1) < 1e-12
+    assert growth_exponent(rows[:3], True) is None  # a single count from 1000 up
+
+
+def test_bench_scaling_prints_the_curve_its_exponents_and_a_point_cloud(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from quadcbf.bench.scale import ScalingRow, growth_exponent
+
+    out = tmp_path / "scaling.json"
+    assert main(["bench", "--scaling", "--counts", "15,1000,3000", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for text in ("moving µs", "static µs", "growth exponent, moving", "growth exponent, static",
+                 "point cloud: one forest_lidar scan"):
+        assert text in printed, text
+    data = json.loads(out.read_text())
+    rows = [ScalingRow(**r) for r in data["scaling"]]
+    assert sorted((r.obstacles, r.moving) for r in rows) == sorted(
+        (n, m) for n in (15, 1000, 3000) for m in (True, False)
+    )
+    assert all(r.step_us > 0 for r in rows)
+    assert data["exponent_moving"] == growth_exponent(rows, True)
+    assert data["exponent_static"] == growth_exponent(rows, False)
+    assert data["point_cloud"]["points"] > 0 and data["point_cloud"]["step_us"] > 0

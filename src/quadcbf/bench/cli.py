@@ -196,6 +196,30 @@ def cmd_bench(args: argparse.Namespace) -> int:
         out = Path(args.json)
         if out.parent and not out.parent.exists():
             raise QuadcbfError(f"--json: folder '{out.parent}' does not exist")
+    if args.scaling:
+        from quadcbf.bench.scale import (
+            SCALING_COUNTS,
+            format_scaling,
+            growth_exponent,
+            point_cloud,
+            scaling,
+        )
+
+        rows = scaling(counts or SCALING_COUNTS)
+        cloud = point_cloud()
+        print("Full controller step against the obstacle count (compiled, index off, median "
+              "µs; discs at 0.25 per m² around the vehicle):")
+        print(format_scaling(rows, cloud))
+        if args.json:
+            data = {
+                "scaling": [vars(r) for r in rows],
+                "exponent_moving": growth_exponent(rows, True),
+                "exponent_static": growth_exponent(rows, False),
+                "point_cloud": vars(cloud),
+            }
+            Path(args.json).write_text(json.dumps(data, indent=2) + "\n")
+            print(f"\n  written to {args.json}")
+        return 0
     if args.profile:
         from quadcbf.bench.profile import format_profile, profile
 
@@ -286,5 +310,11 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--json", help="also write the results as JSON here")
     p.add_argument(
         "--profile", action="store_true", help="only time the pieces of one control step"
+    )
+    p.add_argument(
+        "--scaling",
+        action="store_true",
+        help="only the scaling curve: the full step among 15 … 100000 moving and static "
+        "obstacles (or --counts), its fitted growth exponent, and a point-cloud row",
     )
     p.set_defaults(func=cmd_bench)

@@ -7,6 +7,11 @@ vehicle, and times :func:`quadcbf.kernels.step.control_step` with ``StepPart.FUL
 position QP, mapping, attitude QP) in compiled code, ``repeats`` times at each of a few
 seeded states; it prints the median µs per step with ``Flag.SPATIAL_INDEX`` off and on and
 checks that both give the same answer.
+
+``quadcbf bench --scaling`` prints the scaling curve: the full step as flown (index off)
+among 15 … 10⁵ moving and static discs at that fixed density, the growth exponent fitted to
+``log step`` against ``log N`` from 10³ obstacles up, and a point-cloud row (the full step
+among one ``forest_lidar`` scan's points, each a static disc).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -50,29 +56,139 @@ def field(n: int, seed: int, moving: bool = True) -> np.ndarray:
                             radius=rng.uniform(0.05, 0.2, n)).table
 
 
-def measure(n: int, index: bool, repeats: int, states: int = 5) -> tuple[float, np.ndarray]:
-    """(median µs per full step, the answers ``a`` at each state)."""
+def _controller(capacity: int, index: bool) -> HierarchicalController:
+    """The ``dynamic15`` controller in a 2 km arena (no wall binds), the planner off."""
     scenario = resolve(load_scenario("dynamic15", ["arena.y_min=-1000", "arena.y_max=1000",
                                                    "arena.z_min=-1000", "arena.z_max=1000",
                                                    "planner.kind=none"]))
     ctrl = HierarchicalController(scenario.controller, scenario.vehicle,
                                   make_reference(scenario), make_arena(scenario),
                                   scenario.rates)
-    ctrl.ensure_capacity(n)
+    ctrl.ensure_capacity(capacity)
     ctrl.flags[Flag.SPATIAL_INDEX] = 1 if index else 0
-    table = field(n, 7)
+    return ctrl
+
+
+def time_steps(table: np.ndarray, centre: tuple[float, float], index: bool, repeats: int,
+               states: int = 5) -> tuple[float, np.ndarray]:
+    """(median µs per full step, the answers ``a``) at ``states`` seeded states at
+    ``centre`` (velocities ~ N(0, 1) m/s), each step timed ``repeats`` times in compiled
+    code after 3 untimed ones."""
+    ctrl = _controller(table.shape[0], index)
     rng = np.random.default_rng(3)
     times, answers = [], []
     for _ in range(states):
-        x = np.array([5.0, rng.normal(0, 1), 5.0, rng.normal(0, 1), 0.0, 0.0])
+        x = np.array([centre[0], rng.normal(0, 1), centre[1], rng.normal(0, 1), 0.0, 0.0])
         _loop(x, table, ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f, ctrl.scratch_i, 3)
         answers.append([ctrl.memory[Memory.ACCEL_Y], ctrl.memory[Memory.ACCEL_Z]])
         started = time.perf_counter()
         errors = _loop(x, table, ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f,
                        ctrl.scratch_i, repeats)
         times.append((time.perf_counter() - started) / repeats * 1e6)
-        assert errors == 0
+        if errors:
+            raise RuntimeError(f"bench.scale: the step refused its input ({errors})")
     return float(np.median(times)), np.array(answers)
+
+
+def measure(n: int, index: bool, repeats: int, states: int = 5,
+            moving: bool = True) -> tuple[float, np.ndarray]:
+    """(median µs per full step, the answers ``a`` at each state) among :func:`field`'s
+    ``n`` obstacles, the vehicle at its centre (5, 5)."""
+    return time_steps(field(n, 7, moving), (5.0, 5.0), index, repeats, states)
+
+
+#: the scaling curve's obstacle counts (``quadcbf bench --scaling``)
+SCALING_COUNTS = (15, 100, 1000, 10000, 100000)
+#: the growth exponent is fitted over the counts from this one up
+EXPONENT_FROM = 1000
+
+
+@dataclass(frozen=True)
+class ScalingRow:
+    """One point of the scaling curve: the median full step among ``obstacles`` discs."""
+
+    obstacles: int
+    moving: bool
+    step_us: float
+
+
+def repeats_for(n: int, budget_steps: float = 2e6) -> int:
+    """Timed repeats per state at ``n`` obstacles: about ``budget_steps`` obstacle-steps,
+    between 5 and 400."""
+    return int(min(400, max(5, budget_steps // max(n, 1))))
+
+
+def scaling(counts: tuple[int, ...] = SCALING_COUNTS) -> list[ScalingRow]:
+    """The full step's median (index off, as flown) against the obstacle count, moving and
+    static, at the fixed density of :func:`field`."""
+    rows = []
+    for moving in (True, False):
+        for n in counts:
+            step, _ = measure(n, False, repeats_for(n), moving=moving)
+            rows.append(ScalingRow(n, moving, step))
+    return rows
+
+
+def growth_exponent(rows: list[ScalingRow], moving: bool,
+                    low: int = EXPONENT_FROM) -> float | None:
+    """The least-squares slope ``k`` of ``log(step) = k log(N) + b`` over the rows of
+    ``moving`` with ``N >= low`` (``None`` with fewer than two such counts)."""
+    points = [(r.obstacles, r.step_us) for r in rows if r.moving == moving and r.obstacles >= low]
+    if len(points) < 2:
+        return None
+    n, step = np.log(np.array(points, dtype=float)).T
+    return float(np.polyfit(n, step, 1)[0])
+
+
+@dataclass(frozen=True)
+class PointCloudRow:
+    """The full step among one lidar scan's points (each a static disc)."""
+
+    scenario: str
+    points: int
+    point_radius: float
+    step_us: float
+
+
+def point_cloud(name: str = "forest_lidar") -> PointCloudRow:
+    """One scan of scenario ``name``'s lidar from its start, over its true obstacles at
+    ``t = 0``, heading ``+y``; the full step timed among the scan's points with the vehicle
+    at the start."""
+    from quadcbf.runner import build
+    from quadcbf.scanned import make_lidar
+
+    scenario = resolve(load_scenario(name))
+    if scenario.sensor is None:
+        raise ValueError(f"bench.scale: scenario '{name}' has no sensor: block")
+    lidar = make_lidar(scenario.sensor, scenario.seed)
+    arena = scenario.arena
+    truth = build(scenario).simulator.obstacles.at(0.0).table
+    start = (float(scenario.start[0]), float(scenario.start[1]))
+    points = lidar.scan(start, truth, 0.0, (arena.y_min, arena.y_max, arena.z_min, arena.z_max))
+    table = lidar.snapshot(points).table
+    step, _ = time_steps(table, start, False, repeats_for(table.shape[0]))
+    return PointCloudRow(name, int(table.shape[0]), lidar.point_radius, step)
+
+
+def format_scaling(rows: list[ScalingRow], cloud: PointCloudRow | None) -> str:
+    """The scaling curve's table, its fitted exponents and the point-cloud row."""
+    counts = sorted({r.obstacles for r in rows})
+    by = {(r.obstacles, r.moving): r.step_us for r in rows}
+    lines = [f"  {'N':>7}  {'moving µs':>10}  {'static µs':>10}"]
+    for n in counts:
+        cells = [f"{by[(n, m)]:10.2f}" if (n, m) in by else f"{'—':>10}" for m in (True, False)]
+        lines.append(f"  {n:>7}  {cells[0]}  {cells[1]}")
+    for moving in (True, False):
+        k = growth_exponent(rows, moving)
+        what = "moving" if moving else "static"
+        fitted = f"{k:.2f}" if k is not None else "— (fewer than two counts)"
+        lines.append(f"  growth exponent, {what}, N >= {EXPONENT_FROM}: {fitted}")
+    if cloud is not None:
+        lines.append(
+            f"  point cloud: one {cloud.scenario} scan, {cloud.points} points "
+            f"(discs of {cloud.point_radius} m): full step {cloud.step_us:.2f} µs"
+        )
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> None:
