@@ -390,9 +390,17 @@ def shape_gap(py, pz, obstacles, j, radius):  # type: ignore[no-untyped-def]
             obstacles[j, Obstacle.ANGLE],
         )[0]
         return dist - radius
-    oy = obstacles[j, Obstacle.CENTRE_Y] - py
-    oz = obstacles[j, Obstacle.CENTRE_Z] - pz
-    return math.sqrt(oy * oy + oz * oz) - obstacles[j, Obstacle.SIZE_A] - radius
+    return disc_gap(py, pz, obstacles[j, Obstacle.CENTRE_Y], obstacles[j, Obstacle.CENTRE_Z],
+                    obstacles[j, Obstacle.SIZE_A], radius)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def disc_gap(py, pz, centre_y, centre_z, disc_radius, radius):  # type: ignore[no-untyped-def]
+    """The gap ``|p - o| - r_o - r`` between a disc of ``radius`` at ``p = (py, pz)`` and a
+    disc of ``disc_radius`` at ``o`` (negative: they overlap)."""
+    oy = centre_y - py
+    oz = centre_z - pz
+    return math.sqrt(oy * oy + oz * oz) - disc_radius - radius
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -463,6 +471,11 @@ def shape_gaps(py, pz, centre_y, centre_z, shapes, radius, out):  # type: ignore
     ``j`` (shape row ``shapes[j]``) centred at ``(centre_y[k, j], centre_z[k, j])``."""
     table = shapes.copy()
     for j in range(shapes.shape[0]):
+        if shapes[j, Obstacle.SHAPE] != Shape.ELLIPSE.value:
+            size = shapes[j, Obstacle.SIZE_A]
+            for k in range(py.shape[0]):  # shape_gap's disc branch, without the table
+                out[k, j] = disc_gap(py[k], pz[k], centre_y[k, j], centre_z[k, j], size, radius)
+            continue
         for k in range(py.shape[0]):
             table[j, Obstacle.CENTRE_Y] = centre_y[k, j]
             table[j, Obstacle.CENTRE_Z] = centre_z[k, j]

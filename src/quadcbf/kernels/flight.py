@@ -40,21 +40,21 @@ def record(  # type: ignore[no-untyped-def]
     k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y, obs_z,
     h_obstacle, h_wall
 ):
-    """Write row ``k`` of the log (:class:`~quadcbf.kernels.layout.LogColumn`) and of the
+    """Write row ``k`` of the log: entry ``k`` of each scalar column (``log`` holds one
+    column a row, :class:`~quadcbf.kernels.layout.LogColumn` order) and row ``k`` of the
     per-obstacle and per-wall columns."""
-    row = log[k]
-    row[LogColumn.t] = t
+    log[LogColumn.t, k] = t
     for i in range(STATE_SIZE):  # the state's columns stand in State order
-        row[LogColumn.y + i] = x[i]
-    row[LogColumn.u1] = u1
-    row[LogColumn.u2] = u2
-    row[LogColumn.saturated] = 1.0 if saturated else 0.0
+        log[LogColumn.y + i, k] = x[i]
+    log[LogColumn.u1, k] = u1
+    log[LogColumn.u2, k] = u2
+    log[LogColumn.saturated, k] = 1.0 if saturated else 0.0
     for column, slot in LOGGED_MEMORY:
-        row[column] = memory[slot]
+        log[column, k] = memory[slot]
     updated = memory[Memory.POSITION_UPDATED] != 0.0
-    row[LogColumn.position_updated] = 1.0 if updated else 0.0
-    row[LogColumn.solve_time_p] = memory[Memory.POS_SOLVE_TIME] if updated else math.nan
-    row[LogColumn.step_time] = step_time
+    log[LogColumn.position_updated, k] = 1.0 if updated else 0.0
+    log[LogColumn.solve_time_p, k] = memory[Memory.POS_SOLVE_TIME] if updated else math.nan
+    log[LogColumn.step_time, k] = step_time
     n = obstacles.shape[0]
     for j in range(min(n, obs_y.shape[1])):  # the recorder may keep none (results/log.py)
         obs_y[k, j] = obstacles[j, Obstacle.CENTRE_Y]
@@ -91,8 +91,8 @@ def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world,
     record(k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y,
            obs_z, h_obstacle, h_wall)
     hit, hit_index, gap, nearest = collision_clearance(x, obstacles, world[4], world[0:4])
-    log[k, LogColumn.clearance] = gap
-    log[k, LogColumn.clearance_obstacle] = nearest
+    log[LogColumn.clearance, k] = gap
+    log[LogColumn.clearance_obstacle, k] = nearest
     if hit != Hit.NONE.value:
         return u1, u2, Outcome.COLLISION.value, hit, hit_index
     if world[9] != 0.0 and goal_reached(x, world[5:9]):

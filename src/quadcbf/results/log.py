@@ -48,13 +48,14 @@ def logged_obstacles(capacity: int, n_obstacles: int) -> int:
 
 class Recorder:
     """The arrays a flight fills row by row (:func:`quadcbf.kernels.flight.record`): the
-    scalar columns as one float matrix, and the per-obstacle and per-wall columns."""
+    scalar columns as one float matrix holding a column a row (so each column is handed
+    over without a copy), and the per-obstacle and per-wall columns."""
 
     def __init__(self, capacity: int, n_obstacles: int) -> None:
         kept = logged_obstacles(capacity, n_obstacles)
         # not filled: a flight writes every entry of each row it records (record() and
         # settle(); tests/test_kernel_shortcuts.py), and only those rows are handed over
-        self.matrix = np.empty((capacity, LOG_WIDTH))
+        self.matrix = np.empty((LOG_WIDTH, capacity))  # a column a row: handed over as is
         self.obs_y = np.empty((capacity, kept))
         self.obs_z = np.empty((capacity, kept))
         self.h_obstacle = np.empty((capacity, kept))
@@ -72,11 +73,9 @@ class Recorder:
         recorder hands its arrays over: it is not to be written again."""
         rows = self.length
         log = RunLog(0, self.n_obstacles)
-        # one transpose of the matrix, not a strided gather per column
-        by_column = np.ascontiguousarray(self.matrix[:rows].T)
         for column in LogColumn:
             dtype = SCALAR_COLUMNS[column.name]
-            values = by_column[int(column)]
+            values = self.matrix[int(column), :rows]
             log.columns[column.name] = values if dtype is np.float64 else values.astype(dtype)
         log.columns["obs_y"] = self.obs_y[:rows]
         log.columns["obs_z"] = self.obs_z[:rows]
