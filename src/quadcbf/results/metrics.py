@@ -95,19 +95,24 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
         m["min_clearance_time"] = float(t[worst])
         m["mean_clearance_m"] = float(np.mean(gaps[:, 0]))
     elif gaps.shape[1]:
-        k, j = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+        # the first smallest gap in row-major order: the first step holding the overall
+        # minimum, then the first obstacle at it (what argmin over the whole array gives)
+        nearest_gap = np.min(gaps, axis=1)
+        k = int(np.argmin(nearest_gap))
+        j = int(np.argmin(gaps[k]))
         m["min_clearance_m"] = float(gaps[k, j])
-        m["min_clearance_obstacle"] = int(j)
+        m["min_clearance_obstacle"] = j
         m["min_clearance_time"] = float(t[k])
-        m["mean_clearance_m"] = float(np.mean(np.min(gaps, axis=1)))
+        m["mean_clearance_m"] = float(np.mean(nearest_gap))
     else:
         m["min_clearance_m"] = None
         m["min_clearance_obstacle"] = None
         m["min_clearance_time"] = None
         m["mean_clearance_m"] = None
     y_min, y_max, z_min, z_max = geometry.arena
-    walls = np.column_stack([p[:, 0] - y_min, y_max - p[:, 0], p[:, 1] - z_min, z_max - p[:, 1]])
-    m["min_wall_clearance_m"] = float(np.min(walls) - geometry.vehicle_radius)
+    y, z = log["y"], log["z"]
+    nearest_wall = np.minimum(np.minimum(y - y_min, y_max - y), np.minimum(z - z_min, z_max - z))
+    m["min_wall_clearance_m"] = float(np.min(nearest_wall) - geometry.vehicle_radius)
     # the overall clearance: obstacles, side walls, ground and ceiling alike (negative
     # whenever the flight touched anything; min_clearance_m covers the obstacles only)
     m["min_clearance_all_m"] = (
@@ -117,12 +122,14 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
     )
     # issue 8: how long the flight rode within twice the default safety margin (0.1 m) of
     # anything (obstacles' true shapes, walls, ground, ceiling)
-    near = np.min(walls, axis=1) - geometry.vehicle_radius
-    if gaps.shape[1]:
-        near = np.minimum(near, np.min(gaps, axis=1))
+    near = nearest_wall - geometry.vehicle_radius
+    nearest_obstacle = np.min(gaps, axis=1) if gaps.shape[1] else None
+    if nearest_obstacle is not None:
+        near = np.minimum(near, nearest_obstacle)
     m["time_below_0p1m_s"] = float(np.count_nonzero(near < NEAR_CLEARANCE) * dt)
     m["collision"] = bool(
-        (gaps.size and float(np.min(gaps)) < 0.0) or m["min_wall_clearance_m"] < 0.0
+        (nearest_obstacle is not None and gaps.size and float(np.min(nearest_obstacle)) < 0.0)
+        or m["min_wall_clearance_m"] < 0.0
     )
     upd = log["position_updated"]
     for layer, key, mask in (("position", "p", upd), ("attitude", "o", np.ones(n, dtype=bool))):
