@@ -237,3 +237,19 @@ def test_bench_scaling_prints_the_curve_its_exponents_and_a_point_cloud(
     assert data["exponent_moving"] == growth_exponent(rows, True)
     assert data["exponent_static"] == growth_exponent(rows, False)
     assert data["point_cloud"]["points"] > 0 and data["point_cloud"]["step_us"] > 0
+
+
+def test_cvxpy_baseline_agrees_with_the_controller_it_is_written_as() -> None:
+    """The baseline relaxes as the paper does (one shared slack a layer): against our
+    controller with ``relaxation: uniform`` its answers agree on every recorded state, also
+    where barrier rows give; our default, prioritised relaxation solves another attitude QP
+    on those states (1.3 N of thrust apart on this recording)."""
+    rec = suite.record(suite.bench_scenario(1), 200)
+    base = suite.make_cvxpy_baseline(rec.scenario)
+    periods = rec.periods[:20]
+    same = suite.agreement(suite.default_controller(suite.paper_relaxation(rec.scenario)),
+                           base, periods)
+    assert same["samples"] == 20 and same["failed"] == 0
+    assert same["max_abs_diff_u1"] < 1e-3 and same["max_abs_diff_a"] < 1e-3
+    other = suite.agreement(suite.default_controller(rec.scenario), base, periods)
+    assert other["max_abs_diff_u1"] > 0.1

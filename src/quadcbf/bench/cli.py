@@ -260,7 +260,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print("\nOther QP backends, python-facing full step:")
         print(text)
     if result.agreement:
-        print("\ncvxpy baseline's answers against ours (same samples):")
+        print("\ncvxpy baseline's answers against ours with its relaxation, "
+              "relaxation: uniform (same samples):")
         print(format_agreement(result.agreement))
     if result.peers:
         from quadcbf.bench.peers import format_rows

@@ -6,8 +6,12 @@ It is an implementation of its own, written from the maths (``docs/performance.m
 a wrapper of the kernels: the benchmark's baseline and a check of their answers. It solves
 the same QPs as :class:`quadcbf.controllers.HierarchicalController` with the default
 settings (hard time-varying disc and wall barriers, a linear CLF slack, the projection
-mapping, the attitude layer's barrier rows and tilt barrier); constraint selection is left
-out, since it never changes the answer. It is not meant for flying.
+mapping, the attitude layer's barrier rows and tilt barrier) wherever no barrier row has
+to give; where rows give, it relaxes them as the paper does (one shared slack per layer),
+which is ``relaxation: uniform``, not the default per-row prioritised relaxation, so the
+bench checks its answers against a controller with ``relaxation: uniform``
+(``bench.suite.paper_relaxation``). Constraint selection is left out, since it never
+changes the answer. It is not meant for flying.
 
 Position QP, decision ``(a, δ)``::
 

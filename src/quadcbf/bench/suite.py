@@ -214,10 +214,20 @@ def default_controller(scenario: Scenario, solver: str | None = None) -> Hierarc
     QP backend ``solver`` instead of the default when given."""
     sc = reactive(scenario)
     if solver is not None:
-        sc = scenario.model_copy(
-            update={"controller": scenario.controller.model_copy(update={"solver": solver})}
-        )
+        controller = sc.controller.model_copy(update={"solver": solver})
+        sc = sc.model_copy(update={"controller": controller})
     return build(sc).controller
+
+
+def paper_relaxation(scenario: Scenario) -> Scenario:
+    """``scenario`` with ``relaxation: uniform`` (one shared slack per layer, the paper's):
+    the relaxation the cvxpy baseline is written with. Its answers are checked against this
+    controller; where barrier rows must give, the default prioritised relaxation solves
+    another QP (per-row slacks in m/s²), so the two answers differ there by design."""
+    position = scenario.controller.position.model_copy(update={"relaxation": "uniform"})
+    return scenario.model_copy(
+        update={"controller": scenario.controller.model_copy(update={"position": position})}
+    )
 
 
 def prepare_memory(memory: Array, accel: Array) -> None:
@@ -566,7 +576,8 @@ def latency(
                 note = f"{cnt.failed} failed solves" if cnt.failed else ""
                 result.latency.append(LatencyRow(kind.name, CVXPY, n, timing, cnt, kind.does, note))
             say(f"{n} obstacles: cvxpy answers against ours")
-            agree = agreement(default_controller(sc), base, rec.periods[: min(cvxpy_samples, 20)])
+            agree = agreement(default_controller(paper_relaxation(sc)), base,
+                              rec.periods[: min(cvxpy_samples, 20)])
             result.agreement.append({"obstacles": n, **agree})
         full = kinds[2]
         for b in backends:
