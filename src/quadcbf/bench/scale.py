@@ -28,7 +28,7 @@ from quadcbf.controllers import HierarchicalController
 from quadcbf.kernels.layout import Flag, Memory, StepPart
 from quadcbf.kernels.step import control_step
 from quadcbf.scenarios import load_scenario, resolve
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios.build import make_arena, make_obstacles, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 DENSITY = 0.25  # obstacles per m²
@@ -154,7 +154,6 @@ def point_cloud(name: str = "forest_lidar") -> PointCloudRow:
     """One scan of scenario ``name``'s lidar from its start, over its true obstacles at
     ``t = 0``, heading ``+y``; the full step timed among the scan's points with the vehicle
     at the start."""
-    from quadcbf.runner import build
     from quadcbf.scanned import make_lidar
 
     scenario = resolve(load_scenario(name))
@@ -162,7 +161,7 @@ def point_cloud(name: str = "forest_lidar") -> PointCloudRow:
         raise ValueError(f"bench.scale: scenario '{name}' has no sensor: block")
     lidar = make_lidar(scenario.sensor, scenario.seed)
     arena = scenario.arena
-    truth = build(scenario).simulator.obstacles.at(0.0).table
+    truth = make_obstacles(scenario).at(0.0).table
     start = (float(scenario.start[0]), float(scenario.start[1]))
     points = lidar.scan(start, truth, 0.0, (arena.y_min, arena.y_max, arena.z_min, arena.z_max))
     table = lidar.snapshot(points).table
