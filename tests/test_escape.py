@@ -39,11 +39,15 @@ def snapshot() -> ObstacleSnapshot:
                             acceleration=np.zeros((1, 2)), radius=np.array([RADIUS]))
 
 
-def fly(ctrl: HierarchicalController, u1: float | None, phi_d: float,
-        disc: tuple[np.ndarray, np.ndarray, float] = (CENTRE, VELOCITY, RADIUS)) -> float:
-    """The minimum true clearance (``disc``: centre, velocity, radius; and the arena) of
-    one candidate over the backup's horizon, flown here (``u1`` None: the brake,
-    ``a = -k v`` with its tilt clipped)."""
+Piece = tuple[float | None, float]  # (u1, φ_d) of a command; u1 None: the brake
+
+
+def fly(ctrl: HierarchicalController, plan: list[Piece],
+        disc: tuple[np.ndarray, np.ndarray, float] = (CENTRE, VELOCITY, RADIUS),
+        pieces_s: tuple[float, ...] = (escape.BACKUP_PIECE, escape.BACKUP_PIECE)) -> float:
+    """The minimum true clearance (``disc``: centre, velocity, radius; and the arena) of a
+    plan over the backup's horizon, flown here: piece ``i`` holds ``plan[i]`` for
+    ``pieces_s[i]`` s, then the brake (``a = -k v`` with its tilt clipped) holds."""
     centre, velocity, radius = disc
     params = ctrl.params
     quad = PlanarQuadrotor(ctrl.vehicle)
@@ -55,6 +59,7 @@ def fly(ctrl: HierarchicalController, u1: float | None, phi_d: float,
     a = ctrl.arena
     assert a is not None
     dt = escape.BACKUP_DT
+    ends = np.cumsum([round(s / dt) for s in pieces_s])
 
     def clearance(x: np.ndarray, t: float) -> float:
         o = centre + velocity * t
@@ -65,6 +70,8 @@ def fly(ctrl: HierarchicalController, u1: float | None, phi_d: float,
     x = X.copy()
     low = clearance(x, 0.0)
     for k in range(round(escape.BACKUP_HORIZON / dt)):
+        piece = int(np.searchsorted(ends, k, side="right"))
+        u1, phi_d = plan[piece] if piece < len(plan) else (None, 0.0)
         if u1 is None:
             ty, tz = -mass * 2.0 * x[1], mass * (g - 2.0 * x[3])
             target = float(np.clip(math.atan2(-ty, tz), -tilt, tilt))
@@ -79,21 +86,33 @@ def fly(ctrl: HierarchicalController, u1: float | None, phi_d: float,
     return low
 
 
+def candidates(u1_cmd: np.ndarray, phi_cmd: np.ndarray) -> list[Piece]:
+    """The backup's commands in the search's order: the brake, then command 0, 1, ..."""
+    return [(None, 0.0)] + [(float(u), float(p)) for u, p in zip(u1_cmd, phi_cmd, strict=True)]
+
+
 def test_backup_choice_is_the_brute_force_best() -> None:
+    """With the answer predicted to cross the margin (hover under a falling disc), the
+    backup's choice is the first piece of the best two-piece plan, each of the plans flown
+    here (the same candidates: brake, the held answer, the grid; first best on ties in the
+    search's order, the first piece varying fastest)."""
     ctrl = controller()
     memory = ctrl.memory.copy()
     memory[Memory.ACCEL_Y], memory[Memory.ACCEL_Z] = 0.0, 0.0  # the QP's answer: hover
     table = snapshot().table
     _, u1_cmd, phi_cmd, *_ = escape.backup_setup(X, table, ctrl.params, ctrl.flags, memory, True)
-    # the candidates, in the search's order: the answer, the brake, then the grid
-    values = [fly(ctrl, float(u1_cmd[0]), float(phi_cmd[0])), fly(ctrl, None, 0.0)]
-    values += [fly(ctrl, float(u1_cmd[i]), float(phi_cmd[i])) for i in range(1, len(u1_cmd))]
-    labels = [0, -1, *range(1, len(u1_cmd))]
-    assert len(set(np.round(values, 6))) > 5  # the candidates do differ
+    pieces = candidates(u1_cmd, phi_cmd)
+    keep = escape.BACKUP_KEEP * (ctrl.params[Param.INFLATION] - ctrl.params[Param.VEHICLE_RADIUS])
+    answer_first = (escape.BACKUP_ANSWER, escape.BACKUP_PIECE)
+    answer = [fly(ctrl, [pieces[1], second], pieces_s=answer_first) for second in pieces]
+    assert max(answer) < keep  # no continuation saves the hover: the search must run
+    values = np.array([[fly(ctrl, [first, second]) for first in pieces] for second in pieces])
+    assert len(set(np.round(values.ravel(), 6))) > 20  # the plans do differ
     best, choice, ay, az = escape.backup(X, table, ctrl.params, ctrl.flags, memory, True)
-    truth = int(np.argmax(values))
-    assert choice == labels[truth] and choice >= 1  # a grid command, not the answer/brake
-    assert best == pytest.approx(values[truth], abs=1e-9)
+    # values[second, first], row-major: the first piece varies fastest, as in the search
+    _, first = np.unravel_index(int(np.argmax(values)), values.shape)
+    assert choice == first - 1 and choice >= 1  # a grid command, not the answer or the brake
+    assert best == pytest.approx(values.max(), abs=1e-9)
     per_mass = u1_cmd[choice] / ctrl.params[Param.MASS]
     assert ay == pytest.approx(-per_mass * math.sin(phi_cmd[choice]), abs=1e-12)
     g = ctrl.params[Param.GRAVITY]
@@ -102,15 +121,19 @@ def test_backup_choice_is_the_brute_force_best() -> None:
 
 def test_brake_collides_where_the_backup_escapes() -> None:
     ctrl = controller()
-    assert fly(ctrl, None, 0.0) < 0.0  # braking (hover: v = 0) is hit by the falling disc
+    assert fly(ctrl, [(None, 0.0)]) < 0.0  # braking (hover: v = 0) is hit by the falling disc
     memory = ctrl.memory.copy()
     memory[Memory.POS_FALLBACK] = Fallback.EMERGENCY.value  # the relaxed QP failed
     position.take_backup(X, snapshot().table, ctrl.params, ctrl.flags, memory, False)
     assert memory[Memory.POS_FALLBACK] == Fallback.BACKUP.value
     a = np.array([memory[Memory.ACCEL_Y], memory[Memory.ACCEL_Z] + ctrl.params[Param.GRAVITY]])
-    # the held acceleration, as the attitude layer maps it, flown on the true geometry
+    # the held acceleration, as the attitude layer maps it, flown on the true geometry for
+    # the first piece, then the best continuation of the backup's candidates
     u1 = ctrl.params[Param.MASS] * float(np.linalg.norm(a))
-    assert fly(ctrl, u1, math.atan2(-a[0], a[1])) > 0.0
+    _, u1_cmd, phi_cmd, *_ = escape.backup_setup(X, snapshot().table, ctrl.params, ctrl.flags,
+                                                memory, False)
+    first = (u1, math.atan2(-a[0], a[1]))
+    assert max(fly(ctrl, [first, second]) for second in candidates(u1_cmd, phi_cmd)) > 0.0
 
 
 def test_a_flight_the_brake_loses_and_the_backup_saves() -> None:
@@ -130,20 +153,28 @@ def test_a_flight_the_brake_loses_and_the_backup_saves() -> None:
 
 
 def test_an_answer_that_keeps_the_margin_stands() -> None:
-    """The QP's answer is left alone while it is predicted to keep the safety margin, even
-    where another candidate (here the brake) predicts more room: the backup takes over only
-    from answers predicted to cross into the margin (the falling-disc case above)."""
+    """The QP's answer is left alone while it, held for ``BACKUP_ANSWER`` s and followed by
+    some one-piece plan, is predicted to keep ``BACKUP_KEEP`` times the safety margin, even
+    where another plan (here the brake) predicts more room; and it gives way when no
+    continuation keeps that much (the same disc moved nearer, inside the kept margin)."""
     ctrl = controller()
     memory = ctrl.memory.copy()
-    memory[Memory.ACCEL_Y], memory[Memory.ACCEL_Z] = 1.0, 0.0  # drift toward a far disc
-    far = ObstacleSnapshot(position=np.array([[7.0, 5.0]]), velocity=np.zeros((1, 2)),
-                           acceleration=np.zeros((1, 2)), radius=np.array([0.5]))
-    margin = ctrl.params[Param.INFLATION] - ctrl.params[Param.VEHICLE_RADIUS]
-    _, u1_cmd, phi_cmd, *_ = escape.backup_setup(X, far.table, ctrl.params, ctrl.flags,
-                                                memory, True)
-    disc = (np.array([7.0, 5.0]), np.zeros(2), 0.5)
-    answer = fly(ctrl, float(u1_cmd[0]), float(phi_cmd[0]), disc)
-    brake = fly(ctrl, None, 0.0, disc)
-    assert brake > answer + 0.05 and answer >= margin  # the brake predicts more room
-    _, choice, _, _ = escape.backup(X, far.table, ctrl.params, ctrl.flags, memory, True)
-    assert choice == 0
+    memory[Memory.ACCEL_Y], memory[Memory.ACCEL_Z] = 1.0, 0.0  # drift toward a disc
+    keep = escape.BACKUP_KEEP * (ctrl.params[Param.INFLATION] - ctrl.params[Param.VEHICLE_RADIUS])
+    answer_first = (escape.BACKUP_ANSWER, escape.BACKUP_PIECE)
+    verdicts = []
+    for centre_y in (7.0, 5.0 + 0.5 + ctrl.params[Param.VEHICLE_RADIUS] + 0.6 * keep):
+        centre = np.array([centre_y, 5.0])
+        disc = ObstacleSnapshot(position=centre[None], velocity=np.zeros((1, 2)),
+                                acceleration=np.zeros((1, 2)), radius=np.array([0.5]))
+        _, u1_cmd, phi_cmd, *_ = escape.backup_setup(X, disc.table, ctrl.params, ctrl.flags,
+                                                    memory, True)
+        pieces = candidates(u1_cmd, phi_cmd)
+        shape = (centre, np.zeros(2), 0.5)
+        followed = max(fly(ctrl, [pieces[1], second], shape, answer_first) for second in pieces)
+        held = fly(ctrl, [pieces[1]], shape, (escape.BACKUP_HORIZON,))
+        brake = fly(ctrl, [(None, 0.0)], shape)
+        _, choice, _, _ = escape.backup(X, disc.table, ctrl.params, ctrl.flags, memory, True)
+        verdicts.append((bool(followed >= keep), bool(brake > held), bool(choice == 0)))
+    assert verdicts[0] == (True, True, True)  # far: it stands though the brake has more room
+    assert not verdicts[1][0] and not verdicts[1][2]  # near: it gives way

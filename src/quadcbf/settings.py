@@ -137,8 +137,9 @@ class PositionSettings(Strict):
     condition holds for the acceleration the vehicle will actually realise; ``none`` (the
     default) is today's position layer. ``backup: escape`` (the default) replaces the brake
     of a failed relaxed QP, and challenges a relaxed answer that gives a row whose gap is
-    below ``backup_gap`` (m), by the best of a small family of escape manoeuvres
-    (``kernels/escape.py``) when one is predicted to keep more clearance; ``brake`` is
+    below ``backup_gap`` (m): the answer stands while, held briefly and then followed by
+    some escape manoeuvre, it is predicted to keep twice the safety margin; otherwise the
+    best two-piece escape manoeuvre (``kernels/escape.py``) replaces it; ``brake`` is
     v0.1's fallback (with ``relaxation: uniform`` it flies the v0.1.0 flights).
     """
 

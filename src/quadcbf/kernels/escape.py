@@ -13,20 +13,22 @@ vehicle's disc and every obstacle's shape and every side of the arena, checked e
 
 Two callers: the avoidability oracle (:mod:`quadcbf.results.avoidability`, true future
 motion of the obstacles, 484 two-piece plans) and the position layer's backup manoeuvre
-(:func:`backup`, the obstacles' motion as the controller knows it, a few dozen one-piece
-plans over ``BACKUP_HORIZON`` s at a coarse step).
+(:func:`backup`, the obstacles' motion as the controller knows it, two-piece plans over
+``BACKUP_HORIZON`` s at a coarse step).
 
-**The backup.** From the state now, every command of a grid inside the position layer's
-tilt cone and thrust polytope (``BACKUP_THRUST`` × ``BACKUP_ROLL_DEG``), the brake, and (when
-there is one) the relaxed QP's own answer held as a command, are flown for
-``BACKUP_HORIZON`` s against the obstacles extrapolated with their table's velocity and
-acceleration (``o + ȯ s + ½ ö s²``) and the walls. The plan with the largest predicted
-minimum clearance wins (ties: the first; the QP's answer comes first, then the brake, then
-the grid). The QP's answer stands outright, and the search stops there, when it is predicted
-to keep the safety margin (minimum clearance ``≥ INFLATION - VEHICLE_RADIUS``): the backup
-takes over only from answers predicted to cross into the margin. The winner's command
-becomes the held virtual acceleration
-``a = (u1/m) (-sin φ_d, cos φ_d) - g e_z`` (the brake: :func:`.position.brake`'s ``a``).
+**The backup.** The commands are a grid inside the position layer's tilt cone and thrust
+polytope (``BACKUP_THRUST`` × ``BACKUP_ROLL_DEG``), the brake, and (when there is one) the
+relaxed QP's own answer held as a command. A plan holds one command for each of two pieces
+of ``BACKUP_PIECE`` s, then the brake to ``BACKUP_HORIZON`` s; it is flown against the
+obstacles extrapolated with their table's velocity and acceleration (``o + ȯ s + ½ ö s²``)
+and the walls. The QP's answer stands outright when, held for ``BACKUP_ANSWER`` s and then
+followed by some one-piece plan, it is predicted to keep ``BACKUP_KEEP`` times the safety
+margin (minimum clearance ``≥ BACKUP_KEEP (INFLATION - VEHICLE_RADIUS)``): a way out still
+exists after it (the backup-set idea). Otherwise every two-piece plan is searched
+(:func:`search`) and the first piece of the plan with the largest predicted minimum
+clearance wins (ties: the first in the search's order). The winner's command becomes the
+held virtual acceleration ``a = (u1/m) (-sin φ_d, cos φ_d) - g e_z`` (the brake:
+:func:`.position.brake`'s ``a``).
 """
 
 from __future__ import annotations
@@ -53,14 +55,22 @@ from quadcbf.kernels.options import COUNTED
 #: The roll PD of every rollout: natural frequency (rad/s) and damping.
 ROLL_WN = 30.0
 ROLL_ZETA = 0.9
-#: The backup's plans: horizon (s), step (s), clearance checks every so many steps, and
-#: its command grid (thrust as a fraction of 2 F_max, roll targets in degrees, clipped to
-#: the position layer's tilt cone).
-BACKUP_HORIZON = 0.6
-BACKUP_DT = 0.005
-BACKUP_CHECK_EVERY = 2
+#: The backup's plans: two pieces of ``BACKUP_PIECE`` s, each one command of the grid
+#: (thrust as a fraction of 2 F_max, roll targets in degrees, clipped to the position
+#: layer's tilt cone), the brake or the QP's answer, then the brake to ``BACKUP_HORIZON``;
+#: flown at a step of ``BACKUP_DT`` s, clearance checked every ``BACKUP_CHECK_EVERY`` steps.
+#: The QP's answer is tested for ``BACKUP_ANSWER`` s followed by each one-piece
+#: continuation.
+BACKUP_PIECE = 0.5
+BACKUP_HORIZON = 1.5
+BACKUP_ANSWER = 0.1
+BACKUP_DT = 0.01
+BACKUP_CHECK_EVERY = 1
 BACKUP_THRUST = (0.2, 0.45, 0.7, 0.9)
 BACKUP_ROLL_DEG = (-35.0, -20.0, -8.0, 0.0, 8.0, 20.0, 35.0)
+#: The QP's answer stands while it is predicted to keep this multiple of the safety margin
+#: (the rollout's model of the attitude loop is not the attitude QP: the rest is its slack).
+BACKUP_KEEP = 2.0
 #: s: after the backup took over, it decides (against the QP's answer) every position
 #: update for this long, whether or not a row gives.
 BACKUP_HOLD = 0.3
@@ -186,7 +196,7 @@ def backup_setup(x, obstacles, params, flags, memory, with_answer):  # type: ign
             phi_cmd[i] = min(max(math.radians(degrees), -tilt), tilt)
             i += 1
     n_steps = round(BACKUP_HORIZON / BACKUP_DT)
-    seg_steps = np.full(1, n_steps, dtype=np.int64)
+    seg_steps = np.full(2, round(BACKUP_PIECE / BACKUP_DT), dtype=np.int64)
     n_checks = n_steps // BACKUP_CHECK_EVERY
     step = BACKUP_CHECK_EVERY * BACKUP_DT
     horizon = n_steps * BACKUP_DT
@@ -241,32 +251,35 @@ def backup_setup(x, obstacles, params, flags, memory, with_answer):  # type: ign
 def backup(x, obstacles, params, flags, memory, with_answer):  # type: ignore[no-untyped-def]
     """Search the backup's plans (module docstring): ``(predicted minimum clearance,
     winner, a_y, a_z)``; the winner is ``0`` for the held answer (command 0 with
-    ``with_answer``: it is tried first, stands on ties, and stands outright when it keeps
-    the safety margin), ``-1`` for the brake (tried next), else the grid command whose
-    acceleration ``(a_y, a_z)`` is returned."""
+    ``with_answer``: it stands outright when, held for ``BACKUP_ANSWER`` s and continued by
+    some one-piece plan, it keeps ``BACKUP_KEEP`` times the safety margin), ``-1`` for the
+    brake, else the grid command, the first piece of the best two-piece plan (ties: the
+    first in :func:`search`'s order), whose acceleration ``(a_y, a_z)`` is returned."""
     plant, u1_cmd, phi_cmd, seg_steps, n_steps, tables, arena, gains = backup_setup(
         x, obstacles, params, flags, memory, with_answer
     )
-    order = np.arange(-1, u1_cmd.shape[0])
+    radius = params[Param.VEHICLE_RADIUS]
+    keep = BACKUP_KEEP * (params[Param.INFLATION] - radius)
     if with_answer:
-        order[0], order[1] = 0, -1
-    best = -np.inf
-    choice = order[0]
-    plan = np.empty(1, dtype=np.int64)
-    margin = params[Param.INFLATION] - params[Param.VEHICLE_RADIUS]
-    for command in order:
-        plan[0] = command
-        low = rollout(
-            x, plant, u1_cmd, phi_cmd, plan, seg_steps, n_steps, BACKUP_DT, BACKUP_CHECK_EVERY,
-            tables, params[Param.VEHICLE_RADIUS], arena, gains, best,
-        )
-        if low > best:
-            best = low
-            choice = command
-        if with_answer and command == 0 and low >= margin:
-            # the QP's answer is predicted to keep the safety margin: it stands
-            return best, choice, 0.0, 0.0
-    if choice < 0:
+        answer_steps = np.empty(2, dtype=np.int64)
+        answer_steps[0] = round(BACKUP_ANSWER / BACKUP_DT)
+        answer_steps[1] = seg_steps[1]
+        plan = np.zeros(2, dtype=np.int64)
+        for follow in range(-1, u1_cmd.shape[0]):
+            plan[1] = follow
+            low = rollout(
+                x, plant, u1_cmd, phi_cmd, plan, answer_steps, n_steps, BACKUP_DT,
+                BACKUP_CHECK_EVERY, tables, radius, arena, gains, keep,
+            )
+            if low >= keep:
+                # the QP's answer can be followed by a plan that keeps its margin: it stands
+                return low, 0, 0.0, 0.0
+    best, best_plan = search(
+        x, plant, u1_cmd, phi_cmd, seg_steps, n_steps, BACKUP_DT, BACKUP_CHECK_EVERY, tables,
+        radius, arena, gains,
+    )
+    choice = best_plan[0]
+    if choice < 0 or (with_answer and choice == 0):
         return best, choice, 0.0, 0.0
     per_mass = u1_cmd[choice] / params[Param.MASS]
     ay = -per_mass * math.sin(phi_cmd[choice])
