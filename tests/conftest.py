@@ -10,7 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from quadcbf.runner import RunResult, run
+from quadcbf.runner import RunResult
+from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario
 
 

@@ -12,12 +12,17 @@ from numpy.typing import NDArray
 
 from quadcbf.controllers import HierarchicalController
 from quadcbf.controllers.hierarchical import tight_rows
-from quadcbf.kernels import attitude, position
+from quadcbf.kernels import attitude
+from quadcbf.kernels import position
 from quadcbf.kernels import step as kernel
-from quadcbf.kernels.layout import Memory, Phase, StepPart
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Phase
+from quadcbf.kernels.layout import StepPart
 from quadcbf.kernels.regions import views
-from quadcbf.qp import QP, buffer_solver
-from quadcbf.qp.compiled import multipliers, solve_qp
+from quadcbf.qp import QP
+from quadcbf.qp import buffer_solver
+from quadcbf.qp.compiled import multipliers
+from quadcbf.qp.compiled import solve_qp
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]

@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 
 from quadcbf.model.plant import PlanarQuadrotor
-from quadcbf.results.avoidability import Family, Oracle, assess, assess_run
+from quadcbf.results.avoidability import Family
+from quadcbf.results.avoidability import Oracle
+from quadcbf.results.avoidability import assess
+from quadcbf.results.avoidability import assess_run
 from quadcbf.runner import run
 from quadcbf.scenarios.build import make_obstacles
 from quadcbf.scenarios.loader import validate

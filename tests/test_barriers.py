@@ -21,43 +21,44 @@ from numpy.typing import NDArray
 from scipy.linalg import eigh
 from scipy.optimize import minimize_scalar
 
-from oracle.cbf import obstacle_barriers, wall_barriers
+from oracle.cbf import obstacle_barriers
+from oracle.cbf import wall_barriers
 from oracle.clf import RiccatiCLF
 from quadcbf.certificates import care_double_integrator
-from quadcbf.kernels import attitude, position
-from quadcbf.kernels.barriers import barrier_rows, collision, shape_gap
+from quadcbf.kernels import attitude
+from quadcbf.kernels import position
+from quadcbf.kernels.barriers import barrier_rows
+from quadcbf.kernels.barriers import collision
+from quadcbf.kernels.barriers import shape_gap
 from quadcbf.kernels.ellipse import distance
-from quadcbf.kernels.layout import (
-    FLAG_SIZE,
-    MEMORY_SIZE,
-    OBSTACLE_COLUMNS,
-    PARAM_SIZE,
-    BarrierMode,
-    Flag,
-    Hit,
-    Memory,
-    Param,
-    RowKind,
-    Shape,
-    SlackMode,
-)
+from quadcbf.kernels.layout import FLAG_SIZE
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
+from quadcbf.kernels.layout import PARAM_SIZE
+from quadcbf.kernels.layout import BarrierMode
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Hit
+from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.layout import Obstacle as Col
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import RowKind
+from quadcbf.kernels.layout import Shape
+from quadcbf.kernels.layout import SlackMode
 from quadcbf.kernels.regions import qp_rows_max
 from quadcbf.qp.compiled import N_MAX
 from quadcbf.settings import CLFSettings
-from quadcbf.world import (
-    Arena,
-    ConstantVelocity,
-    Motion,
-    Obstacle,
-    ObstacleField,
-    ObstacleSnapshot,
-    Sinusoid,
-    Static,
-    Waypoints,
-)
+from quadcbf.world import Arena
+from quadcbf.world import ConstantVelocity
+from quadcbf.world import Motion
+from quadcbf.world import Obstacle
+from quadcbf.world import ObstacleField
+from quadcbf.world import ObstacleSnapshot
+from quadcbf.world import Sinusoid
+from quadcbf.world import Static
+from quadcbf.world import Waypoints
 from quadcbf.world.geometry import gaps
-from quadcbf.world.obstacles import Disc, Ellipse
+from quadcbf.world.obstacles import Disc
+from quadcbf.world.obstacles import Ellipse
 
 Array = NDArray[np.float64]
 

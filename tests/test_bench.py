@@ -187,7 +187,8 @@ def test_bench_bad_arguments_exit_2(argv: list[str], capsys: pytest.CaptureFixtu
 
 
 def test_profile_names_every_piece() -> None:
-    from quadcbf.bench.profile import format_profile, profile
+    from quadcbf.bench.profile import format_profile
+    from quadcbf.bench.profile import profile
 
     text = format_profile(profile(obstacles=3, samples=6))
     for piece in ("position layer", "attitude layer", "full step", "compiled",
@@ -206,7 +207,8 @@ def test_silenced_drops_what_c_code_prints(capfd: pytest.CaptureFixture[str]) ->
 
 
 def test_growth_exponent_recovers_a_power_law() -> None:
-    from quadcbf.bench.scale import ScalingRow, growth_exponent
+    from quadcbf.bench.scale import ScalingRow
+    from quadcbf.bench.scale import growth_exponent
 
     rows = [ScalingRow(n, True, 3.0 * n**0.5) for n in (15, 100, 1000, 10000, 100000)]
     rows += [ScalingRow(n, False, 0.2 * n**1.1 + 0.0) for n in (1000, 100000)]
@@ -220,7 +222,8 @@ def test_growth_exponent_recovers_a_power_law() -> None:
 def test_bench_scaling_prints_the_curve_its_exponents_and_a_point_cloud(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from quadcbf.bench.scale import ScalingRow, growth_exponent
+    from quadcbf.bench.scale import ScalingRow
+    from quadcbf.bench.scale import growth_exponent
 
     out = tmp_path / "scaling.json"
     assert main(["bench", "--scaling", "--counts", "15,1000,3000", "--json", str(out)]) == 0

@@ -18,7 +18,9 @@ import pytest
 
 from quadcbf.bench import peers
 from quadcbf.controllers.reference import SetPoint
-from quadcbf.settings import HOCBFSettings, PositionSettings, VehicleParams
+from quadcbf.settings import HOCBFSettings
+from quadcbf.settings import PositionSettings
+from quadcbf.settings import VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 
@@ -154,7 +156,8 @@ def test_exact_solver_names_an_infeasible_problem() -> None:
 def test_kernel_rows_are_the_numpy_rows() -> None:
     from quadcbf.controllers.params import controller_params
     from quadcbf.kernels.barriers import barrier_rows
-    from quadcbf.settings import ControllerSettings, Rates
+    from quadcbf.settings import ControllerSettings
+    from quadcbf.settings import Rates
     from quadcbf.world.arena import Arena
 
     states, snaps = accelerating_cases(12, 4, seed=9)

@@ -14,23 +14,26 @@ import pytest
 from kernel_buffers import attitude_qp
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.barriers import cone_barrier
-from quadcbf.kernels.layout import CONE_SPEED_EPS, BarrierMode, Flag, State
+from quadcbf.kernels.layout import CONE_SPEED_EPS
+from quadcbf.kernels.layout import BarrierMode
+from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import Obstacle as Col
+from quadcbf.kernels.layout import State
 from quadcbf.runner import run
-from quadcbf.scenarios import load_scenario, resolve
-from quadcbf.scenarios.build import make_controller, make_obstacles
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios.build import make_controller
+from quadcbf.scenarios.build import make_obstacles
 from quadcbf.settings import PositionSettings
-from test_barriers import (
-    MOVING,
-    Smooth,
-    barrier_flags,
-    barrier_params,
-    ddt,
-    kernel_rows,
-    motion_table,
-    random_motion,
-    sample_times,
-)
+from test_barriers import MOVING
+from test_barriers import Smooth
+from test_barriers import barrier_flags
+from test_barriers import barrier_params
+from test_barriers import ddt
+from test_barriers import kernel_rows
+from test_barriers import motion_table
+from test_barriers import random_motion
+from test_barriers import sample_times
 
 
 def cone_h(p_rel: np.ndarray, v_rel: np.ndarray, r: float) -> float:

@@ -17,21 +17,27 @@ import daqp
 import numpy as np
 import pytest
 
-from kernel_buffers import mapped_attitude_qp, position_qp
-from quadcbf.controllers import HierarchicalController, SetPoint, StraightLine, hierarchical
+from kernel_buffers import mapped_attitude_qp
+from kernel_buffers import position_qp
+from quadcbf.controllers import HierarchicalController
+from quadcbf.controllers import SetPoint
+from quadcbf.controllers import StraightLine
+from quadcbf.controllers import hierarchical
 from quadcbf.controllers.params import DAQP_PRIMAL_TOL
 from quadcbf.errors import QuadcbfError
-from quadcbf.qp import QP, QPStatus, buffer_solver, solve
+from quadcbf.qp import QP
+from quadcbf.qp import QPStatus
+from quadcbf.qp import buffer_solver
 from quadcbf.qp import compiled as fqp
+from quadcbf.qp import solve
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario
-from quadcbf.settings import (
-    AttitudeSettings,
-    ControllerSettings,
-    PositionSettings,
-    VehicleParams,
-)
-from quadcbf.world import Arena, ObstacleSnapshot
+from quadcbf.settings import AttitudeSettings
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import PositionSettings
+from quadcbf.settings import VehicleParams
+from quadcbf.world import Arena
+from quadcbf.world import ObstacleSnapshot
 
 N_BUILDER = 24_000
 N_SYNTHETIC = 10_000

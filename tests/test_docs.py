@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from quadcbf.cli import main
-from quadcbf.scenarios import Scenario, load_scenario
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import load_scenario
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 

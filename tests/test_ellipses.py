@@ -7,9 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from oracle.geometry import CHORD_ERROR, min_gap
+from oracle.geometry import CHORD_ERROR
+from oracle.geometry import min_gap
 from quadcbf.runner import run
-from quadcbf.scenarios import load_scenario, resolve, validate
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios import validate
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
 

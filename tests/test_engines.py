@@ -20,15 +20,24 @@ import pytest
 
 from quadcbf.cli import main
 from quadcbf.controllers import HierarchicalController
-from quadcbf.engine import run_flight, warm_up
+from quadcbf.engine import run_flight
+from quadcbf.engine import warm_up
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import clock
 from quadcbf.results.log import TIMING_COLUMNS
-from quadcbf.runner import RunResult, run
-from quadcbf.scenarios import Scenario, build, builtin_names, load_scenario, resolve
-from quadcbf.scenarios.build import make_arena, make_reference
-from quadcbf.simulator import SimulationResult, Simulator
-from quadcbf.world import Obstacle, ObstacleField
+from quadcbf.runner import RunResult
+from quadcbf.runner import run
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import build
+from quadcbf.scenarios import builtin_names
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
+from quadcbf.simulator import SimulationResult
+from quadcbf.simulator import Simulator
+from quadcbf.world import Obstacle
+from quadcbf.world import ObstacleField
 
 FIXTURES = Path(__file__).parent / "fixtures" / "v0_1_0"
 FIXTURE_COLUMNS = ("t", "y", "vy", "z", "vz", "phi", "omega", "u1", "u2")

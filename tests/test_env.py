@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from quadcbf.envs import ENV_ID, QuadcbfEnv, SafetyFilterWrapper
+from quadcbf.envs import ENV_ID
+from quadcbf.envs import QuadcbfEnv
+from quadcbf.envs import SafetyFilterWrapper
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.barriers import collision
 from quadcbf.kernels.layout import Hit

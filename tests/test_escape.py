@@ -13,12 +13,16 @@ import numpy as np
 import pytest
 
 from quadcbf.controllers import HierarchicalController
-from quadcbf.kernels import escape, position
-from quadcbf.kernels.layout import Fallback, Memory, Param
+from quadcbf.kernels import escape
+from quadcbf.kernels import position
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)

@@ -21,21 +21,24 @@ import pytest
 from quadcbf.cli import main
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.campaign import run_plan
-from quadcbf.experiments.executors import DaskExecutor, PoolExecutor, SerialExecutor
+from quadcbf.experiments.executors import DaskExecutor
+from quadcbf.experiments.executors import PoolExecutor
+from quadcbf.experiments.executors import SerialExecutor
 from quadcbf.experiments.plan import plan as make_plan
-from quadcbf.experiments.report import paper_rows, write_report
-from quadcbf.experiments.spec import builtin_specs, load_spec
+from quadcbf.experiments.report import paper_rows
+from quadcbf.experiments.report import write_report
+from quadcbf.experiments.spec import builtin_specs
+from quadcbf.experiments.spec import load_spec
 from quadcbf.experiments.stats import wilson
-from quadcbf.experiments.store import (
-    PARTS,
-    ResultsFolder,
-    deterministic_view,
-    read_results,
-    rows_to_table,
-    write_table,
-)
+from quadcbf.experiments.store import PARTS
+from quadcbf.experiments.store import ResultsFolder
+from quadcbf.experiments.store import deterministic_view
+from quadcbf.experiments.store import read_results
+from quadcbf.experiments.store import rows_to_table
+from quadcbf.experiments.store import write_table
 from quadcbf.experiments.trial import nondeterministic
-from quadcbf.scenarios import resolve, validate
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios import validate
 
 TINY = """
 name: tiny

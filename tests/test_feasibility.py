@@ -14,16 +14,17 @@ import pytest
 from quadcbf.cli import main
 from quadcbf.controllers import HierarchicalController
 from quadcbf.controllers.reference import SetPoint
-from quadcbf.feasibility import (
-    HardRows,
-    feasibility_map,
-    feasible,
-    position_rows,
-    scenario_for,
-)
-from quadcbf.kernels.layout import STATE_SIZE, Param, State
+from quadcbf.feasibility import HardRows
+from quadcbf.feasibility import feasibility_map
+from quadcbf.feasibility import feasible
+from quadcbf.feasibility import position_rows
+from quadcbf.feasibility import scenario_for
+from quadcbf.kernels.layout import STATE_SIZE
 from quadcbf.kernels.layout import Obstacle as Col
-from quadcbf.scenarios.build import make_arena, make_obstacles
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import State
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_obstacles
 
 
 def brute_force(rows: HardRows, reach: float, n: int = 301) -> tuple[bool, bool]:

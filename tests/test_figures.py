@@ -11,35 +11,40 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Ellipse, FancyArrowPatch, Patch, Polygon
+from matplotlib.patches import Circle
+from matplotlib.patches import Ellipse
+from matplotlib.patches import FancyArrowPatch
+from matplotlib.patches import Patch
+from matplotlib.patches import Polygon
 from PIL import Image
 
 import quadcbf.figures as figures_pkg
 import quadcbf.figures.animation as animation_mod
-from quadcbf.cli import _scene, main
+from quadcbf.cli import _scene
+from quadcbf.cli import main
 from quadcbf.errors import QuadcbfError
-from quadcbf.figures import (
-    OBSTACLE_COLORS,
-    Scene,
-    animate,
-    certificates_figure,
-    clearances,
-    compare_figure,
-    controls_figure,
-    frame_indices,
-    hocbf_condition,
-    overlay_figure,
-    paper_figure,
-    playback,
-    safety_figure,
-    safety_outline,
-    save_all,
-    states_figure,
-    trajectory_figure,
-)
+from quadcbf.figures import OBSTACLE_COLORS
+from quadcbf.figures import Scene
+from quadcbf.figures import animate
+from quadcbf.figures import certificates_figure
+from quadcbf.figures import clearances
+from quadcbf.figures import compare_figure
+from quadcbf.figures import controls_figure
+from quadcbf.figures import frame_indices
+from quadcbf.figures import hocbf_condition
+from quadcbf.figures import overlay_figure
+from quadcbf.figures import paper_figure
+from quadcbf.figures import playback
+from quadcbf.figures import safety_figure
+from quadcbf.figures import safety_outline
+from quadcbf.figures import save_all
+from quadcbf.figures import states_figure
+from quadcbf.figures import trajectory_figure
 from quadcbf.results.log import RunLog
-from quadcbf.runner import RunResult, run
-from quadcbf.scenarios import load_scenario, validate
+from quadcbf.runner import RunResult
+from quadcbf.runner import run
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import validate
 from quadcbf.world.geometry import shape_gap
 from quadcbf.world.obstacles import Ellipse as EllipseShape
 

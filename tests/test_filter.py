@@ -10,12 +10,16 @@ import numpy as np
 import pytest
 import quadprog
 
-from oracle.cbf import obstacle_barriers, stack_barriers, wall_barriers
+from oracle.cbf import obstacle_barriers
+from oracle.cbf import stack_barriers
+from oracle.cbf import wall_barriers
 from quadcbf.errors import QuadcbfError
 from quadcbf.filter import SafetyFilter
 from quadcbf.kernels.layout import Fallback
-from quadcbf.settings import ControllerSettings, VehicleParams
-from quadcbf.world import Arena, ObstacleSnapshot
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import VehicleParams
+from quadcbf.world import Arena
+from quadcbf.world import ObstacleSnapshot
 
 ARENA = Arena(0.0, 10.0, 0.0, 10.0)
 

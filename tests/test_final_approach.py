@@ -13,11 +13,14 @@ import numpy as np
 import pytest
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.planning.planner import PlannedReference, PlannerOptions
+from quadcbf.planning.planner import PlannedReference
+from quadcbf.planning.planner import PlannerOptions
 from quadcbf.planning.pursuit import final_approach
 from quadcbf.runner import run
 from quadcbf.scenarios import validate
-from quadcbf.world import Obstacle, ObstacleField, Static
+from quadcbf.world import Obstacle
+from quadcbf.world import ObstacleField
+from quadcbf.world import Static
 from quadcbf.world.obstacles import Disc
 
 GOAL = np.array([9.0, 9.0])

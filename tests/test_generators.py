@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.scenarios import Scenario, generate, resolve, validate
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import generate
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios import validate
 from quadcbf.scenarios.build import make_obstacles
 
 

@@ -17,11 +17,17 @@ import pytest
 
 from quadcbf.cli import main
 from quadcbf.errors import QuadcbfError
-from quadcbf.planning.governor import Governor, governor_rate
-from quadcbf.planning.planner import PlannedReference, PlannerOptions
+from quadcbf.planning.governor import Governor
+from quadcbf.planning.governor import governor_rate
+from quadcbf.planning.planner import PlannedReference
+from quadcbf.planning.planner import PlannerOptions
 from quadcbf.runner import run
-from quadcbf.scenarios import load_scenario, validate
-from quadcbf.world import ConstantVelocity, Obstacle, ObstacleField, Static
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import validate
+from quadcbf.world import ConstantVelocity
+from quadcbf.world import Obstacle
+from quadcbf.world import ObstacleField
+from quadcbf.world import Static
 from quadcbf.world.obstacles import Disc
 
 FLIGHTS = Path(__file__).parent / "fixtures" / "planner" / "main_flights.json"

@@ -14,10 +14,16 @@ import pytest
 from quadcbf.controllers import HierarchicalController
 from quadcbf.engine import run_flight
 from quadcbf.errors import QuadcbfError
-from quadcbf.kernels.layout import PERIOD_TOL, Fallback, Memory, Outcome, QPStatus
+from quadcbf.kernels.layout import PERIOD_TOL
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Outcome
+from quadcbf.kernels.layout import QPStatus
 from quadcbf.kernels.step import next_period
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import build, make_arena, make_reference
+from quadcbf.scenarios.build import build
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 SCENARIO = load_scenario("tuned", [])

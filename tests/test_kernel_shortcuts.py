@@ -18,8 +18,14 @@ import pytest
 
 from quadcbf.kernels import barriers
 from quadcbf.kernels.finite import all_finite
-from quadcbf.kernels.layout import OBSTACLE_COLUMNS, Hit, MotionKind, Obstacle, Shape
-from quadcbf.kernels.motion import MPAR_WIDTH, finite_table, obstacle_states
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
+from quadcbf.kernels.layout import Hit
+from quadcbf.kernels.layout import MotionKind
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Shape
+from quadcbf.kernels.motion import MPAR_WIDTH
+from quadcbf.kernels.motion import finite_table
+from quadcbf.kernels.motion import obstacle_states
 from quadcbf.kernels.plant import finite_state
 
 ARENA = np.array([-50.0, 50.0, -50.0, 50.0])
@@ -162,7 +168,8 @@ def test_a_flight_writes_every_entry_of_every_row_it_records(
 ) -> None:
     """The recorder's arrays are not pre-filled (results/log.py): a flight must write every
     column of each row it hands over, in both engines."""
-    from quadcbf.results.log import Recorder, RunLog
+    from quadcbf.results.log import Recorder
+    from quadcbf.results.log import RunLog
     from quadcbf.runner import run
     from quadcbf.scenarios import load_scenario
 

@@ -21,7 +21,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from quadcbf.experiments.store import deterministic_view, read_results
+from quadcbf.experiments.store import deterministic_view
+from quadcbf.experiments.store import read_results
 
 ENV = dict(os.environ, MPLBACKEND="Agg")
 CLI = [sys.executable, "-m", "quadcbf.cli"]

@@ -15,14 +15,18 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from quadcbf.controllers import HierarchicalController
-from quadcbf.controllers.params import LAG_STEP_DURATION, LAG_STEP_FRACTION
+from quadcbf.controllers.params import LAG_STEP_DURATION
+from quadcbf.controllers.params import LAG_STEP_FRACTION
 from quadcbf.kernels import lag
 from quadcbf.kernels.barriers import barrier_rows
-from quadcbf.kernels.layout import MEMORY_SIZE, Memory, Param
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)

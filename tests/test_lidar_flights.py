@@ -20,8 +20,12 @@ from quadcbf.kernels.barriers import shape_gap
 from quadcbf.kernels.layout import Param
 from quadcbf.results.log import TIMING_COLUMNS
 from quadcbf.runner import run
-from quadcbf.scanned import ScanningController, make_lidar, scan_heading
-from quadcbf.scenarios import build, load_scenario, resolve
+from quadcbf.scanned import ScanningController
+from quadcbf.scanned import make_lidar
+from quadcbf.scanned import scan_heading
+from quadcbf.scenarios import build
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
 from quadcbf.scenarios.loader import validate
 from quadcbf.scenarios.schema import MAX_BEAMS
 from quadcbf.simulator import Simulator

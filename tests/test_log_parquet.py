@@ -12,9 +12,13 @@ import pyarrow.parquet as pq
 import pytest
 
 from quadcbf.cli import main
-from quadcbf.kernels.layout import Fallback, LogColumn, QPStatus
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import LogColumn
+from quadcbf.kernels.layout import QPStatus
 from quadcbf.results.log import RunLog
-from quadcbf.results.log_parquet import read_log_metadata, read_log_parquet, write_log_parquet
+from quadcbf.results.log_parquet import read_log_metadata
+from quadcbf.results.log_parquet import read_log_parquet
+from quadcbf.results.log_parquet import write_log_parquet
 
 #: a flight with relaxed steps and a collision (v0.1's uniform relaxation and brake, slow
 #: gains), so the coded columns hold more than their first code

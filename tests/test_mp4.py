@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from quadcbf.cli import main
-from quadcbf.figures import ffmpeg_executable, frame_indices
+from quadcbf.figures import ffmpeg_executable
+from quadcbf.figures import frame_indices
 from quadcbf.results.log import RunLog
 
 imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")

@@ -12,24 +12,28 @@ import math
 import numpy as np
 import pytest
 
-from oracle.geometry import boundary, min_gap
+from oracle.geometry import boundary
+from oracle.geometry import min_gap
 from quadcbf.errors import QuadcbfError
-from quadcbf.planning import (
-    Blend,
-    Grid,
-    Hold,
-    Polyline,
-    SmoothPath,
-    World,
-    grid_path,
-    path_length,
-    shortcut,
-)
-from quadcbf.planning.planner import PlannedReference, PlannerOptions, shortest_static_path
+from quadcbf.planning import Blend
+from quadcbf.planning import Grid
+from quadcbf.planning import Hold
+from quadcbf.planning import Polyline
+from quadcbf.planning import SmoothPath
+from quadcbf.planning import World
+from quadcbf.planning import grid_path
+from quadcbf.planning import path_length
+from quadcbf.planning import shortcut
+from quadcbf.planning.planner import PlannedReference
+from quadcbf.planning.planner import PlannerOptions
+from quadcbf.planning.planner import shortest_static_path
 from quadcbf.runner import run
 from quadcbf.scenarios import validate
-from quadcbf.world import Obstacle, ObstacleField, Static
-from quadcbf.world.obstacles import Disc, Ellipse
+from quadcbf.world import Obstacle
+from quadcbf.world import ObstacleField
+from quadcbf.world import Static
+from quadcbf.world.obstacles import Disc
+from quadcbf.world.obstacles import Ellipse
 
 
 def _gap(shape: Disc | Ellipse, centre: np.ndarray, p: np.ndarray) -> float:

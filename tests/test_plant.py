@@ -12,22 +12,25 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from quadcbf.controllers import HierarchicalController, SetPoint
+from quadcbf.controllers import HierarchicalController
+from quadcbf.controllers import SetPoint
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import plant as plant_kernels
 from quadcbf.kernels.layout import PlantParam
 from quadcbf.model import PlanarQuadrotor
-from quadcbf.settings import ControllerSettings, Rates, VehicleParams
-from quadcbf.simulator import GoalTest, Outcome, Simulator
-from quadcbf.world import (
-    Arena,
-    ConstantVelocity,
-    Obstacle,
-    ObstacleField,
-    ObstacleSnapshot,
-    Sinusoid,
-    Static,
-)
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import Rates
+from quadcbf.settings import VehicleParams
+from quadcbf.simulator import GoalTest
+from quadcbf.simulator import Outcome
+from quadcbf.simulator import Simulator
+from quadcbf.world import Arena
+from quadcbf.world import ConstantVelocity
+from quadcbf.world import Obstacle
+from quadcbf.world import ObstacleField
+from quadcbf.world import ObstacleSnapshot
+from quadcbf.world import Sinusoid
+from quadcbf.world import Static
 
 DT = 1e-3  # the default attitude/plant period
 VEHICLES = [

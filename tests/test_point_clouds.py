@@ -11,9 +11,13 @@ import pytest
 
 from quadcbf.kernels.barriers import shape_gap
 from quadcbf.kernels.layout import Obstacle
-from quadcbf.world.lidar import Lidar, ray_ranges
+from quadcbf.world.lidar import Lidar
+from quadcbf.world.lidar import ray_ranges
 from quadcbf.world.obstacles import ObstacleSnapshot
-from quadcbf.world.occupancy import occupied_points, read_grid, snapshot, write_png
+from quadcbf.world.occupancy import occupied_points
+from quadcbf.world.occupancy import read_grid
+from quadcbf.world.occupancy import snapshot
+from quadcbf.world.occupancy import write_png
 
 
 def scene() -> np.ndarray:
@@ -97,7 +101,8 @@ def test_the_map_built_ins_reach_the_goal_without_touching_anything(
     name: str, at_least: int
 ) -> None:
     from quadcbf.runner import run
-    from quadcbf.scenarios import load_scenario, resolve
+    from quadcbf.scenarios import load_scenario
+    from quadcbf.scenarios import resolve
 
     scenario = resolve(load_scenario(name))
     assert len(scenario.obstacles) >= at_least
@@ -107,7 +112,8 @@ def test_the_map_built_ins_reach_the_goal_without_touching_anything(
 
 
 def test_a_map_block_resolves_to_the_png_boundary_points(tmp_path: Path) -> None:
-    from quadcbf.scenarios import load_scenario, resolve
+    from quadcbf.scenarios import load_scenario
+    from quadcbf.scenarios import resolve
 
     grid = np.zeros((20, 20), dtype=bool)
     grid[8:12, 12:16] = True

@@ -12,8 +12,12 @@ import numpy as np
 import pytest
 
 from oracle.geometry import min_gap
-from quadcbf.planning import Grid, World, grid_path, shortcut
-from quadcbf.planning.pursuit import Pursuit, samples_along
+from quadcbf.planning import Grid
+from quadcbf.planning import World
+from quadcbf.planning import grid_path
+from quadcbf.planning import shortcut
+from quadcbf.planning.pursuit import Pursuit
+from quadcbf.planning.pursuit import samples_along
 from quadcbf.runner import run
 from quadcbf.scenarios import validate
 from quadcbf.world.obstacles import Disc
@@ -102,7 +106,8 @@ def test_progress_never_runs_backwards() -> None:
 
 def test_bad_planner_options_are_refused_by_name() -> None:
     from quadcbf.errors import QuadcbfError
-    from quadcbf.planning import PlannedReference, PlannerOptions
+    from quadcbf.planning import PlannedReference
+    from quadcbf.planning import PlannerOptions
     from quadcbf.world import ObstacleField
 
     for field, bad in (("tracking", "pursiut"), ("conflict_rule", "never"),

@@ -14,24 +14,29 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from kernel_buffers import assert_same_qp, attitude_qp, position_qp
-from oracle.qp import AttitudeQP, PositionQP, reference_state
-from quadcbf.controllers import (
-    Fallback,
-    HierarchicalController,
-    SetPoint,
-    StraightLine,
-)
+from kernel_buffers import assert_same_qp
+from kernel_buffers import attitude_qp
+from kernel_buffers import position_qp
+from oracle.qp import AttitudeQP
+from oracle.qp import PositionQP
+from oracle.qp import reference_state
+from quadcbf.controllers import Fallback
+from quadcbf.controllers import HierarchicalController
+from quadcbf.controllers import SetPoint
+from quadcbf.controllers import StraightLine
 from quadcbf.controllers.reference import BuiltinReference
 from quadcbf.errors import QuadcbfError
-from quadcbf.qp import COMPILED, QP, QPStatus, available_backends, solve
-from quadcbf.settings import (
-    AttitudeSettings,
-    ControllerSettings,
-    PositionSettings,
-    VehicleParams,
-)
-from quadcbf.world import Arena, ObstacleSnapshot
+from quadcbf.qp import COMPILED
+from quadcbf.qp import QP
+from quadcbf.qp import QPStatus
+from quadcbf.qp import available_backends
+from quadcbf.qp import solve
+from quadcbf.settings import AttitudeSettings
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import PositionSettings
+from quadcbf.settings import VehicleParams
+from quadcbf.world import Arena
+from quadcbf.world import ObstacleSnapshot
 
 INF = math.inf
 N_INSTANCES = 2000  # feasible instances compared per setting

@@ -571,7 +571,8 @@ def test_an_interrupted_report_leaves_no_empty_figure(
 
 
 def test_overall_clearance_sees_a_wall_crash() -> None:
-    from quadcbf.results.metrics import Geometry, compute_metrics
+    from quadcbf.results.metrics import Geometry
+    from quadcbf.results.metrics import compute_metrics
     from quadcbf.runner import run
     from quadcbf.scenarios import load_scenario
 
@@ -622,7 +623,8 @@ def test_a_trial_the_pool_cannot_run_gets_no_error_row(tmp_path: Path) -> None:
     import threading
 
     from quadcbf.experiments.campaign import run_plan
-    from quadcbf.experiments.executors import ExecutionError, PoolExecutor
+    from quadcbf.experiments.executors import ExecutionError
+    from quadcbf.experiments.executors import PoolExecutor
 
     plan = _tiny_plan(tmp_path)
     # a trial that cannot be sent to a worker (its data does not pickle): the pool's

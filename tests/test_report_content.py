@@ -13,7 +13,9 @@ import pytest
 import yaml
 
 from quadcbf.experiments import report as rep
-from quadcbf.experiments.stats import MIN_TRIALS, bootstrap_median, wilson
+from quadcbf.experiments.stats import MIN_TRIALS
+from quadcbf.experiments.stats import bootstrap_median
+from quadcbf.experiments.stats import wilson
 
 
 def _rows(family: str, setting: str, clearance: list[float], collided: list[int],
@@ -178,7 +180,8 @@ settings:
 
 
 def test_worst_trials_sorted_with_re_fly_scenarios(tmp_path: Path) -> None:
-    from quadcbf.experiments.plan import plan, trial_identity
+    from quadcbf.experiments.plan import plan
+    from quadcbf.experiments.plan import trial_identity
     from quadcbf.experiments.spec import load_spec
     from quadcbf.scenarios.loader import validate
 

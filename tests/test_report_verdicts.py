@@ -8,9 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from quadcbf.experiments.report import paired, paper_rows
-from quadcbf.experiments.stats import mcnemar, wilcoxon_signed_rank
-from quadcbf.experiments.store import read_results, rows_to_table, write_table
+from quadcbf.experiments.report import paired
+from quadcbf.experiments.report import paper_rows
+from quadcbf.experiments.stats import mcnemar
+from quadcbf.experiments.stats import wilcoxon_signed_rank
+from quadcbf.experiments.store import read_results
+from quadcbf.experiments.store import rows_to_table
+from quadcbf.experiments.store import write_table
 
 
 def _rows(setting: str, n: int, collided: list[int], clearance: np.ndarray) -> list[dict[str, Any]]:

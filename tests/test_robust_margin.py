@@ -13,16 +13,18 @@ import math
 import numpy as np
 import pytest
 
-from quadcbf.estimation.margin import (
-    inflate,
-    largest_eigenvalue,
-    obstacle_position_variance,
-    robust_margins,
-    vehicle_position_covariance,
-)
-from quadcbf.kernels.layout import OBSTACLE_COLUMNS, Obstacle, Shape
+from quadcbf.estimation.margin import inflate
+from quadcbf.estimation.margin import largest_eigenvalue
+from quadcbf.estimation.margin import obstacle_position_variance
+from quadcbf.estimation.margin import robust_margins
+from quadcbf.estimation.margin import vehicle_position_covariance
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Shape
 from quadcbf.scenarios.loader import load_scenario
-from quadcbf.scenarios.schema import PlantSpec, Scenario, SensingSpec
+from quadcbf.scenarios.schema import PlantSpec
+from quadcbf.scenarios.schema import Scenario
+from quadcbf.scenarios.schema import SensingSpec
 from quadcbf.sensed import run_sensed
 
 

@@ -16,10 +16,14 @@ from scipy.integrate import solve_ivp
 
 from quadcbf.estimation.actuator import RotorLagModel
 from quadcbf.kernels import true_plant
-from quadcbf.kernels.layout import MISMATCH_SIZE, TRUE_STATE_SIZE, Mismatch, PlantParam
+from quadcbf.kernels.layout import MISMATCH_SIZE
+from quadcbf.kernels.layout import TRUE_STATE_SIZE
+from quadcbf.kernels.layout import Mismatch
+from quadcbf.kernels.layout import PlantParam
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.scenarios.loader import load_scenario
-from quadcbf.scenarios.schema import PlantSpec, SensingSpec
+from quadcbf.scenarios.schema import PlantSpec
+from quadcbf.scenarios.schema import SensingSpec
 from quadcbf.sensed import run_sensed
 
 

@@ -15,7 +15,8 @@ import pytest
 
 import quadcbf
 from quadcbf.cli import main
-from quadcbf.results.run_dir import dependency_versions, source_commit
+from quadcbf.results.run_dir import dependency_versions
+from quadcbf.results.run_dir import source_commit
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -11,16 +11,15 @@ import pytest
 
 from quadcbf.controllers import HierarchicalController
 from quadcbf.kernels import position
-from quadcbf.kernels.layout import (
-    MAX_RESOLVES,
-    MEMORY_SIZE,
-    Fallback,
-    Memory,
-    Param,
-    QPStatus,
-)
+from quadcbf.kernels.layout import MAX_RESOLVES
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import QPStatus
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 SLOW = ["controller.position.cbf.alpha=0.5", "controller.position.cbf.beta=4"]

@@ -11,7 +11,9 @@ from oracle.geometry import CHORD_ERROR
 from oracle.geometry import min_gap as oracle_gap
 from quadcbf.results.metrics import clearances
 from quadcbf.runner import geometry_of
-from quadcbf.scenarios import builtin_names, load_scenario, resolve
+from quadcbf.scenarios import builtin_names
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
 
 BUILTINS = builtin_names()
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
@@ -127,7 +129,8 @@ def test_metrics_clearance_is_true_geometry() -> None:
 # (imported here, not at the top: this section is self-contained)
 
 from quadcbf.errors import QuadcbfError  # noqa: E402
-from quadcbf.scenarios import Scenario, validate  # noqa: E402
+from quadcbf.scenarios import Scenario  # noqa: E402
+from quadcbf.scenarios import validate  # noqa: E402
 
 
 def _scenario(*obstacles: dict[str, object], **extra: object) -> Scenario:
@@ -148,7 +151,8 @@ def test_ellipse_obstacles_are_accepted_and_built() -> None:
     from quadcbf.kernels.layout import Obstacle as Col
     from quadcbf.kernels.layout import Shape
     from quadcbf.scenarios.build import make_obstacles
-    from quadcbf.world.obstacles import Disc, Ellipse
+    from quadcbf.world.obstacles import Disc
+    from quadcbf.world.obstacles import Ellipse
 
     sc = _scenario(
         {"shape": {"kind": "ellipse", "semi_axes": [1.5, 0.4], "angle": 0.7}, "position": [5, 5]},

@@ -8,15 +8,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kernel_buffers import backend_solve, compiled_solve, drive, regions
+from kernel_buffers import backend_solve
+from kernel_buffers import compiled_solve
+from kernel_buffers import drive
+from kernel_buffers import regions
 from oracle.qp import PositionQP
 from quadcbf.controllers import HierarchicalController
 from quadcbf.kernels.barriers import barrier_rows
-from quadcbf.kernels.layout import Memory, StepPart
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import StepPart
 from quadcbf.qp import COMPILED
 from quadcbf.runner import run
-from quadcbf.scenarios import Scenario, build, load_scenario, resolve
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import build
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)

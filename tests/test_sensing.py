@@ -9,17 +9,25 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import linalg, stats
+from scipy import linalg
+from scipy import stats
 
-from quadcbf.estimation import ObstacleTracker, predict, update
+from quadcbf.estimation import ObstacleTracker
+from quadcbf.estimation import predict
+from quadcbf.estimation import update
 from quadcbf.estimation.kalman import white_acceleration
 from quadcbf.kernels import plant as rigid
 from quadcbf.kernels import true_plant
-from quadcbf.kernels.layout import MISMATCH_SIZE, TRUE_STATE_SIZE, Mismatch, Obstacle
+from quadcbf.kernels.layout import MISMATCH_SIZE
+from quadcbf.kernels.layout import TRUE_STATE_SIZE
+from quadcbf.kernels.layout import Mismatch
+from quadcbf.kernels.layout import Obstacle
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.runner import run
 from quadcbf.scenarios.loader import load_scenario
-from quadcbf.scenarios.schema import PlantSpec, Scenario, SensingSpec
+from quadcbf.scenarios.schema import PlantSpec
+from quadcbf.scenarios.schema import Scenario
+from quadcbf.scenarios.schema import SensingSpec
 from quadcbf.sensed import run_sensed
 
 

@@ -11,10 +11,16 @@ import pytest
 from quadcbf.controllers import HierarchicalController
 from quadcbf.kernels import spatial
 from quadcbf.kernels.barriers import barrier_rows
-from quadcbf.kernels.layout import Flag, Memory, Obstacle
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Obstacle
 from quadcbf.runner import run
-from quadcbf.scenarios import Scenario, build, load_scenario, resolve
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import build
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)

@@ -6,14 +6,12 @@ import numpy as np
 import pytest
 from scipy import stats as sp
 
-from quadcbf.experiments.stats import (
-    bootstrap_median,
-    clopper_pearson,
-    mcnemar,
-    too_few,
-    wilcoxon_signed_rank,
-    wilson,
-)
+from quadcbf.experiments.stats import bootstrap_median
+from quadcbf.experiments.stats import clopper_pearson
+from quadcbf.experiments.stats import mcnemar
+from quadcbf.experiments.stats import too_few
+from quadcbf.experiments.stats import wilcoxon_signed_rank
+from quadcbf.experiments.stats import wilson
 
 CASES = [(0, 5), (1, 12), (3, 20), (97, 100), (200, 200), (37, 64)]
 

@@ -12,7 +12,8 @@ Python QP backend."""
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -21,10 +22,14 @@ from quadcbf.controllers import HierarchicalController
 from quadcbf.engine import run_flight
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import step as kernel
-from quadcbf.kernels.layout import Memory, StepPart
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import StepPart
 from quadcbf.qp import available_backends
-from quadcbf.scenarios import build, load_scenario, resolve
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios import build
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)
@@ -173,7 +178,8 @@ def test_the_kernels_neither_leak_nor_drop_references(overrides: list[str]) -> N
 def nrt_stats() -> Iterator[Callable[[], tuple[int, int]]]:
     """numba's own count of its allocations: ``(allocated - freed, meminfos made -
     meminfos freed)`` while the test runs."""
-    from numba.core.runtime import _nrt_python, rtsys
+    from numba.core.runtime import _nrt_python
+    from numba.core.runtime import rtsys
 
     was_on = _nrt_python.memsys_stats_enabled()
     _nrt_python.memsys_enable_stats()
@@ -208,7 +214,8 @@ def test_a_compiled_flight_neither_leaks_nor_drops_references(
 
 
 def test_the_steps_kernels_are_compiled_without_reference_counting() -> None:
-    from quadcbf.kernels.barriers import barrier_rows, barrier_values
+    from quadcbf.kernels.barriers import barrier_rows
+    from quadcbf.kernels.barriers import barrier_values
     from quadcbf.qp.compiled import solve_qp
 
     for dispatcher in (

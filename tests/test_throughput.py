@@ -22,8 +22,12 @@ from quadcbf.experiments.campaign import run_plan
 from quadcbf.experiments.executors import PoolExecutor
 from quadcbf.experiments.plan import plan as make_plan
 from quadcbf.experiments.spec import load_spec
-from quadcbf.experiments.store import PARTS, SYNC_INTERVAL, ResultsFolder, read_results
-from quadcbf.experiments.trial import nondeterministic, run_trial
+from quadcbf.experiments.store import PARTS
+from quadcbf.experiments.store import SYNC_INTERVAL
+from quadcbf.experiments.store import ResultsFolder
+from quadcbf.experiments.store import read_results
+from quadcbf.experiments.trial import nondeterministic
+from quadcbf.experiments.trial import run_trial
 from quadcbf.results.run_dir import json_default
 from quadcbf.runner import run
 from quadcbf.scenarios import validate

@@ -9,9 +9,13 @@ Quick start::
 """
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.filter import FilterResult, SafetyFilter
-from quadcbf.runner import RunResult, run
-from quadcbf.scenarios import Scenario, builtin_names, load_scenario
+from quadcbf.filter import FilterResult
+from quadcbf.filter import SafetyFilter
+from quadcbf.runner import RunResult
+from quadcbf.runner import run
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import builtin_names
+from quadcbf.scenarios import load_scenario
 
 __version__ = "0.2.0.dev0"
 

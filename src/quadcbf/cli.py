@@ -9,9 +9,11 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
+from typing import NoReturn
 
 from pydantic import ValidationError
 
@@ -146,7 +148,8 @@ def cmd_avoidability(args: argparse.Namespace) -> int:
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
-    from quadcbf.scenarios import builtin_names, load_scenario
+    from quadcbf.scenarios import builtin_names
+    from quadcbf.scenarios import load_scenario
 
     names = builtin_names()
     width = max(len(n) for n in names)

@@ -13,16 +13,22 @@ Both give the same flight (the same kernels in the same order), bit for bit.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Literal
+from typing import Any
+from typing import Literal
 
 import numpy as np
 
 from quadcbf.controllers.hierarchical import HierarchicalController
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.flight import fly
-from quadcbf.kernels.layout import Flag, ReferenceKind
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import ReferenceKind
 from quadcbf.results.log import RunLog
-from quadcbf.simulator import Outcome, SimulationResult, Simulator, hit_name, world_array
+from quadcbf.simulator import Outcome
+from quadcbf.simulator import SimulationResult
+from quadcbf.simulator import Simulator
+from quadcbf.simulator import hit_name
+from quadcbf.simulator import world_array
 
 Engine = Literal["auto", "python", "compiled"]
 ENGINES: tuple[str, ...] = ("auto", "python", "compiled")
@@ -75,7 +81,8 @@ def warm_up() -> float:
     took. Campaign workers call it once so that no trial pays for compilation."""
     import time
 
-    from quadcbf.scenarios import Scenario, build
+    from quadcbf.scenarios import Scenario
+    from quadcbf.scenarios import build
 
     started = time.perf_counter()
     scenario = Scenario(

@@ -33,18 +33,20 @@ from quadcbf.controllers.reference import SetPoint
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import step as kernel
 from quadcbf.kernels.barriers import collision
-from quadcbf.kernels.layout import (
-    STATE_SIZE,
-    Hit,
-    Memory,
-    Obstacle,
-    Phase,
-    RowKind,
-    State,
-    StepPart,
-)
-from quadcbf.scenarios import Scenario, load_scenario, resolve, validate
-from quadcbf.scenarios.build import make_arena, make_obstacles
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import Hit
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Phase
+from quadcbf.kernels.layout import RowKind
+from quadcbf.kernels.layout import State
+from quadcbf.kernels.layout import StepPart
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios import validate
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_obstacles
 from quadcbf.scenarios.loader import apply_overrides
 
 Array = NDArray[np.float64]

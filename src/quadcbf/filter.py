@@ -39,11 +39,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.controllers import HierarchicalController, SetPoint
+from quadcbf.controllers import HierarchicalController
+from quadcbf.controllers import SetPoint
 from quadcbf.controllers.diagnostics import LayerDiagnostics
 from quadcbf.errors import QuadcbfError
-from quadcbf.kernels.layout import STATE_SIZE, Fallback, QPStatus, State
-from quadcbf.settings import ControllerSettings, Rates, VehicleParams
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import QPStatus
+from quadcbf.kernels.layout import State
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import Rates
+from quadcbf.settings import VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.kernels.layout import PlantParam, TrueState
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.kernels.layout import TrueState
 from quadcbf.kernels.plant import rotor_forces
 
 Array = NDArray[np.float64]

@@ -13,12 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from quadcbf.engine import ENGINES, run_flight
+from quadcbf.engine import ENGINES
+from quadcbf.engine import run_flight
 from quadcbf.errors import QuadcbfError
 from quadcbf.results.log import RunLog
-from quadcbf.results.metrics import Geometry, compute_metrics, shortest_path_metrics
-from quadcbf.results.run_dir import run_record, write_run
-from quadcbf.scenarios import Scenario, build, resolve
+from quadcbf.results.metrics import Geometry
+from quadcbf.results.metrics import compute_metrics
+from quadcbf.results.metrics import shortest_path_metrics
+from quadcbf.results.run_dir import run_record
+from quadcbf.results.run_dir import write_run
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import build
+from quadcbf.scenarios import resolve
 from quadcbf.simulator import SimulationResult
 
 
@@ -129,7 +135,8 @@ def planner_metrics(
     """The planner's counters (``planner_*``; ``None`` without a planner) and, with a
     planner on an all-static field, the path length against the field's shortest (a grid
     search of ~0.1 s: not paid by the reactive runs of a campaign)."""
-    from quadcbf.planning.planner import PLANNER_METRIC_KEYS, PlannedReference
+    from quadcbf.planning.planner import PLANNER_METRIC_KEYS
+    from quadcbf.planning.planner import PlannedReference
 
     out: dict[str, Any] = {"planner_kind": scenario.planner_kind,
                            **dict.fromkeys(PLANNER_METRIC_KEYS)}

@@ -33,11 +33,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.controllers.hierarchical import Command, HierarchicalController
+from quadcbf.controllers.hierarchical import Command
+from quadcbf.controllers.hierarchical import HierarchicalController
 from quadcbf.kernels.layout import State
 from quadcbf.results.log import RunLog
-from quadcbf.scenarios.schema import Scenario, SensorSpec
-from quadcbf.simulator import SimulationResult, Simulator
+from quadcbf.scenarios.schema import Scenario
+from quadcbf.scenarios.schema import SensorSpec
+from quadcbf.simulator import SimulationResult
+from quadcbf.simulator import Simulator
 from quadcbf.world.lidar import Lidar
 from quadcbf.world.obstacles import ObstacleSnapshot
 

@@ -32,7 +32,8 @@ for bit (tested).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from typing import Any
 
 import numpy as np
@@ -42,41 +43,41 @@ from quadcbf.controllers.hierarchical import HierarchicalController
 from quadcbf.controllers.params import accel_limits
 from quadcbf.errors import QuadcbfError
 from quadcbf.estimation.actuator import RotorLagModel
-from quadcbf.estimation.margin import (
-    inflate,
-    obstacle_position_variances,
-    robust_margins,
-    vehicle_position_covariance,
-)
+from quadcbf.estimation.margin import inflate
+from quadcbf.estimation.margin import obstacle_position_variances
+from quadcbf.estimation.margin import robust_margins
+from quadcbf.estimation.margin import vehicle_position_covariance
 from quadcbf.estimation.tracker import ObstacleTracker
-from quadcbf.estimation.vehicle import VehicleEstimator, add_bias, propagate
-from quadcbf.kernels.flight import FLYING, settle
-from quadcbf.kernels.layout import (
-    MISMATCH_SIZE,
-    STATE_SIZE,
-    TRUE_STATE_SIZE,
-    Hit,
-    Memory,
-    Mismatch,
-    Obstacle,
-    Param,
-    PlantParam,
-)
+from quadcbf.estimation.vehicle import VehicleEstimator
+from quadcbf.estimation.vehicle import add_bias
+from quadcbf.estimation.vehicle import propagate
+from quadcbf.kernels.flight import FLYING
+from quadcbf.kernels.flight import settle
+from quadcbf.kernels.layout import MISMATCH_SIZE
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import TRUE_STATE_SIZE
+from quadcbf.kernels.layout import Hit
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Mismatch
+from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import Outcome as OutcomeCode
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import PlantParam
 from quadcbf.kernels.motion import finite_table
-from quadcbf.kernels.plant import finite_state, rotor_forces
+from quadcbf.kernels.plant import finite_state
+from quadcbf.kernels.plant import rotor_forces
 from quadcbf.kernels.true_plant import integrate as true_integrate
 from quadcbf.results.log import RunLog
-from quadcbf.scenarios.schema import PlantSpec, Scenario, SensingSpec
+from quadcbf.scenarios.schema import PlantSpec
+from quadcbf.scenarios.schema import Scenario
+from quadcbf.scenarios.schema import SensingSpec
 from quadcbf.sensing.model import Sensors
-from quadcbf.simulator import (
-    Outcome,
-    SimulationResult,
-    Simulator,
-    hit_name,
-    ticks,
-    world_array,
-)
+from quadcbf.simulator import Outcome
+from quadcbf.simulator import SimulationResult
+from quadcbf.simulator import Simulator
+from quadcbf.simulator import hit_name
+from quadcbf.simulator import ticks
+from quadcbf.simulator import world_array
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]
@@ -427,7 +428,8 @@ def run_sensed(scenario: Scenario, progress: Callable[[float], None] | None = No
     :class:`quadcbf.runner.RunResult` of the flight (``engine == "sensed"``). Metrics add
     ``estimation_rms_m`` (vehicle position estimate vs truth) and ``mean_nees``."""
     from quadcbf.results.metrics import compute_metrics
-    from quadcbf.runner import RunResult, geometry_of
+    from quadcbf.runner import RunResult
+    from quadcbf.runner import geometry_of
     from quadcbf.scenarios import resolve
 
     resolved = resolve(scenario)

@@ -17,7 +17,8 @@ limit.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
+from collections.abc import Iterator
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
@@ -26,16 +27,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.controllers.hierarchical import Command
-from quadcbf.kernels.flight import FLYING, goal_reached, settle
+from quadcbf.kernels.flight import FLYING
+from quadcbf.kernels.flight import goal_reached
+from quadcbf.kernels.flight import settle
 from quadcbf.kernels.layout import Hit
 from quadcbf.kernels.layout import Outcome as OutcomeCode
 from quadcbf.kernels.motion import finite_table
-from quadcbf.kernels.plant import finite_state, integrate
+from quadcbf.kernels.plant import finite_state
+from quadcbf.kernels.plant import integrate
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.results.log import RunLog
 from quadcbf.settings import Rates
 from quadcbf.world.arena import Arena
-from quadcbf.world.obstacles import ObstacleField, ObstacleSnapshot
+from quadcbf.world.obstacles import ObstacleField
+from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]
 

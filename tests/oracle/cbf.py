@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.world import Arena, ObstacleSnapshot
+from quadcbf.world import Arena
+from quadcbf.world import ObstacleSnapshot
 
 Array = NDArray[np.float64]
 

@@ -32,16 +32,16 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from oracle.cbf import (
-    BarrierRows,
-    obstacle_barriers,
-    stack_barriers,
-    tilt_barrier,
-    wall_barriers,
-)
+from oracle.cbf import BarrierRows
+from oracle.cbf import obstacle_barriers
+from oracle.cbf import stack_barriers
+from oracle.cbf import tilt_barrier
+from oracle.cbf import wall_barriers
 from oracle.clf import RiccatiCLF
 from quadcbf.qp import QP
-from quadcbf.settings import AttitudeSettings, PositionSettings, VehicleParams
+from quadcbf.settings import AttitudeSettings
+from quadcbf.settings import PositionSettings
+from quadcbf.settings import VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 

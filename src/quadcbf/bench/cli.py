@@ -48,7 +48,8 @@ def _integer(option: str, text: str, low: int, high: int) -> int:
 def _backends(text: str | None) -> list[str] | None:
     if text is None:
         return None
-    from quadcbf.qp import COMPILED, available_backends
+    from quadcbf.qp import COMPILED
+    from quadcbf.qp import available_backends
 
     names = [b.strip() for b in text.split(",") if b.strip()]
     if names == ["none"]:
@@ -78,7 +79,10 @@ def _ratio(value: float | None) -> str:
 def format_latency(result: Any) -> str:
     """The latency table: per obstacle count and kind of call, the python-facing and the
     compiled medians / p90, the cvxpy baseline's median and the ratios."""
-    from quadcbf.bench.suite import COMPILED_PATH, CVXPY, KIND_NAMES, PYTHON
+    from quadcbf.bench.suite import COMPILED_PATH
+    from quadcbf.bench.suite import CVXPY
+    from quadcbf.bench.suite import KIND_NAMES
+    from quadcbf.bench.suite import PYTHON
 
     ratios = {(r["obstacles"], r["call"]): r for r in result.ratios()}
     head = (
@@ -169,14 +173,12 @@ def format_flight_loop(rows: list[dict[str, Any]]) -> str:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the benchmark (module docstring)."""
-    from quadcbf.bench.suite import (
-        DEFAULT_COUNTS,
-        BenchResult,
-        flight_loop,
-        latency,
-        machine_info,
-        throughput,
-    )
+    from quadcbf.bench.suite import DEFAULT_COUNTS
+    from quadcbf.bench.suite import BenchResult
+    from quadcbf.bench.suite import flight_loop
+    from quadcbf.bench.suite import latency
+    from quadcbf.bench.suite import machine_info
+    from quadcbf.bench.suite import throughput
 
     samples = _integer("--samples", args.samples, 5, 100000)
     cvxpy_samples = _integer("--cvxpy-samples", args.cvxpy_samples, 1, 100000)
@@ -197,13 +199,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if out.parent and not out.parent.exists():
             raise QuadcbfError(f"--json: folder '{out.parent}' does not exist")
     if args.scaling:
-        from quadcbf.bench.scale import (
-            SCALING_COUNTS,
-            format_scaling,
-            growth_exponent,
-            point_cloud,
-            scaling,
-        )
+        from quadcbf.bench.scale import SCALING_COUNTS
+        from quadcbf.bench.scale import format_scaling
+        from quadcbf.bench.scale import growth_exponent
+        from quadcbf.bench.scale import point_cloud
+        from quadcbf.bench.scale import scaling
 
         rows = scaling(counts or SCALING_COUNTS)
         cloud = point_cloud()
@@ -221,7 +221,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(f"\n  written to {args.json}")
         return 0
     if args.profile:
-        from quadcbf.bench.profile import format_profile, profile
+        from quadcbf.bench.profile import format_profile
+        from quadcbf.bench.profile import profile
 
         print("Where a control step goes (15 moving obstacles, medians):")
         print(format_profile(profile()))

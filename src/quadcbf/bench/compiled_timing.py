@@ -20,8 +20,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from quadcbf.kernels.clock import AVAILABLE, cycles, seconds_per_cycle
-from quadcbf.kernels.layout import Memory, StepPart
+from quadcbf.kernels.clock import AVAILABLE
+from quadcbf.kernels.clock import cycles
+from quadcbf.kernels.clock import seconds_per_cycle
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import StepPart
 from quadcbf.kernels.step import control_step
 
 #: What a layer's status slot holds before a timed unit; any solve overwrites it.

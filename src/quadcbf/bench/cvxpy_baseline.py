@@ -48,8 +48,10 @@ from numpy.typing import NDArray
 
 from quadcbf.certificates import care_double_integrator
 from quadcbf.errors import QuadcbfError
-from quadcbf.kernels.layout import Obstacle, Shape
-from quadcbf.settings import ControllerSettings, VehicleParams
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Shape
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 

@@ -55,7 +55,8 @@ import math
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,10 +67,14 @@ from quadcbf.bench.cvxpy_baseline import barrier_rows as numpy_rows
 from quadcbf.bench.harness import time_calls
 from quadcbf.controllers.hierarchical import HierarchicalController
 from quadcbf.controllers.params import controller_params
-from quadcbf.controllers.reference import Reference, SetPoint
+from quadcbf.controllers.reference import Reference
+from quadcbf.controllers.reference import SetPoint
 from quadcbf.kernels.barriers import barrier_rows as kernel_rows
 from quadcbf.kernels.layout import Memory
-from quadcbf.settings import ControllerSettings, PositionSettings, Rates, VehicleParams
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import PositionSettings
+from quadcbf.settings import Rates
+from quadcbf.settings import VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 
@@ -323,7 +328,8 @@ def make_cbfpy_filter(
     if backend not in available_backends():
         raise ImportError(f"cbfpy's {backend} backend is not installed: {INSTALL_HINT}")
     import jax.numpy as jnp
-    from cbfpy import CBF, CBFConfig
+    from cbfpy import CBF
+    from cbfpy import CBFConfig
 
     n_obs = int(radius.shape[0])
     R = np.asarray(radius, dtype=float) + inflation(settings, vehicle)
@@ -564,7 +570,8 @@ def bench_rows(
     """The peer row of ``quadcbf bench``: cbfpy on the first tick of every recorded period
     of a :class:`quadcbf.bench.suite.Recording` (the states the bench times ours on), with
     the recording's settings, arena and reference."""
-    from quadcbf.scenarios.build import make_arena, make_reference
+    from quadcbf.scenarios.build import make_arena
+    from quadcbf.scenarios.build import make_reference
 
     sc = recording.scenario
     periods = recording.periods

@@ -13,17 +13,16 @@ import math
 
 import numpy as np
 
-from quadcbf.bench.harness import summarize, time_calls
-from quadcbf.bench.suite import (
-    Period,
-    bench_scenario,
-    call_kinds,
-    default_controller,
-    prepare_memory,
-    record,
-    time_compiled_kind,
-    time_python,
-)
+from quadcbf.bench.harness import summarize
+from quadcbf.bench.harness import time_calls
+from quadcbf.bench.suite import Period
+from quadcbf.bench.suite import bench_scenario
+from quadcbf.bench.suite import call_kinds
+from quadcbf.bench.suite import default_controller
+from quadcbf.bench.suite import prepare_memory
+from quadcbf.bench.suite import record
+from quadcbf.bench.suite import time_compiled_kind
+from quadcbf.bench.suite import time_python
 from quadcbf.kernels.barriers import barrier_rows
 from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.regions import views

@@ -25,10 +25,15 @@ import numpy as np
 from numba import njit
 
 from quadcbf.controllers import HierarchicalController
-from quadcbf.kernels.layout import Flag, Memory, StepPart
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import StepPart
 from quadcbf.kernels.step import control_step
-from quadcbf.scenarios import load_scenario, resolve
-from quadcbf.scenarios.build import make_arena, make_obstacles, make_reference
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 DENSITY = 0.25  # obstacles per m²

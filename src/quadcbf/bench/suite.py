@@ -40,21 +40,33 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from importlib import metadata
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.bench.compiled_timing import SENTINEL, time_compiled
-from quadcbf.bench.harness import Timing, silenced, summarize, time_calls
-from quadcbf.controllers.hierarchical import Command, HierarchicalController
-from quadcbf.kernels.layout import Memory, StepPart
-from quadcbf.qp import COMPILED, available_backends
-from quadcbf.scenarios import Scenario, build, load_scenario, resolve
+from quadcbf.bench.compiled_timing import SENTINEL
+from quadcbf.bench.compiled_timing import time_compiled
+from quadcbf.bench.harness import Timing
+from quadcbf.bench.harness import silenced
+from quadcbf.bench.harness import summarize
+from quadcbf.bench.harness import time_calls
+from quadcbf.controllers.hierarchical import Command
+from quadcbf.controllers.hierarchical import HierarchicalController
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import StepPart
+from quadcbf.qp import COMPILED
+from quadcbf.qp import available_backends
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import build
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]
@@ -368,7 +380,8 @@ def time_cvxpy(
 def make_cvxpy_baseline(scenario: Scenario) -> Any:
     """The cvxpy baseline for resolved ``scenario``."""
     from quadcbf.bench.cvxpy_baseline import CvxpyHierarchicalController
-    from quadcbf.scenarios.build import make_arena, make_reference
+    from quadcbf.scenarios.build import make_arena
+    from quadcbf.scenarios.build import make_reference
 
     with silenced():
         return CvxpyHierarchicalController(
@@ -660,7 +673,8 @@ def flight_loop(obstacles: int = 15, flights: int = 3, duration: float = 10.0) -
     natural steps: the position layer every 10th tick) and the wall time per tick of whole
     flights (controller, obstacle motion, RK4 plant, log; the flight's construction left
     out), best of ``flights``."""
-    from quadcbf.engine import run_flight, warm_up
+    from quadcbf.engine import run_flight
+    from quadcbf.engine import warm_up
 
     warm_up()
     walls = []

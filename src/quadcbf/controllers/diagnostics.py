@@ -8,7 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.kernels.layout import Fallback, Memory, RowKind
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import RowKind
 from quadcbf.qp import QPStatus
 
 Array = NDArray[np.float64]

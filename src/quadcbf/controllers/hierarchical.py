@@ -18,30 +18,32 @@ import numpy as np
 from numba import types
 from numpy.typing import NDArray
 
-from quadcbf.controllers.diagnostics import (
-    LayerDiagnostics,
-    active_names,
-    attitude_diagnostics,
-    position_diagnostics,
-)
+from quadcbf.controllers.diagnostics import LayerDiagnostics
+from quadcbf.controllers.diagnostics import active_names
+from quadcbf.controllers.diagnostics import attitude_diagnostics
+from quadcbf.controllers.diagnostics import position_diagnostics
 from quadcbf.controllers.params import controller_params
-from quadcbf.controllers.reference import BuiltinReference, Reference
+from quadcbf.controllers.reference import BuiltinReference
+from quadcbf.controllers.reference import Reference
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import step as kernel
 from quadcbf.kernels.cache import ensure_fresh
-from quadcbf.kernels.layout import (
-    MEMORY_SIZE,
-    STATE_SIZE,
-    Memory,
-    Param,
-    Phase,
-    StepError,
-    StepPart,
-)
-from quadcbf.kernels.output import active_span, output_size
-from quadcbf.kernels.regions import scratch_sizes, views
-from quadcbf.qp import COMPILED, buffer_solver
-from quadcbf.settings import ControllerSettings, Rates, VehicleParams
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import Phase
+from quadcbf.kernels.layout import StepError
+from quadcbf.kernels.layout import StepPart
+from quadcbf.kernels.output import active_span
+from quadcbf.kernels.output import output_size
+from quadcbf.kernels.regions import scratch_sizes
+from quadcbf.kernels.regions import views
+from quadcbf.qp import COMPILED
+from quadcbf.qp import buffer_solver
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import Rates
+from quadcbf.settings import VehicleParams
 from quadcbf.world.arena import Arena
 from quadcbf.world.obstacles import ObstacleSnapshot
 

@@ -25,25 +25,25 @@ from numpy.typing import NDArray
 from quadcbf.certificates.riccati import care_double_integrator
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import clock
-from quadcbf.kernels.layout import (
-    FLAG_SIZE,
-    MEMORY_SIZE,
-    OBSTACLE_COLUMNS,
-    PARAM_SIZE,
-    PLANT_PARAM_SIZE,
-    STATE_SIZE,
-    BarrierMode,
-    Flag,
-    LagCompensation,
-    Mapping,
-    Objective,
-    Param,
-    PlantParam,
-    ReferenceKind,
-    Relaxation,
-    SlackMode,
-)
-from quadcbf.settings import ControllerSettings, Rates, VehicleParams
+from quadcbf.kernels.layout import FLAG_SIZE
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
+from quadcbf.kernels.layout import PARAM_SIZE
+from quadcbf.kernels.layout import PLANT_PARAM_SIZE
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import BarrierMode
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import LagCompensation
+from quadcbf.kernels.layout import Mapping
+from quadcbf.kernels.layout import Objective
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.kernels.layout import ReferenceKind
+from quadcbf.kernels.layout import Relaxation
+from quadcbf.kernels.layout import SlackMode
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import Rates
+from quadcbf.settings import VehicleParams
 from quadcbf.world.arena import Arena
 
 Array = NDArray[np.float64]

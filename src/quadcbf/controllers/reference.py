@@ -14,7 +14,11 @@ from numpy.typing import NDArray
 
 from quadcbf.controllers.params import ReferenceLaw
 from quadcbf.errors import QuadcbfError
-from quadcbf.kernels.layout import MEMORY_SIZE, PARAM_SIZE, Memory, Param, ReferenceKind
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import PARAM_SIZE
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import ReferenceKind
 from quadcbf.kernels.motion import reference_state
 
 Array = NDArray[np.float64]

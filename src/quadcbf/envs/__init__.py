@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import gymnasium
 
-from quadcbf.envs.planar import QuadcbfEnv, SafetyFilterWrapper
+from quadcbf.envs.planar import QuadcbfEnv
+from quadcbf.envs.planar import SafetyFilterWrapper
 
 ENV_ID = "quadcbf/PlanarQuadObstacles-v0"
 

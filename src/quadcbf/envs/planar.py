@@ -44,16 +44,26 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from quadcbf.controllers import HierarchicalController, SetPoint
+from quadcbf.controllers import HierarchicalController
+from quadcbf.controllers import SetPoint
 from quadcbf.errors import QuadcbfError
 from quadcbf.filter import SafetyFilter
-from quadcbf.kernels.barriers import collision, shape_gap
-from quadcbf.kernels.layout import Hit, Obstacle, State
+from quadcbf.kernels.barriers import collision
+from quadcbf.kernels.barriers import shape_gap
+from quadcbf.kernels.layout import Hit
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import State
 from quadcbf.model.plant import PlanarQuadrotor
-from quadcbf.scenarios import RandomField, Scenario, load_scenario, resolve
-from quadcbf.scenarios.build import make_arena, make_obstacles
-from quadcbf.simulator import GoalTest, hit_name
-from quadcbf.world.obstacles import ObstacleField, ObstacleSnapshot
+from quadcbf.scenarios import RandomField
+from quadcbf.scenarios import Scenario
+from quadcbf.scenarios import load_scenario
+from quadcbf.scenarios import resolve
+from quadcbf.scenarios.build import make_arena
+from quadcbf.scenarios.build import make_obstacles
+from quadcbf.simulator import GoalTest
+from quadcbf.simulator import hit_name
+from quadcbf.world.obstacles import ObstacleField
+from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]
 

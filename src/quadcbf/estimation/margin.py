@@ -31,8 +31,11 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.estimation.kalman import white_acceleration, white_jerk
-from quadcbf.kernels.layout import Obstacle, Shape, State
+from quadcbf.estimation.kalman import white_acceleration
+from quadcbf.estimation.kalman import white_jerk
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Shape
+from quadcbf.kernels.layout import State
 
 Array = NDArray[np.float64]
 

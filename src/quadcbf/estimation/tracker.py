@@ -13,7 +13,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.estimation.kalman import predict, update, white_acceleration, white_jerk
+from quadcbf.estimation.kalman import predict
+from quadcbf.estimation.kalman import update
+from quadcbf.estimation.kalman import white_acceleration
+from quadcbf.estimation.kalman import white_jerk
 from quadcbf.kernels.layout import Obstacle
 
 Array = NDArray[np.float64]

@@ -24,8 +24,12 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from quadcbf.estimation.kalman import predict, update, white_acceleration
-from quadcbf.kernels.layout import STATE_SIZE, PlantParam, State
+from quadcbf.estimation.kalman import predict
+from quadcbf.estimation.kalman import update
+from quadcbf.estimation.kalman import white_acceleration
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.plant import integrate
 
 Array = NDArray[np.float64]

@@ -15,7 +15,8 @@ from typing import Any
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.executors import Executor
-from quadcbf.experiments.plan import Plan, trial_identity
+from quadcbf.experiments.plan import Plan
+from quadcbf.experiments.plan import trial_identity
 from quadcbf.experiments.store import ResultsFolder
 
 

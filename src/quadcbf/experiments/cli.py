@@ -40,7 +40,9 @@ def _duration(seconds: float) -> str:
 
 
 def _executor(args: argparse.Namespace) -> Any:
-    from quadcbf.experiments.executors import DaskExecutor, PoolExecutor, SerialExecutor
+    from quadcbf.experiments.executors import DaskExecutor
+    from quadcbf.experiments.executors import PoolExecutor
+    from quadcbf.experiments.executors import SerialExecutor
 
     kind = args.executor
     if args.scheduler:
@@ -66,7 +68,8 @@ def _executor(args: argparse.Namespace) -> Any:
 def _list_specs() -> int:
     import yaml
 
-    from quadcbf.experiments.spec import _builtin_text, builtin_specs
+    from quadcbf.experiments.spec import _builtin_text
+    from quadcbf.experiments.spec import builtin_specs
 
     for name in builtin_specs():
         data = yaml.safe_load(_builtin_text(name)) or {}
@@ -191,8 +194,12 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """``quadcbf replay RESULTS TRIAL_ID``: re-fly one trial and compare it with the table."""
-    from quadcbf.cli import _plot, _scene, _summary, command_record
-    from quadcbf.experiments.replay import replay_trial, table_row
+    from quadcbf.cli import _plot
+    from quadcbf.cli import _scene
+    from quadcbf.cli import _summary
+    from quadcbf.cli import command_record
+    from quadcbf.experiments.replay import replay_trial
+    from quadcbf.experiments.replay import table_row
     from quadcbf.experiments.trial import trial_folder_name
     from quadcbf.results.run_dir import check_out
 

@@ -20,14 +20,21 @@ import contextlib
 import multiprocessing
 import os
 import sys
-from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Iterator
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED
+from concurrent.futures import Future
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Protocol
+from typing import Any
+from typing import Protocol
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.plan import Trial
-from quadcbf.experiments.trial import base_row, run_trial, worker_version
+from quadcbf.experiments.trial import base_row
+from quadcbf.experiments.trial import run_trial
+from quadcbf.experiments.trial import worker_version
 
 
 class ExecutionError(RuntimeError):

@@ -16,15 +16,20 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.experiments.spec import CampaignSpec, SweepSpec, float_like
-from quadcbf.scenarios.loader import read_source, set_dotted, validate
+from quadcbf.experiments.spec import CampaignSpec
+from quadcbf.experiments.spec import SweepSpec
+from quadcbf.experiments.spec import float_like
+from quadcbf.scenarios.loader import read_source
+from quadcbf.scenarios.loader import set_dotted
+from quadcbf.scenarios.loader import validate
 from quadcbf.scenarios.schema import Scenario
 
 

@@ -21,7 +21,9 @@ from typing import Any
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.plan import Trial
-from quadcbf.experiments.trial import base_row, fly_trial, nondeterministic
+from quadcbf.experiments.trial import base_row
+from quadcbf.experiments.trial import fly_trial
+from quadcbf.experiments.trial import nondeterministic
 from quadcbf.results.run_dir import json_default
 
 #: the shortest trial-id prefix accepted
@@ -62,7 +64,8 @@ def table_row(results: Path | str, trial_id: str) -> tuple[dict[str, Any], dict[
     problem (no such folder, no such trial, a prefix that names several)."""
     import pyarrow.parquet as pq
 
-    from quadcbf.experiments.store import TABLE, read_results
+    from quadcbf.experiments.store import TABLE
+    from quadcbf.experiments.store import read_results
 
     wanted = trial_id.strip().lower()
     if not re.fullmatch(rf"[0-9a-f]{{{MIN_PREFIX},64}}", wanted):
@@ -87,7 +90,8 @@ def planned_trial(meta: dict[str, Any], trial_id: str) -> Trial:
     from pydantic import ValidationError
 
     from quadcbf.experiments.plan import plan
-    from quadcbf.experiments.spec import CampaignSpec, SweepSpec
+    from quadcbf.experiments.spec import CampaignSpec
+    from quadcbf.experiments.spec import SweepSpec
     from quadcbf.scenarios.loader import format_validation_error
 
     spec = meta.get("spec")
@@ -157,7 +161,8 @@ def replay_trial(results: Path | str, trial_id: str) -> Replay:
     """Re-fly trial ``trial_id`` of the results folder ``results`` (see the module
     docstring) and compare it with the table. Raises :class:`QuadcbfError` when the trial
     cannot be found or re-planned, or when its flight raises."""
-    from quadcbf.experiments.trial import _one_line, _version
+    from quadcbf.experiments.trial import _one_line
+    from quadcbf.experiments.trial import _version
 
     stored, meta, folder = table_row(results, trial_id)
     full_id = str(stored["trial_id"])

@@ -46,23 +46,22 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from quadcbf.experiments.stats import (
-    MIN_TRIALS,
-    PairedTest,
-    Rate,
-    bootstrap_median,
-    clopper_pearson,
-    mcnemar,
-    too_few,
-    wilcoxon_signed_rank,
-    wilson,
-)
+from quadcbf.experiments.stats import MIN_TRIALS
+from quadcbf.experiments.stats import PairedTest
+from quadcbf.experiments.stats import Rate
+from quadcbf.experiments.stats import bootstrap_median
+from quadcbf.experiments.stats import clopper_pearson
+from quadcbf.experiments.stats import mcnemar
+from quadcbf.experiments.stats import too_few
+from quadcbf.experiments.stats import wilcoxon_signed_rank
+from quadcbf.experiments.stats import wilson
 from quadcbf.experiments.store import read_results
 
 MAX_OVERLAYS = 8
@@ -382,7 +381,8 @@ def resolved_scenarios(meta: dict[str, Any], ids: Sequence[str],
     the spec in the results' metadata; and why not, when the spec cannot be re-planned."""
     from quadcbf.errors import QuadcbfError
     from quadcbf.experiments.plan import plan
-    from quadcbf.experiments.spec import CampaignSpec, SweepSpec
+    from quadcbf.experiments.spec import CampaignSpec
+    from quadcbf.experiments.spec import SweepSpec
 
     spec = meta.get("spec")
     if not spec:
@@ -1067,7 +1067,8 @@ def write_report(results: str | Path, out: str | Path | None = None) -> Report:
         dest.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise QuadcbfError(f"--out: cannot create '{dest}': {exc.strerror}") from None
-    from quadcbf.results.atomic import atomic_write_text, clean_temporaries
+    from quadcbf.results.atomic import atomic_write_text
+    from quadcbf.results.atomic import clean_temporaries
 
     clean_temporaries(dest)  # what a killed earlier report left
     figures: list[Path] = []

@@ -32,19 +32,22 @@ from __future__ import annotations
 import re
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated
+from typing import Any
+from typing import Literal
 
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field
+from pydantic import ValidationError
+from pydantic import model_validator
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.scenarios.loader import (
-    format_validation_error,
-    parse_override,
-    parse_yaml_mapping,
-    read_yaml_file,
-    require_file,
-)
-from quadcbf.settings import FiniteFloat, Strict
+from quadcbf.scenarios.loader import format_validation_error
+from quadcbf.scenarios.loader import parse_override
+from quadcbf.scenarios.loader import parse_yaml_mapping
+from quadcbf.scenarios.loader import read_yaml_file
+from quadcbf.scenarios.loader import require_file
+from quadcbf.settings import FiniteFloat
+from quadcbf.settings import Strict
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+=,-]*$"
 #: seeds are stored as 64-bit signed integers (the table's ``seed`` column)

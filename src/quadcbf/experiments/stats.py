@@ -160,7 +160,8 @@ def wilcoxon_signed_rank(
     positive differences (the statistic). Exact distribution for up to 50 pairs without
     ties; otherwise the normal approximation with the tie correction,
     ``σ² = n(n+1)(2n+1)/24 - Σ(t³ - t)/48``."""
-    from scipy.stats import norm, rankdata
+    from scipy.stats import norm
+    from scipy.stats import rankdata
 
     x, y = _paired("wilcoxon", "values", np.asarray(a, dtype=float), np.asarray(b, dtype=float))
     d = x - y

@@ -38,20 +38,21 @@ import platform
 import sys
 import time
 from collections.abc import Iterator
-from datetime import UTC, datetime
+from datetime import UTC
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.plan import Trial
-from quadcbf.experiments.trial import ID_COLUMNS, nondeterministic, relabel
-from quadcbf.results.atomic import (
-    atomic_target,
-    atomic_write_bytes,
-    clean_temporaries,
-    fsync_dir,
-    fsync_file,
-)
+from quadcbf.experiments.trial import ID_COLUMNS
+from quadcbf.experiments.trial import nondeterministic
+from quadcbf.experiments.trial import relabel
+from quadcbf.results.atomic import atomic_target
+from quadcbf.results.atomic import atomic_write_bytes
+from quadcbf.results.atomic import clean_temporaries
+from quadcbf.results.atomic import fsync_dir
+from quadcbf.results.atomic import fsync_file
 from quadcbf.results.run_dir import json_default
 
 PARTS = "parts"

@@ -14,7 +14,9 @@ import time
 import traceback
 from typing import Any
 
-from quadcbf.experiments.plan import Trial, canonical_json, config_columns
+from quadcbf.experiments.plan import Trial
+from quadcbf.experiments.plan import canonical_json
+from quadcbf.experiments.plan import config_columns
 
 #: Columns whose values are measured wall-clock times: they differ from run to run by
 #: nature, so they are kept in the table but left out of every identity and equality check.

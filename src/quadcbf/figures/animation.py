@@ -18,7 +18,8 @@ import contextlib
 import math
 import shutil
 import subprocess
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,30 +28,31 @@ from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Polygon, Rectangle
-from numpy.typing import ArrayLike, NDArray
+from matplotlib.patches import Circle
+from matplotlib.patches import Polygon
+from matplotlib.patches import Rectangle
+from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 from PIL import Image
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.figures.plots import (
-    COLLISION_COLOR,
-    VEHICLE_COLOR,
-    Scene,
-    atomic_path,
-    check_log,
-    clean_leftovers,
-    clearances,
-    collision_of,
-    draw_arena,
-    draw_markers,
-    draw_obstacles_at,
-    frame_plane,
-    move_patch,
-    obstacle_color,
-    obstacle_tracks,
-    wall_clearance,
-    wrap_title,
-)
+from quadcbf.figures.plots import COLLISION_COLOR
+from quadcbf.figures.plots import VEHICLE_COLOR
+from quadcbf.figures.plots import Scene
+from quadcbf.figures.plots import atomic_path
+from quadcbf.figures.plots import check_log
+from quadcbf.figures.plots import clean_leftovers
+from quadcbf.figures.plots import clearances
+from quadcbf.figures.plots import collision_of
+from quadcbf.figures.plots import draw_arena
+from quadcbf.figures.plots import draw_markers
+from quadcbf.figures.plots import draw_obstacles_at
+from quadcbf.figures.plots import frame_plane
+from quadcbf.figures.plots import move_patch
+from quadcbf.figures.plots import obstacle_color
+from quadcbf.figures.plots import obstacle_tracks
+from quadcbf.figures.plots import wall_clearance
+from quadcbf.figures.plots import wrap_title
 from quadcbf.results.log import RunLog
 
 FORMATS = ("gif", "mp4")

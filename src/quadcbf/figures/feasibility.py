@@ -12,9 +12,11 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Ellipse
+from matplotlib.patches import Circle
+from matplotlib.patches import Ellipse
 
-from quadcbf.kernels.layout import Obstacle, Shape
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Shape
 
 if TYPE_CHECKING:  # the maps are computed upstream (a flight is built for them)
     from quadcbf.feasibility import FeasibilityMap

@@ -30,20 +30,19 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels import relax, selection
+from quadcbf.kernels import relax
+from quadcbf.kernels import selection
 from quadcbf.kernels.clf import clf_row
-from quadcbf.kernels.layout import (
-    RELAX_TOL,
-    Fallback,
-    Flag,
-    Mapping,
-    Memory,
-    Param,
-    QPStatus,
-    Relaxation,
-    RowKind,
-    State,
-)
+from quadcbf.kernels.layout import RELAX_TOL
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Mapping
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import QPStatus
+from quadcbf.kernels.layout import Relaxation
+from quadcbf.kernels.layout import RowKind
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.regions import put_barrier_row
 

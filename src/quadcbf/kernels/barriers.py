@@ -56,18 +56,19 @@ import math
 import numpy as np
 from numba import njit
 
-from quadcbf.kernels import ellipse, selection, spatial
-from quadcbf.kernels.layout import (
-    CONE_SPEED_EPS,
-    BarrierMode,
-    Flag,
-    Hit,
-    Obstacle,
-    Param,
-    Shape,
-    State,
-)
-from quadcbf.kernels.options import COUNTED, UNCOUNTED
+from quadcbf.kernels import ellipse
+from quadcbf.kernels import selection
+from quadcbf.kernels import spatial
+from quadcbf.kernels.layout import CONE_SPEED_EPS
+from quadcbf.kernels.layout import BarrierMode
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Hit
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import Shape
+from quadcbf.kernels.layout import State
+from quadcbf.kernels.options import COUNTED
+from quadcbf.kernels.options import UNCOUNTED
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -13,7 +13,8 @@ import time
 from functools import lru_cache
 
 from llvmlite import ir
-from numba import njit, types
+from numba import njit
+from numba import types
 from numba.extending import intrinsic
 
 AVAILABLE = platform.machine().lower() in ("x86_64", "amd64")

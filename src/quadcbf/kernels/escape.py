@@ -38,16 +38,14 @@ from numba import njit
 
 from quadcbf.kernels import barriers
 from quadcbf.kernels import plant as plant_kernel
-from quadcbf.kernels.layout import (
-    BRAKE_GAIN,
-    PLANT_PARAM_SIZE,
-    Flag,
-    Memory,
-    Obstacle,
-    Param,
-    PlantParam,
-    State,
-)
+from quadcbf.kernels.layout import BRAKE_GAIN
+from quadcbf.kernels.layout import PLANT_PARAM_SIZE
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import COUNTED
 
 #: The roll PD of every rollout: natural frequency (rad/s) and damping.

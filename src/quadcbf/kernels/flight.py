@@ -16,21 +16,21 @@ from numba import njit
 
 from quadcbf.kernels.barriers import collision_clearance
 from quadcbf.kernels.clock import cycles
-from quadcbf.kernels.layout import (
-    LOGGED_MEMORY,
-    STATE_SIZE,
-    Flag,
-    Hit,
-    LogColumn,
-    Memory,
-    Obstacle,
-    Outcome,
-    Param,
-    State,
-)
+from quadcbf.kernels.layout import LOGGED_MEMORY
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Hit
+from quadcbf.kernels.layout import LogColumn
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Outcome
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.motion import obstacle_states
 from quadcbf.kernels.options import UNCOUNTED
-from quadcbf.kernels.plant import finite_state, integrate, saturate
+from quadcbf.kernels.plant import finite_state
+from quadcbf.kernels.plant import integrate
+from quadcbf.kernels.plant import saturate
 from quadcbf.kernels.regions import views
 from quadcbf.kernels.step import step_in
 

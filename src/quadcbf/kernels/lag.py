@@ -31,7 +31,10 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels.layout import Memory, Obstacle, Param, State
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import UNCOUNTED
 
 

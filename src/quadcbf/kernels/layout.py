@@ -18,7 +18,8 @@ Arrays of a controller (see :mod:`quadcbf.kernels.step`):
 
 from __future__ import annotations
 
-from enum import IntEnum, auto
+from enum import IntEnum
+from enum import auto
 from typing import Any
 
 

@@ -30,7 +30,10 @@ import numpy as np
 from numba import njit
 
 from quadcbf.kernels.finite import all_finite
-from quadcbf.kernels.layout import Memory, MotionKind, Param, ReferenceKind
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import MotionKind
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import ReferenceKind
 from quadcbf.kernels.options import UNCOUNTED
 
 #: Width of a motion parameter row.

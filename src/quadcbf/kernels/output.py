@@ -21,7 +21,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from quadcbf.kernels.layout import MEMORY_SIZE, Memory
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.regions import qp_rows_max
 
 

@@ -17,7 +17,9 @@ import math
 from numba import njit
 
 from quadcbf.kernels.finite import all_finite
-from quadcbf.kernels.layout import STATE_SIZE, PlantParam, State
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import UNCOUNTED
 
 

@@ -33,22 +33,22 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels import escape, relax, selection
+from quadcbf.kernels import escape
+from quadcbf.kernels import relax
+from quadcbf.kernels import selection
 from quadcbf.kernels.clf import clf_row
-from quadcbf.kernels.layout import (
-    ACCEL_MARGIN,
-    BRAKE_GAIN,
-    Fallback,
-    Flag,
-    Memory,
-    Objective,
-    Param,
-    QPStatus,
-    Relaxation,
-    RowKind,
-    SlackMode,
-    State,
-)
+from quadcbf.kernels.layout import ACCEL_MARGIN
+from quadcbf.kernels.layout import BRAKE_GAIN
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Objective
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import QPStatus
+from quadcbf.kernels.layout import Relaxation
+from quadcbf.kernels.layout import RowKind
+from quadcbf.kernels.layout import SlackMode
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.regions import put_barrier_row
 

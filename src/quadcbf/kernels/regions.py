@@ -23,7 +23,9 @@ from collections import namedtuple
 from numba import njit
 
 from quadcbf.kernels.layout import RowKind
-from quadcbf.qp.compiled import N_MAX, float_workspace_size, int_workspace_size
+from quadcbf.qp.compiled import N_MAX
+from quadcbf.qp.compiled import float_workspace_size
+from quadcbf.qp.compiled import int_workspace_size
 
 #: The named regions of a controller's scratch arrays (module docstring).
 Regions = namedtuple(

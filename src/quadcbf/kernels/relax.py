@@ -38,15 +38,14 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels.barriers import obstacle_row, wall_geometry
-from quadcbf.kernels.layout import (
-    RELAX_TOL,
-    URGENCY_EPS,
-    URGENCY_HORIZON,
-    Flag,
-    Param,
-    State,
-)
+from quadcbf.kernels.barriers import obstacle_row
+from quadcbf.kernels.barriers import wall_geometry
+from quadcbf.kernels.layout import RELAX_TOL
+from quadcbf.kernels.layout import URGENCY_EPS
+from quadcbf.kernels.layout import URGENCY_HORIZON
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import UNCOUNTED
 
 

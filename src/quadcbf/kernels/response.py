@@ -15,8 +15,13 @@ import math
 
 from numba import njit
 
-from quadcbf.kernels.layout import Flag, Memory, Param, State, StepPart
-from quadcbf.kernels.plant import integrate, saturate
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import State
+from quadcbf.kernels.layout import StepPart
+from quadcbf.kernels.plant import integrate
+from quadcbf.kernels.plant import saturate
 from quadcbf.kernels.step import control_step
 
 

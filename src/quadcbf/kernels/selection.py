@@ -14,7 +14,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from quadcbf.kernels.layout import MAX_RESOLVES, VIOLATION_TOL, Memory, Param
+from quadcbf.kernels.layout import MAX_RESOLVES
+from quadcbf.kernels.layout import VIOLATION_TOL
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -26,27 +26,31 @@ import math
 import numpy as np
 from numba import njit
 
-from quadcbf.kernels import attitude, lag, position
-from quadcbf.kernels.barriers import barrier_rows, barrier_values
+from quadcbf.kernels import attitude
+from quadcbf.kernels import lag
+from quadcbf.kernels import position
+from quadcbf.kernels.barriers import barrier_rows
+from quadcbf.kernels.barriers import barrier_values
 from quadcbf.kernels.clock import cycles
-from quadcbf.kernels.layout import (
-    PERIOD_TOL,
-    STATE_SIZE,
-    Flag,
-    LagCompensation,
-    Memory,
-    Param,
-    Phase,
-    State,
-    StepError,
-    StepPart,
-)
-from quadcbf.kernels.motion import finite_table, reference_state
-from quadcbf.kernels.options import COUNTED, UNCOUNTED
+from quadcbf.kernels.layout import PERIOD_TOL
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import LagCompensation
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import Phase
+from quadcbf.kernels.layout import State
+from quadcbf.kernels.layout import StepError
+from quadcbf.kernels.layout import StepPart
+from quadcbf.kernels.motion import finite_table
+from quadcbf.kernels.motion import reference_state
+from quadcbf.kernels.options import COUNTED
+from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.output import write_output
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.regions import views
-from quadcbf.qp.compiled import multipliers, solve_qp
+from quadcbf.qp.compiled import multipliers
+from quadcbf.qp.compiled import solve_qp
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -20,13 +20,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from quadcbf.kernels.layout import (
-    STATE_SIZE,
-    TRUE_STATE_SIZE,
-    Mismatch,
-    PlantParam,
-    TrueState,
-)
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import TRUE_STATE_SIZE
+from quadcbf.kernels.layout import Mismatch
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.kernels.layout import TrueState
 from quadcbf.kernels.options import COUNTED
 from quadcbf.kernels.plant import derivative as rigid_derivative
 from quadcbf.kernels.plant import integrate as rigid_integrate

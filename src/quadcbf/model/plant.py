@@ -11,9 +11,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.controllers.params import plant_params
-from quadcbf.errors import QuadcbfError, finite_array
+from quadcbf.errors import QuadcbfError
+from quadcbf.errors import finite_array
 from quadcbf.kernels import plant as kernels
-from quadcbf.kernels.layout import STATE_SIZE, State
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import State
 from quadcbf.settings import VehicleParams
 
 Vector = NDArray[np.float64]

@@ -36,7 +36,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.planning.trajectory import State, minimum_jerk
+from quadcbf.planning.trajectory import State
+from quadcbf.planning.trajectory import minimum_jerk
 
 Array = NDArray[np.float64]
 

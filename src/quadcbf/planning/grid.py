@@ -24,7 +24,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from quadcbf.world.geometry import gaps
-from quadcbf.world.obstacles import Disc, Ellipse
+from quadcbf.world.obstacles import Disc
+from quadcbf.world.obstacles import Ellipse
 
 Array = NDArray[np.float64]
 Shape = Disc | Ellipse

@@ -7,7 +7,8 @@ it hands the state to its :class:`~quadcbf.planning.planner.PlannedReference` (t
 
 from __future__ import annotations
 
-from quadcbf.controllers.hierarchical import Command, HierarchicalController
+from quadcbf.controllers.hierarchical import Command
+from quadcbf.controllers.hierarchical import HierarchicalController
 from quadcbf.planning.planner import PlannedReference
 from quadcbf.world.obstacles import ObstacleSnapshot
 

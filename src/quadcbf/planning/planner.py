@@ -51,7 +51,8 @@ from __future__ import annotations
 
 import itertools
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from typing import Any
 
 import numpy as np
@@ -59,11 +60,23 @@ from numpy.typing import NDArray
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.planning.governor import Governor
-from quadcbf.planning.grid import Grid, World, grid_path, path_length, shortcut
-from quadcbf.planning.pursuit import Pursuit, final_approach
-from quadcbf.planning.trajectory import Blend, Hold, Polyline, SmoothPath, State, TimedPath
+from quadcbf.planning.grid import Grid
+from quadcbf.planning.grid import World
+from quadcbf.planning.grid import grid_path
+from quadcbf.planning.grid import path_length
+from quadcbf.planning.grid import shortcut
+from quadcbf.planning.pursuit import Pursuit
+from quadcbf.planning.pursuit import final_approach
+from quadcbf.planning.trajectory import Blend
+from quadcbf.planning.trajectory import Hold
+from quadcbf.planning.trajectory import Polyline
+from quadcbf.planning.trajectory import SmoothPath
+from quadcbf.planning.trajectory import State
+from quadcbf.planning.trajectory import TimedPath
 from quadcbf.world.geometry import gaps
-from quadcbf.world.obstacles import Disc, Ellipse, ObstacleField
+from quadcbf.world.obstacles import Disc
+from quadcbf.world.obstacles import Ellipse
+from quadcbf.world.obstacles import ObstacleField
 
 Array = NDArray[np.float64]
 Plan = Polyline | SmoothPath

@@ -38,7 +38,9 @@ import itertools
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.planning.grid import Grid, World, visible
+from quadcbf.planning.grid import Grid
+from quadcbf.planning.grid import World
+from quadcbf.planning.grid import visible
 
 Array = NDArray[np.float64]
 

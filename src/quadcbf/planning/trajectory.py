@@ -13,7 +13,8 @@ A :class:`Blend` joins an old reference to a new one over ``duration`` seconds w
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray

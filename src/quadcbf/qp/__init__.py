@@ -10,9 +10,14 @@ from compiled code), ``daqp`` and ``quadprog`` (native APIs), or ``qpsolvers:NAM
 solver that qpsolvers knows.
 """
 
-from quadcbf.qp.backends import available_backends, buffer_solver, get_backend, solve
+from quadcbf.qp.backends import available_backends
+from quadcbf.qp.backends import buffer_solver
+from quadcbf.qp.backends import get_backend
+from quadcbf.qp.backends import solve
 from quadcbf.qp.compiled import NAME as COMPILED
-from quadcbf.qp.problem import QP, QPResult, QPStatus
+from quadcbf.qp.problem import QP
+from quadcbf.qp.problem import QPResult
+from quadcbf.qp.problem import QPStatus
 
 __all__ = [
     "COMPILED",

@@ -18,7 +18,9 @@ import numpy as np
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.qp import compiled
-from quadcbf.qp.problem import QP, QPResult, QPStatus
+from quadcbf.qp.problem import QP
+from quadcbf.qp.problem import QPResult
+from quadcbf.qp.problem import QPStatus
 
 Backend = Callable[[QP], QPResult]
 

@@ -67,7 +67,9 @@ from numpy.typing import NDArray
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.options import UNCOUNTED
-from quadcbf.qp.problem import QP, QPResult, QPStatus
+from quadcbf.qp.problem import QP
+from quadcbf.qp.problem import QPResult
+from quadcbf.qp.problem import QPStatus
 
 Array = NDArray[np.float64]
 

@@ -44,15 +44,21 @@ answer is a proof (a concrete input sequence within the limits, flown on the pla
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.kernels.escape import ROLL_WN, ROLL_ZETA, rollout, search
-from quadcbf.kernels.layout import STATE_SIZE, PlantParam, State
+from quadcbf.kernels.escape import ROLL_WN
+from quadcbf.kernels.escape import ROLL_ZETA
+from quadcbf.kernels.escape import rollout
+from quadcbf.kernels.escape import search
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import PlantParam
+from quadcbf.kernels.layout import State
 from quadcbf.results.log import RunLog
 
 Array = NDArray[np.float64]

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.kernels.layout import LOG_WIDTH, LogColumn
+from quadcbf.kernels.layout import LOG_WIDTH
+from quadcbf.kernels.layout import LogColumn
 
 #: The scalar columns and their dtypes, in the order of
 #: :class:`quadcbf.kernels.layout.LogColumn` (the one declaration of the log row).

@@ -24,7 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.kernels.layout import Fallback, QPStatus
+from quadcbf.kernels.layout import Fallback
+from quadcbf.kernels.layout import QPStatus
 from quadcbf.results.log import RunLog
 
 METADATA_KEY = b"quadcbf.log"

@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 
 from quadcbf.results.log import RunLog
 from quadcbf.world.geometry import gaps
-from quadcbf.world.obstacles import Disc, Ellipse
+from quadcbf.world.obstacles import Disc
+from quadcbf.world.obstacles import Ellipse
 
 #: m: twice the default safety margin; ``time_below_0p1m_s`` counts the time closer than this.
 NEAR_CLEARANCE = 0.1

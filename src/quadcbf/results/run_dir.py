@@ -25,7 +25,8 @@ import numpy as np
 import yaml
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.results.atomic import fsync_dir, process_alive
+from quadcbf.results.atomic import fsync_dir
+from quadcbf.results.atomic import process_alive
 from quadcbf.results.log import RunLog
 
 LOG_FILE = "log.npz"

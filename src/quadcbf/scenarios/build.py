@@ -8,28 +8,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadcbf.controllers import HierarchicalController, SetPoint, StraightLine
+from quadcbf.controllers import HierarchicalController
+from quadcbf.controllers import SetPoint
+from quadcbf.controllers import StraightLine
 from quadcbf.controllers.reference import Reference
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.planning.hook import PlanningController
-from quadcbf.planning.planner import PlannedReference, PlannerOptions
-from quadcbf.scenarios.schema import (
-    ConstantVelocityMotion,
-    MotionSpec,
-    Scenario,
-    SinusoidMotion,
-    StaticMotion,
-)
-from quadcbf.simulator import GoalTest, Simulator
-from quadcbf.world import (
-    Arena,
-    ConstantVelocity,
-    Obstacle,
-    ObstacleField,
-    Sinusoid,
-    Static,
-    Waypoints,
-)
+from quadcbf.planning.planner import PlannedReference
+from quadcbf.planning.planner import PlannerOptions
+from quadcbf.scenarios.schema import ConstantVelocityMotion
+from quadcbf.scenarios.schema import MotionSpec
+from quadcbf.scenarios.schema import Scenario
+from quadcbf.scenarios.schema import SinusoidMotion
+from quadcbf.scenarios.schema import StaticMotion
+from quadcbf.simulator import GoalTest
+from quadcbf.simulator import Simulator
+from quadcbf.world import Arena
+from quadcbf.world import ConstantVelocity
+from quadcbf.world import Obstacle
+from quadcbf.world import ObstacleField
+from quadcbf.world import Sinusoid
+from quadcbf.world import Static
+from quadcbf.world import Waypoints
 from quadcbf.world.motion import BuiltinMotion
 
 

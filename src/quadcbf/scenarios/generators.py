@@ -13,13 +13,11 @@ from collections.abc import Callable
 import numpy as np
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.scenarios.schema import (
-    ConstantVelocityMotion,
-    ObstacleSpec,
-    RandomField,
-    Scenario,
-    SinusoidMotion,
-)
+from quadcbf.scenarios.schema import ConstantVelocityMotion
+from quadcbf.scenarios.schema import ObstacleSpec
+from quadcbf.scenarios.schema import RandomField
+from quadcbf.scenarios.schema import Scenario
+from quadcbf.scenarios.schema import SinusoidMotion
 
 MAX_TRIES = 20000  # rejection-sampling attempts per field, at least (see _tries)
 TRIES_PER_OBSTACLE = 20  # ... and per obstacle asked for, for large fields
@@ -218,7 +216,8 @@ def map_obstacles(scenario: Scenario) -> list[ObstacleSpec]:
         return []
     from pathlib import Path
 
-    from quadcbf.world.occupancy import occupied_points, read_grid
+    from quadcbf.world.occupancy import occupied_points
+    from quadcbf.world.occupancy import read_grid
 
     path = Path(spec.image)
     if not path.is_absolute() and not path.exists():

@@ -9,29 +9,28 @@ seed. Unknown keys, wrong types, non-finite numbers, negative radii or rates, a 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated
+from typing import Any
+from typing import Literal
 
 import numpy as np
-from pydantic import (
-    BaseModel,
-    Field,
-    SerializerFunctionWrapHandler,
-    field_validator,
-    model_serializer,
-    model_validator,
-)
+from pydantic import BaseModel
+from pydantic import Field
+from pydantic import SerializerFunctionWrapHandler
+from pydantic import field_validator
+from pydantic import model_serializer
+from pydantic import model_validator
 
-from quadcbf.settings import (
-    ControllerSettings,
-    FiniteFloat,
-    NonNegFloat,
-    PositiveFloat,
-    Rates,
-    Strict,
-    VehicleParams,
-)
+from quadcbf.settings import ControllerSettings
+from quadcbf.settings import FiniteFloat
+from quadcbf.settings import NonNegFloat
+from quadcbf.settings import PositiveFloat
+from quadcbf.settings import Rates
+from quadcbf.settings import Strict
+from quadcbf.settings import VehicleParams
 from quadcbf.world.geometry import shape_gap
-from quadcbf.world.obstacles import Disc, Ellipse
+from quadcbf.world.obstacles import Disc
+from quadcbf.world.obstacles import Ellipse
 
 Vec2 = tuple[FiniteFloat, FiniteFloat]
 Range = tuple[NonNegFloat, NonNegFloat]

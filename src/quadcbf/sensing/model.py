@@ -18,7 +18,8 @@ from collections import deque
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.kernels.layout import STATE_SIZE, Obstacle
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import Obstacle
 from quadcbf.scenarios.schema import SensingSpec
 
 Array = NDArray[np.float64]

@@ -11,7 +11,9 @@ from numpy.typing import NDArray
 from quadcbf.kernels.barriers import shape_gaps
 from quadcbf.kernels.layout import OBSTACLE_COLUMNS
 from quadcbf.kernels.layout import Obstacle as Column
-from quadcbf.world.obstacles import Disc, Ellipse, shape_columns
+from quadcbf.world.obstacles import Disc
+from quadcbf.world.obstacles import Ellipse
+from quadcbf.world.obstacles import shape_columns
 
 Array = NDArray[np.float64]
 

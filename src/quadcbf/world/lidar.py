@@ -15,12 +15,14 @@ ellipse's frame for an ellipse), vectorised over beams × obstacles.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.kernels.layout import Obstacle, Shape
+from quadcbf.kernels.layout import Obstacle
+from quadcbf.kernels.layout import Shape
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]

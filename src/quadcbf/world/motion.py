@@ -8,14 +8,18 @@ their ``state`` calls the same kernel.
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Protocol
+from typing import runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcbf.errors import QuadcbfError, finite_array
-from quadcbf.kernels.layout import OBSTACLE_COLUMNS, MotionKind
-from quadcbf.kernels.motion import MPAR_WIDTH, obstacle_states
+from quadcbf.errors import QuadcbfError
+from quadcbf.errors import finite_array
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
+from quadcbf.kernels.layout import MotionKind
+from quadcbf.kernels.motion import MPAR_WIDTH
+from quadcbf.kernels.motion import obstacle_states
 
 Vector = NDArray[np.float64]
 MotionState = tuple[Vector, Vector, Vector]

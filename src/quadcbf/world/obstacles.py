@@ -11,10 +11,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.kernels.layout import OBSTACLE_COLUMNS, Shape
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
 from quadcbf.kernels.layout import Obstacle as Column
+from quadcbf.kernels.layout import Shape
 from quadcbf.kernels.motion import obstacle_states
-from quadcbf.world.motion import BuiltinMotion, Motion, Static, pack_motions
+from quadcbf.world.motion import BuiltinMotion
+from quadcbf.world.motion import Motion
+from quadcbf.world.motion import Static
+from quadcbf.world.motion import pack_motions
 
 Array = NDArray[np.float64]
 
