@@ -86,11 +86,7 @@ def reassemble(ctrl: HierarchicalController, x: Array) -> None:
     r = regions(ctrl)
     mem = ctrl.memory
     n_rows = int(mem[Memory.ROW_COUNT])
-    args = (
-        np.asarray(x, dtype=float), mem, ctrl.params, ctrl.flags, n_rows, r.rows_G, r.rows_c,
-        r.rows_keep, r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub,
-        r.qp_row_kind, r.qp_row_index,
-    )
+    args = (np.asarray(x, dtype=float), mem, ctrl.params, ctrl.flags, n_rows, r)
     if mem[Memory.PHASE] == Phase.POSITION_QP:
         n, m, _V = position.assemble(*args)
         mem[Memory.QP_N], mem[Memory.QP_M] = n, m

@@ -44,8 +44,9 @@ from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import RowKind
 from quadcbf.kernels.layout import Shape
 from quadcbf.kernels.layout import SlackMode
-from quadcbf.kernels.regions import qp_rows_max
-from quadcbf.qp.compiled import N_MAX
+from quadcbf.kernels.regions import Regions
+from quadcbf.kernels.regions import scratch_sizes
+from quadcbf.kernels.regions import views
 from quadcbf.settings import CLFSettings
 from quadcbf.world import Arena
 from quadcbf.world import ConstantVelocity
@@ -813,24 +814,19 @@ def test_lqr_law_achieves_the_reported_rate(settings: CLFSettings) -> None:
     assert worst >= values[0] * (1 - 1e-9)
 
 
-def qp_buffers(n_rows: int) -> dict[str, Array]:
-    m = qp_rows_max(n_rows)
-    return {
-        "hess": np.full(N_MAX, np.nan), "cost": np.full(N_MAX, np.nan),
-        "A": np.full((m, N_MAX), np.nan), "lower": np.full(m, np.nan),
-        "upper": np.full(m, np.nan), "lb": np.full(N_MAX, np.nan), "ub": np.full(N_MAX, np.nan),
-        "row_kind": np.full(m, -1, dtype=np.int64), "row_index": np.full(m, -1, dtype=np.int64),
-    }
+def qp_buffers(n_rows: int) -> Regions:
+    """The regions of scratch arrays for ``n_rows`` barrier rows, floats NaN and ints -1."""
+    floats, ints = scratch_sizes(n_rows)
+    scratch_i = np.full(ints, -1, dtype=np.int64)
+    scratch_i[0] = n_rows
+    return Regions(*views(np.full(floats, np.nan), scratch_i))
 
 
 def position_qp(x: Array, memory: Array, params: Array,
-                flags: Array) -> tuple[int, int, float, dict[str, Array]]:
+                flags: Array) -> tuple[int, int, float, Regions]:
     """``(n, m, V, buffers)`` of :func:`position.assemble` with no barrier rows."""
     buf = qp_buffers(0)
-    G, c, keep = np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int64)
-    n, m, V = position.assemble(x, memory, params, flags, 0, G, c, keep, buf["hess"],
-                                buf["cost"], buf["A"], buf["lower"], buf["upper"], buf["lb"],
-                                buf["ub"], buf["row_kind"], buf["row_index"])
+    n, m, V = position.assemble(x, memory, params, flags, 0, buf)
     return n, m, V, buf
 
 
@@ -874,12 +870,12 @@ def test_position_clf_row_matches_finite_differences(settings: CLFSettings) -> N
             assert (n, m) == (3, 3)
             e, ed = traj.x(t) - ref.x(t), traj.v(t) - ref.v(t)
             assert clf.value(e, ed) == pytest.approx(V, rel=1e-12)
-            assert buf["row_kind"][0] == RowKind.CLF and buf["A"][0, 2] == -1.0
-            assert buf["lower"][0] == -math.inf
+            assert buf.qp_row_kind[0] == RowKind.CLF and buf.qp_A[0, 2] == -1.0
+            assert buf.qp_lower[0] == -math.inf
             a = traj.a(t)
             Vdot = float(ddt(lyapunov, t))
             # V̇ + γV <= δ is the row A[0] x <= upper[0]: A[0,:2] a - upper[0] == V̇ + γV
-            lhs = float(buf["A"][0, :2] @ a - buf["upper"][0])
+            lhs = float(buf.qp_A[0, :2] @ a - buf.qp_upper[0])
             rhs = Vdot + settings.gamma * V
             scale = abs(Vdot) + settings.gamma * abs(V) + 1.0
             assert abs(lhs - rhs) <= 1e-7 * scale
@@ -893,9 +889,9 @@ def test_position_tilt_cone_rows_are_the_cone() -> None:
     params, flags = clf_params(CLFSettings())
     memory = np.zeros(MEMORY_SIZE)
     _, m, _, buf = position_qp(np.zeros(6), memory, params, flags)
-    tilt = buf["row_kind"][:m] == RowKind.TILT
+    tilt = buf.qp_row_kind[:m] == RowKind.TILT
     assert tilt.sum() == 2
-    A, upper = buf["A"][:m][tilt], buf["upper"][:m][tilt]
+    A, upper = buf.qp_A[:m][tilt], buf.qp_upper[:m][tilt]
     g, tan_max = params[Param.GRAVITY], params[Param.TAN_MAX_TILT]
     for _ in range(500):
         a = rng.uniform(-15, 15, 2)
@@ -926,17 +922,13 @@ def attitude_params(max_tilt: float, alpha: float, beta: float,
 
 
 def attitude_qp(x: Array, phi_d: float, params: Array,
-                flags: Array) -> tuple[int, float, float, dict[str, Array]]:
+                flags: Array) -> tuple[int, float, float, Regions]:
     """``(m, V, h_tilt, buffers)`` of :func:`attitude.assemble` with no barrier rows."""
     memory = np.zeros(MEMORY_SIZE)
     memory[Memory.U1D] = 2.9
     memory[Memory.PHI_D] = phi_d
     buf = qp_buffers(0)
-    G, c, keep = np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int64)
-    m, V, h_tilt = attitude.assemble(np.asarray(x, dtype=float), memory, params, flags, 0, G, c,
-                                     keep, buf["hess"], buf["cost"], buf["A"], buf["lower"],
-                                     buf["upper"], buf["lb"], buf["ub"], buf["row_kind"],
-                                     buf["row_index"])
+    m, V, h_tilt = attitude.assemble(np.asarray(x, dtype=float), memory, params, flags, 0, buf)
     return m, V, h_tilt, buf
 
 
@@ -968,11 +960,11 @@ def test_attitude_tilt_barrier_row_matches_finite_differences() -> None:
             m, _, h, buf = attitude_qp(roll_state(phi, t), 0.0, params, flags)
             f, fdd = float(phi.x(t)[0]), float(phi.a(t)[0])
             assert h == pytest.approx(max_tilt**2 - f * f, rel=1e-14, abs=1e-14)
-            rows = np.flatnonzero(buf["row_kind"][:m] == RowKind.TILT)
+            rows = np.flatnonzero(buf.qp_row_kind[:m] == RowKind.TILT)
             assert rows.size == 1
-            row, lower = buf["A"][rows[0]], buf["lower"][rows[0]]
+            row, lower = buf.qp_A[rows[0]], buf.qp_lower[rows[0]]
             assert row[0] == 0.0 and row[2] == 0.0 and row[3] == 1.0  # μ and δ_CBF only
-            assert buf["upper"][rows[0]] == math.inf
+            assert buf.qp_upper[rows[0]] == math.inf
             mu = fdd * params[Param.INERTIA] / params[Param.ARM]
             hdot, hddot = float(ddt(h_of, t)), float(d2dt2(h_of, t))
             assert_condition(np.array(row[1] * mu - lower), np.array(hddot), np.array(hdot),
@@ -980,7 +972,7 @@ def test_attitude_tilt_barrier_row_matches_finite_differences() -> None:
     # without the tilt barrier there is no tilt row
     flags[Flag.ATTITUDE_TILT] = 0
     m, _, _, buf = attitude_qp(np.zeros(6), 0.0, params, flags)
-    assert not np.any(buf["row_kind"][:m] == RowKind.TILT)
+    assert not np.any(buf.qp_row_kind[:m] == RowKind.TILT)
 
 
 @pytest.mark.parametrize("settings", CLF_SETTINGS)
@@ -999,11 +991,11 @@ def test_attitude_clf_row_matches_finite_differences(settings: CLFSettings) -> N
             _, V, _, buf = attitude_qp(roll_state(phi, t), phi_d, params, flags)
             e, ed = phi.x(t) - phi_d, phi.v(t)
             assert clf.value(e, ed) == pytest.approx(V, rel=1e-12, abs=1e-300)
-            assert buf["row_kind"][0] == RowKind.CLF and buf["A"][0, 2] == -1.0
-            assert buf["A"][0, 0] == 0.0
+            assert buf.qp_row_kind[0] == RowKind.CLF and buf.qp_A[0, 2] == -1.0
+            assert buf.qp_A[0, 0] == 0.0
             mu = float(phi.a(t)[0]) * params[Param.INERTIA] / params[Param.ARM]
             Vdot = float(ddt(lyapunov, t))
-            lhs = float(buf["A"][0, 1] * mu - buf["upper"][0])
+            lhs = float(buf.qp_A[0, 1] * mu - buf.qp_upper[0])
             rhs = Vdot + settings.gamma * V
             assert abs(lhs - rhs) <= 1e-7 * (abs(Vdot) + settings.gamma * abs(V) + 1.0)
             # the roll error is wrapped: a full turn more is the same attitude
@@ -1016,8 +1008,8 @@ def test_attitude_rotor_rows_are_the_rotor_limits() -> None:
     rng = np.random.default_rng(990)
     params, flags = attitude_params(0.8, 400.0, 50.0, CLFSettings())
     m, _, _, buf = attitude_qp(np.zeros(6), 0.0, params, flags)
-    rotor = buf["row_kind"][:m] == RowKind.ROTOR
-    A, lower, upper = buf["A"][:m][rotor], buf["lower"][:m][rotor], buf["upper"][:m][rotor]
+    rotor = buf.qp_row_kind[:m] == RowKind.ROTOR
+    A, lower, upper = buf.qp_A[:m][rotor], buf.qp_lower[:m][rotor], buf.qp_upper[:m][rotor]
     f_max = params[Param.ROTOR_FORCE_MAX]
     for _ in range(500):
         fl, fr = rng.uniform(-0.5 * f_max, 1.5 * f_max, 2)

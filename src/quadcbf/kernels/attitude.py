@@ -79,12 +79,12 @@ def wrap_angle(angle):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def assemble(  # type: ignore[no-untyped-def]
-    x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
-    row_index
-):
-    """The QP of the module docstring (barrier rows only if the attitude layer imposes them);
-    writes the row-layout descriptor and returns ``(m, V_o, h_tilt)``."""
+def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-def]
+    """The QP of the module docstring into regions ``r`` (barrier rows only if the attitude
+    layer imposes them); writes the row-layout descriptor and returns ``(m, V_o, h_tilt)``."""
+    G, c, keep, hess, cost = r.rows_G, r.rows_c, r.rows_keep, r.qp_hess, r.qp_cost
+    A, lower, upper, lb, ub = r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub
+    row_kind, row_index = r.qp_row_kind, r.qp_row_index
     phi = x[State.PHI]
     omega = x[State.OMEGA]
     u1d = memory[Memory.U1D]
@@ -162,9 +162,12 @@ def assemble(  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def reweight(x, obstacles, params, flags, n_rows, G, keep, A, lower, m, row_kind, row_index):  # type: ignore[no-untyped-def]
-    """Stage 1 of the layer (``memory[ATT_STAGE]``): the assembled barrier rows divided by
-    ``|G_j|`` (m/s²), each with its urgency share ``f_j`` of ``δ_CBF`` (:mod:`.relax`)."""
+def reweight(x, obstacles, params, flags, n_rows, r, m):  # type: ignore[no-untyped-def]
+    """Stage 1 of the layer (``memory[ATT_STAGE]``): the ``m`` assembled rows' barrier rows
+    (regions ``r``) divided by ``|G_j|`` (m/s²), each with its urgency share ``f_j`` of
+    ``δ_CBF`` (:mod:`.relax`)."""
+    G, keep, A, lower = r.rows_G, r.rows_keep, r.qp_A, r.qp_lower
+    row_kind, row_index = r.qp_row_kind, r.qp_row_index
     n_obs = relax.n_obstacle_rows(n_rows, flags)
     w_max = relax.max_urgency(x, obstacles, params, flags, n_rows, keep, -1)
     for i in range(m):

@@ -54,13 +54,13 @@ from quadcbf.kernels.regions import put_barrier_row
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def assemble(  # type: ignore[no-untyped-def]
-    x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub, row_kind,
-    row_index
-):
-    """The QP of the module docstring over the kept barrier rows, with the slack mode and
-    weight of ``memory[QP_SLACK_MODE]``, ``memory[QP_SLACK_WEIGHT]``; writes the row-layout
-    descriptor and returns ``(n, m, V_p)``."""
+def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-def]
+    """The QP of the module docstring over the kept barrier rows (regions ``r``), with the
+    slack mode and weight of ``memory[QP_SLACK_MODE]``, ``memory[QP_SLACK_WEIGHT]``; writes
+    the row-layout descriptor and returns ``(n, m, V_p)``."""
+    G, c, keep, hess, cost = r.rows_G, r.rows_c, r.rows_keep, r.qp_hess, r.qp_cost
+    A, lower, upper, lb, ub = r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub
+    row_kind, row_index = r.qp_row_kind, r.qp_row_index
     slack_mode = int(memory[Memory.QP_SLACK_MODE])
     slack_weight = memory[Memory.QP_SLACK_WEIGHT]
     ey = x[State.Y] - memory[Memory.REF_PY]
@@ -140,19 +140,15 @@ def barrier_rows_in_qp(m, flags):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def assemble_relaxed(  # type: ignore[no-untyped-def]
-    x, obstacles, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb,
-    ub, row_kind, row_index
-):
+def assemble_relaxed(x, obstacles, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-def]
     """The QP of a stage of the prioritised relaxation (:mod:`.relax`): :func:`assemble`'s,
     with every barrier row divided by ``|G|`` (m/s²); stage 1 (``memory[RELAX_STAGE]``)
     holds the hard rows (``keep == 1``) and the row on trial (``keep == 3``) and no barrier
     slack; stage 2 the hard rows and the soft ones (``keep == 2``), a soft row with its
     share ``f_j`` of the slack. Returns ``(n, m, V_p)``."""
-    n, m, V = assemble(
-        x, memory, params, flags, n_rows, G, c, keep, hess, cost, A, lower, upper, lb, ub,
-        row_kind, row_index,
-    )
+    n, m, V = assemble(x, memory, params, flags, n_rows, r)
+    G, c, keep, A, lower, upper = r.rows_G, r.rows_c, r.rows_keep, r.qp_A, r.qp_lower, r.qp_upper
+    row_kind, row_index = r.qp_row_kind, r.qp_row_index
     stage = int(memory[Memory.RELAX_STAGE])
     n_obs = relax.n_obstacle_rows(n_rows, flags)
     w_max = relax.max_urgency(x, obstacles, params, flags, n_rows, keep, 2) if stage == 2 else 0.0

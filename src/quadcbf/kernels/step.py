@@ -77,28 +77,15 @@ def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untype
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         if memory[Memory.RELAX_STAGE] != 0.0:
             n, m, lyapunov = position.assemble_relaxed(
-                x, obstacles, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep,
-                r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub,
-                r.qp_row_kind, r.qp_row_index,
+                x, obstacles, memory, params, flags, n_rows, r
             )
         else:
-            n, m, lyapunov = position.assemble(
-                x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess,
-                r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind,
-                r.qp_row_index,
-            )
+            n, m, lyapunov = position.assemble(x, memory, params, flags, n_rows, r)
         lyapunov_slot = Memory.POS_V
     else:
-        m, lyapunov, tilt_h = attitude.assemble(
-            x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess,
-            r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind,
-            r.qp_row_index,
-        )
+        m, lyapunov, tilt_h = attitude.assemble(x, memory, params, flags, n_rows, r)
         if memory[Memory.ATT_STAGE] != 0.0:
-            attitude.reweight(
-                x, obstacles, params, flags, n_rows, r.rows_G, r.rows_keep, r.qp_A, r.qp_lower,
-                m, r.qp_row_kind, r.qp_row_index,
-            )
+            attitude.reweight(x, obstacles, params, flags, n_rows, r, m)
         n = 4
         memory[Memory.ATT_TILT_H] = tilt_h
         lyapunov_slot = Memory.ATT_V
