@@ -71,8 +71,8 @@ def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats):  # type
     ``stats`` is ``(n_y n_z, CELL_STATS)``."""
     n_cells = n_y * n_z
     n = table.shape[0]
-    for q in range(n_cells + 1):
-        starts[q] = 0
+    starts[: n_cells + 1] = 0
+    # an explicit loop: numba's 2-D slice assignment (stats[:n_cells] = 0.0) measured slower
     for q in range(n_cells):
         for s in range(CELL_STATS):
             stats[q, s] = 0.0
