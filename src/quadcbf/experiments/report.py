@@ -105,6 +105,11 @@ def _num(x: float, fmt: str = ".2f") -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
 
 
+def _num_pair(x: float, y: float, fmt: str) -> str:
+    """``"x / y"``, each as :func:`_num` writes it."""
+    return f"{_num(x, fmt)} / {_num(y, fmt)}"
+
+
 def _pctl(x: Any, q: float) -> float:
     return float(np.percentile(x, q)) if len(x) else math.nan
 
@@ -264,9 +269,7 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             "success": s["success"].pct(), "collision": s["collision"].pct(),
             "final error % mean": _num(s["error_mean"]),
             "final error % median [95% CI]": _ci_text(s["error_median_ci"], ".2f"),
-            "min clearance m: min / p5": (
-                f"{_num(s['clearance_min'], '.3f')} / {_num(s['clearance_p5'], '.3f')}"
-            ),
+            "min clearance m: min / p5": _num_pair(s["clearance_min"], s["clearance_p5"], ".3f"),
             "min clearance m median [95% CI]": _ci_text(s["clearance_median_ci"], ".3f"),
             "min clearance m, walls too": _num(s["clearance_all_min"], ".3f"),
             "collisions avoidable / no escape found": (
@@ -285,9 +288,7 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             "roll-rate RMS rad/s": _num(s["roll_rate_rms"], ".3f"),
             "control step ms median [95% CI]": _ci_text(s["period_ms_median_ci"], ".2f"),
             "control step ms p99": _num(s["period_ms_p99"], ".2f"),
-            "tick us p50 / p99": (
-                f"{_num(s['tick_us_p50'], '.0f')} / {_num(s['tick_us_p99'], '.0f')}"
-            ),
+            "tick us p50 / p99": _num_pair(s["tick_us_p50"], s["tick_us_p99"], ".0f"),
             "position solve us p99": _num(s["solve_us_p99"], ".0f"),
         })
     return outcomes, solver
