@@ -76,6 +76,10 @@ def _ratio(value: float | None) -> str:
     return f"{value:.1f}×" if value < 100 else f"{value:.0f}×"
 
 
+def _median_p90(timing: Any) -> str:
+    return f"{_us(timing.median_us)} / {_us(timing.p90_us)}"
+
+
 def format_latency(result: Any) -> str:
     """The latency table: per obstacle count and kind of call, the python-facing and the
     compiled medians / p90, the cvxpy baseline's median and the ratios."""
@@ -100,10 +104,9 @@ def format_latency(result: Any) -> str:
             ratio = ratios.get((n, call), {})
             peer = [v for k, v in ratio.items() if k.startswith("cbfpy_")]
             peer_text = "/".join(_ratio(v) for v in peer) if peer else "—"
-            co_text = f"{_us(co.timing.median_us)} / {_us(co.timing.p90_us)}" if co else "—"
+            co_text = _median_p90(co.timing) if co else "—"
             lines.append(
-                f"{n:>4}  {call:<15} "
-                f"{_us(py.timing.median_us) + ' / ' + _us(py.timing.p90_us):>14} "
+                f"{n:>4}  {call:<15} {_median_p90(py.timing):>14} "
                 f"{co_text:>14} {_us(cv.timing.median_us) if cv else '—':>9} "
                 f"{_ratio(ratio.get('cvxpy_over_python')):>9} "
                 f"{_ratio(ratio.get('cvxpy_over_compiled')):>10} "
