@@ -45,6 +45,7 @@ from quadcbf.kernels.layout import RowKind
 from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.regions import put_barrier_row
+from quadcbf.kernels.regions import put_row
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -82,9 +83,8 @@ def wrap_angle(angle):  # type: ignore[no-untyped-def]
 def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-def]
     """The QP of the module docstring into regions ``r`` (barrier rows only if the attitude
     layer imposes them); writes the row-layout descriptor and returns ``(m, V_o, h_tilt)``."""
-    G, c, keep, hess, cost = r.rows_G, r.rows_c, r.rows_keep, r.qp_hess, r.qp_cost
-    A, lower, upper, lb, ub = r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub
-    row_kind, row_index = r.qp_row_kind, r.qp_row_index
+    G, c, keep = r.rows_G, r.rows_c, r.rows_keep
+    hess, cost, lb, ub = r.qp_hess, r.qp_cost, r.qp_lb, r.qp_ub
     phi = x[State.PHI]
     omega = x[State.OMEGA]
     u1d = memory[Memory.U1D]
@@ -111,14 +111,10 @@ def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-de
     ub[3] = math.inf
     e = math.atan2(math.sin(phi - phi_d), math.cos(phi - phi_d))
     V, clf_grad, _, clf_bound = clf_row(params, Param.ROLL_P_POS, e, 0.0, omega, 0.0)
-    A[0, 0] = 0.0
-    A[0, 1] = clf_grad * roll_per_newton
-    A[0, 2] = -1.0
-    A[0, 3] = 0.0
-    lower[0] = -math.inf
-    upper[0] = clf_bound
-    row_kind[0] = RowKind.CLF.value
-    row_index[0] = 0
+    put_row(
+        r, 0, 0.0, clf_grad * roll_per_newton, -1.0, 0.0, -math.inf, clf_bound,
+        RowKind.CLF.value, 0,
+    )
     m = 1
     if obstacle_rows(flags, memory):
         by = -math.sin(phi)
@@ -128,35 +124,25 @@ def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-de
             if keep[j] == 0:
                 continue
             put_barrier_row(
-                A, lower, upper, row_kind, row_index, m, j, n_obs,
-                (G[j, 0] * by + G[j, 1] * bz) / mass, 0.0, 0.0, 1.0, c[j] + g * G[j, 1],
+                r, m, j, n_obs, (G[j, 0] * by + G[j, 1] * bz) / mass, 0.0, 0.0, 1.0,
+                c[j] + g * G[j, 1],
             )
             m += 1
     max_tilt = params[Param.ROLL_MAX_TILT]
     h_tilt = max_tilt * max_tilt - phi * phi
     if flags[Flag.ATTITUDE_TILT] != 0:
         hd = -2.0 * phi * omega
-        A[m, 0] = 0.0
-        A[m, 1] = (-2.0 * phi) * roll_per_newton
-        A[m, 2] = 0.0
-        A[m, 3] = 1.0
-        lower[m] = (
+        low = (
             2.0 * omega * omega - params[Param.TILT_BETA] * hd - params[Param.TILT_ALPHA] * h_tilt
         )
-        upper[m] = math.inf
-        row_kind[m] = RowKind.TILT.value
-        row_index[m] = 0
+        put_row(
+            r, m, 0.0, (-2.0 * phi) * roll_per_newton, 0.0, 1.0, low, math.inf,
+            RowKind.TILT.value, 0,
+        )
         m += 1
     for side in range(2):
         s = -1.0 if side == 0 else 1.0
-        A[m, 0] = 1.0
-        A[m, 1] = s
-        A[m, 2] = 0.0
-        A[m, 3] = 0.0
-        lower[m] = 0.0
-        upper[m] = thrust_max
-        row_kind[m] = RowKind.ROTOR.value
-        row_index[m] = side
+        put_row(r, m, 1.0, s, 0.0, 0.0, 0.0, thrust_max, RowKind.ROTOR.value, side)
         m += 1
     return m, V, h_tilt
 

@@ -51,6 +51,7 @@ from quadcbf.kernels.layout import SlackMode
 from quadcbf.kernels.layout import State
 from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.regions import put_barrier_row
+from quadcbf.kernels.regions import put_row
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -58,9 +59,8 @@ def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-de
     """The QP of the module docstring over the kept barrier rows (regions ``r``), with the
     slack mode and weight of ``memory[QP_SLACK_MODE]``, ``memory[QP_SLACK_WEIGHT]``; writes
     the row-layout descriptor and returns ``(n, m, V_p)``."""
-    G, c, keep, hess, cost = r.rows_G, r.rows_c, r.rows_keep, r.qp_hess, r.qp_cost
-    A, lower, upper, lb, ub = r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub
-    row_kind, row_index = r.qp_row_kind, r.qp_row_index
+    G, c, keep = r.rows_G, r.rows_c, r.rows_keep
+    hess, cost, lb, ub = r.qp_hess, r.qp_cost, r.qp_lb, r.qp_ub
     slack_mode = int(memory[Memory.QP_SLACK_MODE])
     slack_weight = memory[Memory.QP_SLACK_WEIGHT]
     ey = x[State.Y] - memory[Memory.REF_PY]
@@ -96,16 +96,10 @@ def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-de
         cost[1] = -2.0 * memory[Memory.NOMINAL_AZ]
         V = math.nan
     else:
-        A[0, 0] = clf_grad_y
-        A[0, 1] = clf_grad_z
-        A[0, 2] = -1.0
-        A[0, 3] = 0.0
-        lower[0] = -math.inf
-        upper[0] = clf_bound + (
+        bound = clf_bound + (
             clf_grad_y * memory[Memory.REF_AY] + clf_grad_z * memory[Memory.REF_AZ]
         )
-        row_kind[0] = RowKind.CLF.value
-        row_index[0] = 0
+        put_row(r, 0, clf_grad_y, clf_grad_z, -1.0, 0.0, -math.inf, bound, RowKind.CLF.value, 0)
         m = 1
     shared = 1.0 if slack_mode == SlackMode.SHARED.value else 0.0
     n_obs = relax.n_obstacle_rows(n_rows, flags)
@@ -113,21 +107,11 @@ def assemble(x, memory, params, flags, n_rows, r):  # type: ignore[no-untyped-de
     for j in range(n_rows):
         if keep[j] == 0:
             continue
-        put_barrier_row(
-            A, lower, upper, row_kind, row_index, m, j, n_obs, G[j, 0], G[j, 1], shared,
-            separate, c[j],
-        )
+        put_barrier_row(r, m, j, n_obs, G[j, 0], G[j, 1], shared, separate, c[j])
         m += 1
     for side in range(2):
         s = 1.0 if side == 0 else -1.0
-        A[m, 0] = s
-        A[m, 1] = -tan_tilt
-        A[m, 2] = 0.0
-        A[m, 3] = 0.0
-        lower[m] = -math.inf
-        upper[m] = tan_tilt * g
-        row_kind[m] = RowKind.TILT.value
-        row_index[m] = side
+        put_row(r, m, s, -tan_tilt, 0.0, 0.0, -math.inf, tan_tilt * g, RowKind.TILT.value, side)
         m += 1
     return n, m, V
 

@@ -128,20 +128,24 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def put_barrier_row(  # type: ignore[no-untyped-def]
-    A, lower, upper, row_kind, row_index, m, j, n_obstacle_rows, a0, a1, a2, a3, low
-):
-    """QP row ``m``: ``a · x >= low`` for barrier row ``j`` (an obstacle's below
-    ``n_obstacle_rows``, else a wall's), with its row-layout descriptor."""
-    A[m, 0] = a0
-    A[m, 1] = a1
-    A[m, 2] = a2
-    A[m, 3] = a3
-    lower[m] = low
-    upper[m] = math.inf
+def put_row(r, m, a0, a1, a2, a3, low, high, kind, index):  # type: ignore[no-untyped-def]
+    """QP row ``m`` of regions ``r``: ``low <= a · x <= high``, with its row-layout
+    descriptor ``(kind, index)`` (:class:`~quadcbf.kernels.layout.RowKind`)."""
+    r.qp_A[m, 0] = a0
+    r.qp_A[m, 1] = a1
+    r.qp_A[m, 2] = a2
+    r.qp_A[m, 3] = a3
+    r.qp_lower[m] = low
+    r.qp_upper[m] = high
+    r.qp_row_kind[m] = kind
+    r.qp_row_index[m] = index
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def put_barrier_row(r, m, j, n_obstacle_rows, a0, a1, a2, a3, low):  # type: ignore[no-untyped-def]
+    """QP row ``m`` of regions ``r``: ``a · x >= low`` for barrier row ``j`` (an obstacle's
+    below ``n_obstacle_rows``, else a wall's), with its row-layout descriptor."""
     if j < n_obstacle_rows:
-        row_kind[m] = RowKind.OBSTACLE.value
-        row_index[m] = j
+        put_row(r, m, a0, a1, a2, a3, low, math.inf, RowKind.OBSTACLE.value, j)
     else:
-        row_kind[m] = RowKind.WALL.value
-        row_index[m] = j - n_obstacle_rows
+        put_row(r, m, a0, a1, a2, a3, low, math.inf, RowKind.WALL.value, j - n_obstacle_rows)
