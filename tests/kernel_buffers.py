@@ -12,12 +12,17 @@ from numpy.typing import NDArray
 
 from quadcbf.controllers import HierarchicalController
 from quadcbf.controllers.hierarchical import tight_rows
-from quadcbf.kernels import attitude, position
+from quadcbf.kernels import attitude
+from quadcbf.kernels import position
 from quadcbf.kernels import step as kernel
-from quadcbf.kernels.layout import Memory, Phase, StepPart
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Phase
+from quadcbf.kernels.layout import StepPart
 from quadcbf.kernels.regions import views
-from quadcbf.qp import QP, buffer_solver
-from quadcbf.qp.compiled import multipliers, solve_qp
+from quadcbf.qp import QP
+from quadcbf.qp import buffer_solver
+from quadcbf.qp.compiled import multipliers
+from quadcbf.qp.compiled import solve_qp
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]
@@ -81,11 +86,7 @@ def reassemble(ctrl: HierarchicalController, x: Array) -> None:
     r = regions(ctrl)
     mem = ctrl.memory
     n_rows = int(mem[Memory.ROW_COUNT])
-    args = (
-        np.asarray(x, dtype=float), mem, ctrl.params, ctrl.flags, n_rows, r.rows_G, r.rows_c,
-        r.rows_keep, r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub,
-        r.qp_row_kind, r.qp_row_index,
-    )
+    args = (np.asarray(x, dtype=float), mem, ctrl.params, ctrl.flags, n_rows, r)
     if mem[Memory.PHASE] == Phase.POSITION_QP:
         n, m, _V = position.assemble(*args)
         mem[Memory.QP_N], mem[Memory.QP_M] = n, m

@@ -46,23 +46,22 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from quadcbf.experiments.stats import (
-    MIN_TRIALS,
-    PairedTest,
-    Rate,
-    bootstrap_median,
-    clopper_pearson,
-    mcnemar,
-    too_few,
-    wilcoxon_signed_rank,
-    wilson,
-)
+from quadcbf.experiments.stats import MIN_TRIALS
+from quadcbf.experiments.stats import PairedTest
+from quadcbf.experiments.stats import Rate
+from quadcbf.experiments.stats import bootstrap_median
+from quadcbf.experiments.stats import clopper_pearson
+from quadcbf.experiments.stats import mcnemar
+from quadcbf.experiments.stats import too_few
+from quadcbf.experiments.stats import wilcoxon_signed_rank
+from quadcbf.experiments.stats import wilson
 from quadcbf.experiments.store import read_results
 
 MAX_OVERLAYS = 8
@@ -104,6 +103,11 @@ def _finite(s: Any) -> Any:
 
 def _num(x: float, fmt: str = ".2f") -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+
+def _num_pair(x: float, y: float, fmt: str) -> str:
+    """``"x / y"``, each as :func:`_num` writes it."""
+    return f"{_num(x, fmt)} / {_num(y, fmt)}"
 
 
 def _pctl(x: Any, q: float) -> float:
@@ -265,9 +269,7 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             "success": s["success"].pct(), "collision": s["collision"].pct(),
             "final error % mean": _num(s["error_mean"]),
             "final error % median [95% CI]": _ci_text(s["error_median_ci"], ".2f"),
-            "min clearance m: min / p5": (
-                f"{_num(s['clearance_min'], '.3f')} / {_num(s['clearance_p5'], '.3f')}"
-            ),
+            "min clearance m: min / p5": _num_pair(s["clearance_min"], s["clearance_p5"], ".3f"),
             "min clearance m median [95% CI]": _ci_text(s["clearance_median_ci"], ".3f"),
             "min clearance m, walls too": _num(s["clearance_all_min"], ".3f"),
             "collisions avoidable / no escape found": (
@@ -286,9 +288,7 @@ def summary_rows(df: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             "roll-rate RMS rad/s": _num(s["roll_rate_rms"], ".3f"),
             "control step ms median [95% CI]": _ci_text(s["period_ms_median_ci"], ".2f"),
             "control step ms p99": _num(s["period_ms_p99"], ".2f"),
-            "tick us p50 / p99": (
-                f"{_num(s['tick_us_p50'], '.0f')} / {_num(s['tick_us_p99'], '.0f')}"
-            ),
+            "tick us p50 / p99": _num_pair(s["tick_us_p50"], s["tick_us_p99"], ".0f"),
             "position solve us p99": _num(s["solve_us_p99"], ".0f"),
         })
     return outcomes, solver
@@ -382,7 +382,8 @@ def resolved_scenarios(meta: dict[str, Any], ids: Sequence[str],
     the spec in the results' metadata; and why not, when the spec cannot be re-planned."""
     from quadcbf.errors import QuadcbfError
     from quadcbf.experiments.plan import plan
-    from quadcbf.experiments.spec import CampaignSpec, SweepSpec
+    from quadcbf.experiments.spec import CampaignSpec
+    from quadcbf.experiments.spec import SweepSpec
 
     spec = meta.get("spec")
     if not spec:
@@ -1067,7 +1068,8 @@ def write_report(results: str | Path, out: str | Path | None = None) -> Report:
         dest.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise QuadcbfError(f"--out: cannot create '{dest}': {exc.strerror}") from None
-    from quadcbf.results.atomic import atomic_write_text, clean_temporaries
+    from quadcbf.results.atomic import atomic_write_text
+    from quadcbf.results.atomic import clean_temporaries
 
     clean_temporaries(dest)  # what a killed earlier report left
     figures: list[Path] = []

@@ -26,27 +26,31 @@ import math
 import numpy as np
 from numba import njit
 
-from quadcbf.kernels import attitude, lag, position
-from quadcbf.kernels.barriers import barrier_rows, barrier_values
+from quadcbf.kernels import attitude
+from quadcbf.kernels import lag
+from quadcbf.kernels import position
+from quadcbf.kernels.barriers import barrier_rows
+from quadcbf.kernels.barriers import barrier_values
 from quadcbf.kernels.clock import cycles
-from quadcbf.kernels.layout import (
-    PERIOD_TOL,
-    STATE_SIZE,
-    Flag,
-    LagCompensation,
-    Memory,
-    Param,
-    Phase,
-    State,
-    StepError,
-    StepPart,
-)
-from quadcbf.kernels.motion import finite_table, reference_state
-from quadcbf.kernels.options import COUNTED, UNCOUNTED
+from quadcbf.kernels.layout import PERIOD_TOL
+from quadcbf.kernels.layout import STATE_SIZE
+from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import LagCompensation
+from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import Param
+from quadcbf.kernels.layout import Phase
+from quadcbf.kernels.layout import State
+from quadcbf.kernels.layout import StepError
+from quadcbf.kernels.layout import StepPart
+from quadcbf.kernels.motion import finite_table
+from quadcbf.kernels.motion import reference_state
+from quadcbf.kernels.options import COUNTED
+from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.output import write_output
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.regions import views
-from quadcbf.qp.compiled import multipliers, solve_qp
+from quadcbf.qp.compiled import multipliers
+from quadcbf.qp.compiled import solve_qp
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -73,28 +77,15 @@ def _assemble(x, obstacles, memory, params, flags, r):  # type: ignore[no-untype
     if memory[Memory.PHASE] == Phase.POSITION_QP.value:
         if memory[Memory.RELAX_STAGE] != 0.0:
             n, m, lyapunov = position.assemble_relaxed(
-                x, obstacles, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep,
-                r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub,
-                r.qp_row_kind, r.qp_row_index,
+                x, obstacles, memory, params, flags, n_rows, r
             )
         else:
-            n, m, lyapunov = position.assemble(
-                x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess,
-                r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind,
-                r.qp_row_index,
-            )
+            n, m, lyapunov = position.assemble(x, memory, params, flags, n_rows, r)
         lyapunov_slot = Memory.POS_V
     else:
-        m, lyapunov, tilt_h = attitude.assemble(
-            x, memory, params, flags, n_rows, r.rows_G, r.rows_c, r.rows_keep, r.qp_hess,
-            r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, r.qp_row_kind,
-            r.qp_row_index,
-        )
+        m, lyapunov, tilt_h = attitude.assemble(x, memory, params, flags, n_rows, r)
         if memory[Memory.ATT_STAGE] != 0.0:
-            attitude.reweight(
-                x, obstacles, params, flags, n_rows, r.rows_G, r.rows_keep, r.qp_A, r.qp_lower,
-                m, r.qp_row_kind, r.qp_row_index,
-            )
+            attitude.reweight(x, obstacles, params, flags, n_rows, r, m)
         n = 4
         memory[Memory.ATT_TILT_H] = tilt_h
         lyapunov_slot = Memory.ATT_V
