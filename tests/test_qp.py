@@ -464,9 +464,10 @@ def _cornered():
 
 def test_infeasible_position_qp_falls_back_to_relaxed_barriers() -> None:
     """The uniform relaxation (v0.1's, ``relaxation: uniform``) is the oracle's relaxed QP;
-    the prioritised default is tested in ``tests/test_safety.py``."""
+    the prioritised default is tested in ``tests/test_safety.py``, and the backup that may
+    replace a relaxed answer in ``tests/test_escape.py`` (off here: ``backup: brake``)."""
     settings, state, snap = _cornered()
-    settings = settings.model_copy(update={"relaxation": "uniform"})
+    settings = settings.model_copy(update={"relaxation": "uniform", "backup": "brake"})
     assert settings.cbf_slack == "none"
     vehicle = VehicleParams()
     goal = np.array([9.0, 5.0])
