@@ -51,6 +51,13 @@ class Regions(NamedTuple):
     active_kind: NDArray[np.int64]
     active_index: NDArray[np.int64]
     solver_i: NDArray[np.int64]
+    near_table: Array
+    saved_memory: Array
+    grid_real: Array
+    near_index: NDArray[np.int64]
+    grid_shape: NDArray[np.int64]
+    grid_starts: NDArray[np.int64]
+    grid_order: NDArray[np.int64]
 
 
 def regions(ctrl: HierarchicalController) -> Regions:

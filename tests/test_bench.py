@@ -210,8 +210,8 @@ def test_growth_exponent_recovers_a_power_law() -> None:
     from quadcbf.bench.scale import ScalingRow
     from quadcbf.bench.scale import growth_exponent
 
-    rows = [ScalingRow(n, True, 3.0 * n**0.5) for n in (15, 100, 1000, 10000, 100000)]
-    rows += [ScalingRow(n, False, 0.2 * n**1.1 + 0.0) for n in (1000, 100000)]
+    rows = [ScalingRow(n, True, 3.0 * n**0.5, 1.0) for n in (15, 100, 1000, 10000, 100000)]
+    rows += [ScalingRow(n, False, 0.2 * n**1.1 + 0.0, 1.0) for n in (1000, 100000)]
     k_moving = growth_exponent(rows, True)
     k_static = growth_exponent(rows, False)
     assert k_moving is not None and abs(k_moving - 0.5) < 1e-12  # only N >= 1000 fitted

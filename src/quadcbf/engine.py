@@ -22,6 +22,7 @@ from quadcbf.controllers.hierarchical import HierarchicalController
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.flight import fly
 from quadcbf.kernels.layout import Flag
+from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import ReferenceKind
 from quadcbf.results.log import RunLog
 from quadcbf.simulator import Outcome
@@ -129,9 +130,13 @@ def _fly_compiled(simulator: Simulator, x0: np.ndarray) -> SimulationResult:
     controller.reset()
     world = world_array(simulator.arena, simulator.radius, simulator.goal, simulator.stop_at_goal)
     recorder = RunLog.recorder(n_ticks + 1, n_obstacles)
+    flags = controller.flags.copy()
+    if flags[Flag.NEAR_SET] == NearSet.ALL_VALUES and recorder.arrays[1].shape[1] == 0:
+        # the log keeps no per-obstacle values: a near-set step need not compute the far ones
+        flags[Flag.NEAR_SET] = NearSet.NEAR_VALUES
     x = np.array(x0, dtype=float)
     rows, outcome, k_end, hit, hit_index = fly(
-        x, simulator.plant.packed, controller.params, controller.flags, controller.memory,
+        x, simulator.plant.packed, controller.params, flags, controller.memory,
         controller.scratch_f, controller.scratch_i, field.law, field.parameters, field.wp_pts,
         field.wp_len, field.wp_cum, field.base.copy(), world, n_ticks, rates.plant_substeps,
         dt, recorder.arrays,

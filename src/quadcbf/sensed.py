@@ -52,6 +52,7 @@ from quadcbf.estimation.vehicle import VehicleEstimator
 from quadcbf.estimation.vehicle import add_bias
 from quadcbf.estimation.vehicle import propagate
 from quadcbf.kernels.flight import FLYING
+from quadcbf.kernels.flight import WHOLE_TABLE
 from quadcbf.kernels.flight import settle
 from quadcbf.kernels.layout import MISMATCH_SIZE
 from quadcbf.kernels.layout import STATE_SIZE
@@ -300,7 +301,7 @@ class SensedSimulator:
                 memory[Memory.U1], memory[Memory.U2] = applied[k]
             u1, u2, outcome, hit, hit_index = settle(
                 k, n_ticks, t, x, memory, cmd.step_time, true_plant, snap.table, cmd.values,
-                world, log.arrays,
+                world, log.arrays, *WHOLE_TABLE,
             )
             # the (saturated) input the rotors are sent at tick k + act, known from now on
             applied[k + act] = commands[k] if act else (u1, u2)

@@ -127,7 +127,11 @@ class PositionSettings(Strict):
     ``selection`` lets into the QP only the barriers whose gap could close within
     ``selection_horizon`` seconds (paper §IV's constraint pruning); every left-out row is
     checked against the answer and, if violated, added and the QP solved again, so the
-    answer is that of the full QP.
+    answer is that of the full QP. ``near_set`` (with selection; issue 13,
+    ``kernels/near.py``): among 64 obstacles or more a step builds rows only for the
+    obstacles within the distance beyond which selection provably leaves a row out and the
+    answer meets it, and runs again on the whole table whenever that proof does not cover
+    the step; the answer is the same bit for bit (``false`` measures the old way).
 
     ``relaxation`` is what both layers do when a barrier row must give (issue 8,
     ``kernels/relax.py``): ``prioritised`` (the default) takes the rows in m/s², the
@@ -162,6 +166,7 @@ class PositionSettings(Strict):
     fallback_cbf_weight: PositiveFloat = 1e6
     selection: bool = True
     selection_horizon: PositiveFloat = 0.5
+    near_set: bool = True
     relaxation: Literal["prioritised", "uniform"] = "prioritised"
     # issue 8: the attitude loop's lag and the backup manoeuvre (docs/maths.md)
     lag_compensation: Literal["none", "predictive"] = "none"

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from quadcbf.controllers.hierarchical import Command
 from quadcbf.kernels.flight import FLYING
+from quadcbf.kernels.flight import WHOLE_TABLE
 from quadcbf.kernels.flight import goal_reached
 from quadcbf.kernels.flight import settle
 from quadcbf.kernels.layout import Hit
@@ -178,7 +179,7 @@ class Simulator:
             cmd = self.controller.step(t, x, snap)
             u1, u2, outcome, hit, hit_index = settle(
                 k, n_ticks, t, x, cmd.memory, cmd.step_time, plant, snap.table, cmd.values,
-                world, log.arrays,
+                world, log.arrays, *WHOLE_TABLE,
             )
             log.length = k + 1
             if outcome != FLYING:

@@ -210,8 +210,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         rows = scaling(counts or SCALING_COUNTS)
         cloud = point_cloud()
-        print("Full controller step against the obstacle count (compiled, index off, median "
-              "µs; discs at 0.25 per m² around the vehicle):")
+        print("Full controller step against the obstacle count (compiled, median µs; discs "
+              "at 0.25 per m² around the vehicle; as flown with the near set, and with it off; "
+              "ratio = off / near):")
         print(format_scaling(rows, cloud))
         if args.json:
             data = {

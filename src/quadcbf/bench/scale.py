@@ -1,17 +1,19 @@
-"""The controller step against many obstacles, with and without the spatial index (issue 13).
+"""The controller step against many obstacles, with and without the near set (issue 13).
 
 ``python -m quadcbf.bench.scale [--counts 10 100 1000 10000] [--repeats 200]`` builds the
 ``dynamic15`` controller, puts ``N`` obstacles (seeded: uniform over a square whose side
 grows as ``sqrt(N)``, so the local density is fixed, moving at up to 1 m/s) around the
 vehicle, and times :func:`quadcbf.kernels.step.control_step` with ``StepPart.FULL`` (rows,
 position QP, mapping, attitude QP) in compiled code, ``repeats`` times at each of a few
-seeded states; it prints the median µs per step with ``Flag.SPATIAL_INDEX`` off and on and
-checks that both give the same answer.
+seeded states; it prints the median µs per step with the near set (``Flag.NEAR_SET``,
+:mod:`quadcbf.kernels.near`) off and on and checks that both give the same answer.
 
-``quadcbf bench --scaling`` prints the scaling curve: the full step as flown (index off)
-among 15 … 10⁵ moving and static discs at that fixed density, the growth exponent fitted to
-``log step`` against ``log N`` from 10³ obstacles up, and a point-cloud row (the full step
-among one ``forest_lidar`` scan's points, each a static disc).
+``quadcbf bench --scaling`` prints the scaling curve: the full step as flown among 15 … 10⁵
+moving and static discs at that fixed density (the near set on, reporting the near
+obstacles' barrier values, as a flight whose log keeps no per-obstacle column; a static
+table binned once into the near set's grid, as the compiled flight does), the growth
+exponent fitted to ``log step`` against ``log N`` from 10³ obstacles up, and a point-cloud
+row (the full step among one ``forest_lidar`` scan's points, each a static disc).
 """
 
 from __future__ import annotations
@@ -25,8 +27,11 @@ import numpy as np
 from numba import njit
 
 from quadcbf.controllers import HierarchicalController
+from quadcbf.kernels import near
 from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import NearSet
+from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import StepPart
 from quadcbf.kernels.step import control_step
 from quadcbf.scenarios import load_scenario
@@ -61,7 +66,7 @@ def field(n: int, seed: int, moving: bool = True) -> np.ndarray:
                             radius=rng.uniform(0.05, 0.2, n)).table
 
 
-def _controller(capacity: int, index: bool) -> HierarchicalController:
+def _controller(capacity: int, near_set: NearSet) -> HierarchicalController:
     """The ``dynamic15`` controller in a 2 km arena (no wall binds), the planner off."""
     scenario = resolve(load_scenario("dynamic15", ["arena.y_min=-1000", "arena.y_max=1000",
                                                    "arena.z_min=-1000", "arena.z_max=1000",
@@ -70,16 +75,20 @@ def _controller(capacity: int, index: bool) -> HierarchicalController:
                                   make_reference(scenario), make_arena(scenario),
                                   scenario.rates)
     ctrl.ensure_capacity(capacity)
-    ctrl.flags[Flag.SPATIAL_INDEX] = 1 if index else 0
+    ctrl.flags[Flag.NEAR_SET] = near_set
     return ctrl
 
 
-def time_steps(table: np.ndarray, centre: tuple[float, float], index: bool, repeats: int,
-               states: int = 5) -> tuple[float, np.ndarray]:
+def time_steps(table: np.ndarray, centre: tuple[float, float], near_set: NearSet,
+               repeats: int, states: int = 5) -> tuple[float, np.ndarray]:
     """(median µs per full step, the answers ``a``) at ``states`` seeded states at
     ``centre`` (velocities ~ N(0, 1) m/s), each step timed ``repeats`` times in compiled
-    code after 3 untimed ones."""
-    ctrl = _controller(table.shape[0], index)
+    code after 3 untimed ones. With the near set on, a static table is binned once into its
+    grid first (:func:`quadcbf.kernels.near.build_grid`), as the compiled flight does."""
+    ctrl = _controller(table.shape[0], near_set)
+    static = not np.any(table[:, Obstacle.VELOCITY_Y : Obstacle.ACCEL_Z + 1])
+    if near_set != NearSet.OFF and static:
+        near.build_grid(table, ctrl.regions)
     rng = np.random.default_rng(3)
     times, answers = [], []
     for _ in range(states):
@@ -95,11 +104,11 @@ def time_steps(table: np.ndarray, centre: tuple[float, float], index: bool, repe
     return float(np.median(times)), np.array(answers)
 
 
-def measure(n: int, index: bool, repeats: int, states: int = 5,
+def measure(n: int, near_set: NearSet, repeats: int, states: int = 5,
             moving: bool = True) -> tuple[float, np.ndarray]:
     """(median µs per full step, the answers ``a`` at each state) among :func:`field`'s
     ``n`` obstacles, the vehicle at its centre (5, 5)."""
-    return time_steps(field(n, 7, moving), (5.0, 5.0), index, repeats, states)
+    return time_steps(field(n, 7, moving), (5.0, 5.0), near_set, repeats, states)
 
 
 #: the scaling curve's obstacle counts (``quadcbf bench --scaling``)
@@ -110,11 +119,13 @@ EXPONENT_FROM = 1000
 
 @dataclass(frozen=True)
 class ScalingRow:
-    """One point of the scaling curve: the median full step among ``obstacles`` discs."""
+    """One point of the scaling curve: the median full step among ``obstacles`` discs, as
+    flown (the near set on) and with the near set off (every obstacle's row), in one run."""
 
     obstacles: int
     moving: bool
     step_us: float
+    whole_table_us: float
 
 
 def repeats_for(n: int, budget_steps: float = 2e6) -> int:
@@ -124,13 +135,17 @@ def repeats_for(n: int, budget_steps: float = 2e6) -> int:
 
 
 def scaling(counts: tuple[int, ...] = SCALING_COUNTS) -> list[ScalingRow]:
-    """The full step's median (index off, as flown) against the obstacle count, moving and
-    static, at the fixed density of :func:`field`."""
+    """The full step's median (as flown at scale: ``NearSet.NEAR_VALUES``) against the
+    obstacle count, moving and static, at the fixed density of :func:`field`, beside the
+    same step with the near set off; both give the same answers (checked)."""
     rows = []
     for moving in (True, False):
         for n in counts:
-            step, _ = measure(n, False, repeats_for(n), moving=moving)
-            rows.append(ScalingRow(n, moving, step))
+            step, a_near = measure(n, NearSet.NEAR_VALUES, repeats_for(n), moving=moving)
+            whole, a_whole = measure(n, NearSet.OFF, repeats_for(n), moving=moving)
+            if not np.array_equal(a_near, a_whole):
+                raise RuntimeError(f"bench.scale: the near set changed the answer at N = {n}")
+            rows.append(ScalingRow(n, moving, step, whole))
     return rows
 
 
@@ -170,17 +185,25 @@ def point_cloud(name: str = "forest_lidar") -> PointCloudRow:
     start = (float(scenario.start[0]), float(scenario.start[1]))
     points = lidar.scan(start, truth, 0.0, (arena.y_min, arena.y_max, arena.z_min, arena.z_max))
     table = lidar.snapshot(points).table
-    step, _ = time_steps(table, start, False, repeats_for(table.shape[0]))
+    step, _ = time_steps(table, start, NearSet.NEAR_VALUES, repeats_for(table.shape[0]))
     return PointCloudRow(name, int(table.shape[0]), lidar.point_radius, step)
 
 
 def format_scaling(rows: list[ScalingRow], cloud: PointCloudRow | None) -> str:
     """The scaling curve's table, its fitted exponents and the point-cloud row."""
     counts = sorted({r.obstacles for r in rows})
-    by = {(r.obstacles, r.moving): r.step_us for r in rows}
-    lines = [f"  {'N':>7}  {'moving µs':>10}  {'static µs':>10}"]
+    by = {(r.obstacles, r.moving): r for r in rows}
+    lines = [f"  {'N':>7}  {'moving µs':>10}  {'near off':>10}  {'ratio':>6}  "
+             f"{'static µs':>10}  {'near off':>10}  {'ratio':>6}"]
     for n in counts:
-        cells = [f"{by[(n, m)]:10.2f}" if (n, m) in by else f"{'—':>10}" for m in (True, False)]
+        cells = []
+        for m in (True, False):
+            row = by.get((n, m))
+            if row is None:
+                cells.append(f"{'—':>10}  {'—':>10}  {'—':>6}")
+            else:
+                cells.append(f"{row.step_us:10.2f}  {row.whole_table_us:10.2f}  "
+                             f"{row.whole_table_us / row.step_us:6.1f}")
         lines.append(f"  {n:>7}  {cells[0]}  {cells[1]}")
     for moving in (True, False):
         k = growth_exponent(rows, moving)
@@ -200,10 +223,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--counts", type=int, nargs="+", default=[10, 100, 1000, 10000])
     parser.add_argument("--repeats", type=int, default=200)
     args = parser.parse_args(argv)
-    print(f"{'N':>7} {'off µs':>9} {'index µs':>9} {'ratio':>6}  same answer")
+    print(f"{'N':>7} {'off µs':>9} {'near µs':>9} {'ratio':>6}  same answer")
     for n in args.counts:
-        off, a_off = measure(n, False, args.repeats)
-        on, a_on = measure(n, True, args.repeats)
+        off, a_off = measure(n, NearSet.OFF, args.repeats)
+        on, a_on = measure(n, NearSet.NEAR_VALUES, args.repeats)
         print(f"{n:>7} {off:9.2f} {on:9.2f} {off / on:6.2f}  {np.array_equal(a_off, a_on)}")
 
 

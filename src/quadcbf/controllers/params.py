@@ -35,6 +35,7 @@ from quadcbf.kernels.layout import BarrierMode
 from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import LagCompensation
 from quadcbf.kernels.layout import Mapping
+from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import Objective
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import PlantParam
@@ -193,6 +194,7 @@ def controller_params(
     flags[Flag.ATTITUDE_TILT] = 1 if at.tilt_barrier else 0
     flags[Flag.MAPPING] = _MAPPINGS[settings.thrust_mapping]
     flags[Flag.SELECTION] = 1 if ps.selection else 0
+    flags[Flag.NEAR_SET] = NearSet.ALL_VALUES if ps.near_set else NearSet.OFF
     flags[Flag.TIMING] = 1 if (timing and clock.AVAILABLE) else 0
     flags[Flag.SOLVER_COMPILED] = 1 if compiled_solver else 0
     if objective not in _OBJECTIVES:

@@ -53,12 +53,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from quadcbf.kernels import ellipse
 from quadcbf.kernels import selection
-from quadcbf.kernels import spatial
 from quadcbf.kernels.layout import CONE_SPEED_EPS
 from quadcbf.kernels.layout import BarrierMode
 from quadcbf.kernels.layout import Flag
@@ -201,108 +199,12 @@ def obstacle_row(x, obstacles, j, params, mode):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _far_disc_row(x, obstacles, j, params, time_varying):  # type: ignore[no-untyped-def]
-    """``(h, G_y, G_z, c)`` of disc ``j``, bit for bit :func:`_disc_row`'s, without the
-    distance and closing speed that only selection's per-row test needs."""
-    h, c, dy, dz, _wy, _wz, _accel, _R, _dd = _disc_barrier(x, obstacles, j, params,
-                                                            time_varying)
-    return h, 2.0 * dy, 2.0 * dz, c
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _put_row(G, c, h, k, gy, gz, cj, hj):  # type: ignore[no-untyped-def]
     """Row ``k`` of the barrier arrays: ``G[k] = (G_y, G_z)``, ``c[k]``, ``h[k]``."""
     G[k, 0] = gy
     G[k, 1] = gz
     c[k] = cj
     h[k] = hj
-
-
-# a cell is far only when its bounds clear selection's tests by this much (relative): the
-# rows' rounding can never turn a far cell's decision
-FAR_MARGIN = 1e-6
-
-
-@njit(**UNCOUNTED)
-def far_cell(dmin, bound, speed, accel, vehicle_speed, params, time_varying, accel_guess):  # type: ignore[no-untyped-def]
-    """Whether selection's per-row test leaves out every row of a cell whose points are at
-    least ``dmin`` from the vehicle, whose obstacles' bounding radii are at most ``bound``,
-    speeds at most ``speed`` and accelerations at most ``accel``.
-
-    With ``R = bound + inflation`` and ``|w| <= |v| + speed``, every row of the cell has
-    ``gap >= dmin - R``, ``closing <= |w|`` and ``c / |G| <= accel + β |w| - α (d² - R²)/(2d)``
-    at its centre distance ``d >= dmin`` (disc rows; an ellipse row's ``- α h`` is at most
-    ``- α (d - R)``, which is smaller still). So the cell is far when ``dmin - R`` exceeds the
-    horizon's reach and ``α (dmin² - R²)/(2 dmin) > accel_guess + accel + β |w|``."""
-    moving = 1.0 if time_varying else 0.0
-    horizon = params[Param.SELECTION_HORIZON]
-    R = bound + params[Param.INFLATION]
-    if not dmin > R:
-        return False
-    w = vehicle_speed + moving * speed
-    a_obs = moving * accel
-    reach = w * horizon + 0.5 * (params[Param.ACCEL_BOUND] + a_obs) * horizon * horizon
-    if not (dmin - R) > reach * (1.0 + FAR_MARGIN) + FAR_MARGIN:
-        return False
-    pull = accel_guess + a_obs + params[Param.CBF_BETA] * w
-    push = params[Param.CBF_ALPHA] * (dmin * dmin - R * R) / (2.0 * dmin)
-    return push > pull * (1.0 + FAR_MARGIN) + FAR_MARGIN
-
-
-# obstacles per grid cell on average
-PER_CELL = 8.0
-
-
-@njit(**COUNTED)
-def _indexed_rows(x, obstacles, params, time_varying, accel_guess, G, c, h, keep):  # type: ignore[no-untyped-def]
-    """The obstacle rows of :func:`barrier_rows` with selection, deciding ``keep`` per grid
-    cell (:mod:`.spatial`) where a cell's bounds settle it (:func:`far_cell`: the per-row
-    test would leave every row of the cell out), else per row as :func:`barrier_rows` does.
-    Every row is still computed in full (the left-out rows are checked against the answer,
-    and ``h`` of every obstacle is reported), so rows and ``keep`` equal the unindexed ones."""
-    n = obstacles.shape[0]
-    if n == 0:
-        return 0
-    y0, z0, cell, n_y, n_z = spatial.geometry(obstacles, PER_CELL)
-    n_cells = n_y * n_z
-    starts = np.empty(n_cells + 1, dtype=np.int64)
-    order = np.empty(n, dtype=np.int64)
-    cell_of = np.empty(n, dtype=np.int64)
-    stats = np.empty((n_cells, spatial.CELL_STATS))
-    spatial.build(obstacles, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats)
-    py = x[State.Y]
-    pz = x[State.Z]
-    speed = math.sqrt(x[State.VY] * x[State.VY] + x[State.VZ] * x[State.VZ])
-    far = np.empty(n_cells, dtype=np.bool_)
-    for q in range(n_cells):
-        far[q] = starts[q + 1] > starts[q] and far_cell(
-            spatial.nearest(py, pz, q, y0, z0, cell, n_y, n_z), stats[q, 0], stats[q, 1],
-            stats[q, 2], speed, params, time_varying, accel_guess,
-        )
-    for j in range(n):
-        ellipse_shape = obstacles[j, Obstacle.SHAPE] == Shape.ELLIPSE.value
-        if far[cell_of[j]] and not ellipse_shape:
-            hj, gy, gz, cj = _far_disc_row(x, obstacles, j, params, time_varying)
-            _put_row(G, c, h, j, gy, gz, cj, hj)
-            keep[j] = 0
-            continue
-        # the dispatch unrolled here: obstacle_row inlined into this counted kernel
-        # measured 1.5-1.7x slower (bench.scale, index on, 10³-10⁴ obstacles)
-        if ellipse_shape:
-            hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _ellipse_obstacle_row(
-                x, obstacles, j, params, time_varying
-            )
-        else:
-            hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = _disc_row(
-                x, obstacles, j, params, time_varying
-            )
-        _put_row(G, c, h, j, gy, gz, cj, hj)
-        if far[cell_of[j]]:
-            keep[j] = 0
-        else:
-            keep[j] = selection.selected(gap, closing, obstacle_accel, cj, g_norm, params,
-                                         accel_guess)
-    return n
 
 
 @njit(**UNCOUNTED)
@@ -320,14 +222,7 @@ def barrier_rows(x, obstacles, params, flags, accel_guess, G, c, h, keep):  # ty
     selecting = flags[Flag.SELECTION] != 0
     k = 0
     mode = flags[Flag.BARRIER_MODE]
-    cone = mode == BarrierMode.COLLISION_CONE.value
-    if mode != BarrierMode.NONE.value and not cone and selecting and (
-        flags[Flag.SPATIAL_INDEX] != 0
-    ):
-        k = _indexed_rows(x, obstacles, params, mode == BarrierMode.TIME_VARYING.value,
-                          accel_guess, G, c, h, keep)
-    elif mode != BarrierMode.NONE.value:
-        # the collision cone takes this path (far_cell's bound is the disc row's)
+    if mode != BarrierMode.NONE.value:
         for j in range(obstacles.shape[0]):
             hj, gy, gz, cj, gap, closing, obstacle_accel, g_norm = obstacle_row(
                 x, obstacles, j, params, mode
@@ -441,6 +336,14 @@ def collision_clearance(x, obstacles, radius, arena):  # type: ignore[no-untyped
             j_min = j
     if n and gap_min < 0.0:
         return Hit.OBSTACLE.value, j_min, gap_min, j_min
+    hit, side = wall_hit(py, pz, radius, arena)
+    return hit, side, gap_min, j_min
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def wall_hit(py, pz, radius, arena):  # type: ignore[no-untyped-def]
+    """``(Hit.WALL, side)`` of the arena side (``arena = (y_min, y_max, z_min, z_max)``)
+    the vehicle's disc at ``(py, pz)`` crosses furthest, else ``(Hit.NONE, -1)``."""
     sides = (
         (py - arena[0]) - radius,
         (arena[1] - py) - radius,
@@ -452,8 +355,8 @@ def collision_clearance(x, obstacles, radius, arena):  # type: ignore[no-untyped
         if sides[side] < sides[worst]:
             worst = side
     if sides[worst] < 0.0:
-        return Hit.WALL.value, worst, gap_min, j_min
-    return Hit.NONE.value, -1, gap_min, j_min
+        return Hit.WALL.value, worst
+    return Hit.NONE.value, -1
 
 
 @njit(**UNCOUNTED)

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
-from quadcbf.kernels.barriers import collision_clearance
+from quadcbf.kernels import near
 from quadcbf.kernels.clock import cycles
 from quadcbf.kernels.layout import LOGGED_MEMORY
 from quadcbf.kernels.layout import STATE_SIZE
@@ -22,6 +23,7 @@ from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import Hit
 from quadcbf.kernels.layout import LogColumn
 from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import Outcome
 from quadcbf.kernels.layout import Param
@@ -74,15 +76,22 @@ def goal_reached(x, goal):  # type: ignore[no-untyped-def]
     return gy * gy + gz * gz <= goal[2] and speed2 <= goal[3]
 
 
+#: :func:`settle`'s last two arguments for a caller without a near set (the clearance
+#: from the whole table)
+WHOLE_TABLE = (np.zeros(0, dtype=np.int64), -1)
+
 #: :func:`settle`'s outcome while the flight goes on.
 FLYING = -1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world, recorder):  # type: ignore[no-untyped-def]
+def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world, recorder, near_index, near_count):  # type: ignore[no-untyped-def]  # noqa: E501
     """Everything after the control step of tick ``k``: saturate the rotors, log the row,
     test the stop conditions on the true geometry. Returns ``(u1, u2, outcome, Hit, hit
     index)`` with the applied input and :data:`FLYING` or the :class:`Outcome` code.
+
+    ``near_index[:near_count]`` is the step's near set (:mod:`.near`; ``near_count < 0``:
+    none), from which the clearance is taken when it settles it (:func:`.near.clearance`).
 
     ``world = (y_min, y_max, z_min, z_max, vehicle radius, goal y, goal z, tolerance²,
     speed², stop at goal)``; ``recorder = (log, obs_y, obs_z, h_obstacle, h_wall)``."""
@@ -90,7 +99,10 @@ def settle(k, n_ticks, t, x, memory, step_time, plant, obstacles, values, world,
     log, obs_y, obs_z, h_obstacle, h_wall = recorder
     record(k, t, x, u1, u2, saturated, memory, step_time, log, obstacles, values, obs_y,
            obs_z, h_obstacle, h_wall)
-    hit, hit_index, gap, nearest = collision_clearance(x, obstacles, world[4], world[0:4])
+    hit, hit_index, gap, nearest = near.clearance(
+        x, obstacles, world[4], world[0:4], near_index, near_count, memory[Memory.NEAR_RADIUS],
+        memory[Memory.NEAR_BOUND],
+    )
     log[LogColumn.clearance, k] = gap
     log[LogColumn.clearance_obstacle, k] = nearest
     if hit != Hit.NONE.value:
@@ -114,6 +126,18 @@ def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, moti
     loop's control step ~2.5× slower per tick; docs/performance.md).
     """
     regions = views(scratch_f, scratch_i)
+    if flags[Flag.NEAR_SET] != NearSet.OFF.value and near.all_static(motion_kind):
+        obstacle_states(0.0, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        near.build_grid(obstacles, regions)
+    flown = _fly(x, plant, params, flags, memory, regions, motion_kind, motion_par, wp_pts,
+                 wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder)
+    near.clear_grid(regions)
+    return flown
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _fly(x, plant, params, flags, memory, regions, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder):  # type: ignore[no-untyped-def]  # noqa: E501
+    """:func:`fly`'s loop on regions ``regions``."""
     timing = flags[Flag.TIMING] != 0
     k = 0
     while True:
@@ -126,7 +150,8 @@ def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, moti
             return k, Outcome.NON_FINITE.value, k, Hit.NONE.value, -1  # a motion overflowed
         seconds = (cycles() - started) * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
         u1, u2, outcome, hit, hit_index = settle(
-            k, n_ticks, t, x, memory, seconds, plant, obstacles, regions.values, world, recorder
+            k, n_ticks, t, x, memory, seconds, plant, obstacles, regions.values, world, recorder,
+            regions.near_index, int(memory[Memory.NEAR_COUNT]),
         )
         if outcome != FLYING:
             return k + 1, outcome, k, hit, hit_index

@@ -131,6 +131,15 @@ class MotionKind(Ordered):
     WAYPOINTS = auto()
 
 
+class NearSet(Ordered):
+    """Whether a step among many obstacles runs on the near set (:mod:`quadcbf.kernels.near`),
+    and which barrier values it reports."""
+
+    OFF = auto()  # every step builds every obstacle's row
+    ALL_VALUES = auto()  # the near set; the barrier value of every obstacle still reported
+    NEAR_VALUES = auto()  # the near set; barrier values of the near obstacles and walls only
+
+
 class Shape(Ordered):
     """Obstacle shapes; each has its barrier in :mod:`quadcbf.kernels.barriers`."""
 
@@ -328,7 +337,7 @@ class Flag(Ordered):
     SOLVER_COMPILED = auto()  # 1: the compiled solver runs inside the step
     OBJECTIVE = auto()  # Objective of the position QP
     RELAXATION = auto()  # Relaxation of both layers
-    SPATIAL_INDEX = auto()  # selection decides far rows by grid cells (kernels/spatial.py)
+    NEAR_SET = auto()  # NearSet: a step among many obstacles on the near ones (kernels/near.py)
     LAG_COMPENSATION = auto()  # LagCompensation of the position layer's barrier rows
     BACKUP = auto()  # 0: brake, 1: the escape manoeuvre (kernels/escape.py)
 
@@ -406,6 +415,11 @@ class Memory(Ordered):
     # every step, a built-in law only at updates, and only updates read it)
     UPDATE_REF_Y = auto()
     UPDATE_REF_Z = auto()
+    # issue 13: the near set of this step (kernels/near.py): its size (-1: the whole table
+    # was used), its radius and the largest bounding radius it was found with
+    NEAR_COUNT = auto()
+    NEAR_RADIUS = auto()
+    NEAR_BOUND = auto()
 
 
 MEMORY_SIZE = len(Memory)
@@ -459,6 +473,7 @@ class LogColumn(Ordered):
     full_qp_o = auto()
     clearance = auto()  # the smallest true-geometry gap to any obstacle (inf: none)
     clearance_obstacle = auto()  # its obstacle (-1: none)
+    near_rows = auto()  # obstacles in the step's near set (kernels/near.py; -1: whole table)
 
 
 LOG_WIDTH = len(LogColumn)
@@ -485,7 +500,7 @@ LOGGED_MEMORY = tuple(
         ("relax_p", "POS_RELAX_MAX"), ("relax_row_p", "POS_RELAX_ROW"),
         ("relax_rows_p", "POS_RELAX_ROWS"), ("relax_o", "ATT_RELAX_MAX"),
         ("relax_row_o", "ATT_RELAX_ROW"), ("full_qp_p", "POS_FULL_QP"),
-        ("full_qp_o", "ATT_FULL_QP"),
+        ("full_qp_o", "ATT_FULL_QP"), ("near_rows", "NEAR_COUNT"),
     )
 )
 

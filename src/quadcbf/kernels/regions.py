@@ -13,6 +13,13 @@ and the compiled solver's float workspace. Int regions: which barrier rows are i
 :class:`~quadcbf.kernels.layout.RowKind`), the constraints active at the position layer's
 last answer (``active_kind``, ``active_index``; kept while the attitude QP reuses the
 buffers) and the solver's int workspace.
+
+The near set (:mod:`.near`) has its own regions: the table of the obstacles that could
+matter (``near_table``, float; ``near_index``, their rows in the whole table, int), the
+memory saved before a step on the near set (``saved_memory``), and a uniform grid over a
+static table (``grid_real``: ``y0, z0, cell``, the largest bound, speed and acceleration;
+``grid_shape``: ``built, n_y, n_z``; ``grid_starts``, ``grid_order``: :mod:`.spatial`'s cell
+slices and order).
 """
 
 from __future__ import annotations
@@ -22,6 +29,8 @@ from collections import namedtuple
 
 from numba import njit
 
+from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
 from quadcbf.kernels.layout import RowKind
 from quadcbf.qp.compiled import N_MAX
 from quadcbf.qp.compiled import float_workspace_size
@@ -34,12 +43,21 @@ Regions = namedtuple(
         "rows_G", "rows_c", "rows_h", "values", "qp_hess", "qp_cost", "qp_A", "qp_lower",
         "qp_upper", "qp_lb", "qp_ub", "qp_x", "qp_duals", "solver_f", "rows_keep",
         "qp_row_kind", "qp_row_index", "active_kind", "active_index", "solver_i",
+        "near_table", "saved_memory", "grid_real", "near_index", "grid_shape", "grid_starts",
+        "grid_order",
     ],
 )
 
 #: QP rows beyond the barrier rows: the CLF row, two tilt rows (position) or the tilt barrier
 #: and two rotor rows (attitude).
 EXTRA_ROWS = 4
+
+#: ``grid_real`` and ``grid_shape`` entries (module docstring)
+GRID_REAL = 6
+GRID_SHAPE = 3
+#: cells beyond ``capacity / per_cell`` a grid may need (its rounding at the sides: at most
+#: ``n_y + n_z + 1`` with ``n_y, n_z <= 1024``, :func:`quadcbf.kernels.spatial.geometry`)
+GRID_EXTRA_CELLS = 2050
 
 
 @njit(cache=True)
@@ -53,7 +71,9 @@ def scratch_sizes(capacity):  # type: ignore[no-untyped-def]
     """``(float length, int length)`` of the scratch arrays for ``capacity`` barrier rows."""
     m = qp_rows_max(capacity)
     floats = 5 * capacity + 5 * N_MAX + 3 * m + m * N_MAX + N_MAX + m + float_workspace_size(m)
+    floats += capacity * OBSTACLE_COLUMNS + MEMORY_SIZE + GRID_REAL
     ints = 1 + capacity + 4 * m + int_workspace_size(m)
+    ints += capacity + GRID_SHAPE + (capacity + GRID_EXTRA_CELLS + 1) + capacity
     return floats, ints
 
 
@@ -90,6 +110,14 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     at += N_MAX
     qp_duals = scratch_f[at : at + N_MAX + m]
     at += N_MAX + m
+    near_table = scratch_f[at : at + capacity * OBSTACLE_COLUMNS].reshape(
+        (capacity, OBSTACLE_COLUMNS)
+    )
+    at += capacity * OBSTACLE_COLUMNS
+    saved_memory = scratch_f[at : at + MEMORY_SIZE]
+    at += MEMORY_SIZE
+    grid_real = scratch_f[at : at + GRID_REAL]
+    at += GRID_REAL
     solver_f = scratch_f[at:]
     at_i = 1
     rows_keep = scratch_i[at_i : at_i + capacity]
@@ -102,6 +130,14 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     at_i += m
     active_index = scratch_i[at_i : at_i + m]
     at_i += m
+    near_index = scratch_i[at_i : at_i + capacity]
+    at_i += capacity
+    grid_shape = scratch_i[at_i : at_i + GRID_SHAPE]
+    at_i += GRID_SHAPE
+    grid_starts = scratch_i[at_i : at_i + capacity + GRID_EXTRA_CELLS + 1]
+    at_i += capacity + GRID_EXTRA_CELLS + 1
+    grid_order = scratch_i[at_i : at_i + capacity]
+    at_i += capacity
     solver_i = scratch_i[at_i:]
     return Regions(
         rows_G,
@@ -124,6 +160,13 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
         active_kind,
         active_index,
         solver_i,
+        near_table,
+        saved_memory,
+        grid_real,
+        near_index,
+        grid_shape,
+        grid_starts,
+        grid_order,
     )
 
 

@@ -28,6 +28,7 @@ from numba import njit
 
 from quadcbf.kernels import attitude
 from quadcbf.kernels import lag
+from quadcbf.kernels import near
 from quadcbf.kernels import position
 from quadcbf.kernels.barriers import barrier_rows
 from quadcbf.kernels.barriers import barrier_values
@@ -37,6 +38,7 @@ from quadcbf.kernels.layout import STATE_SIZE
 from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import LagCompensation
 from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import Phase
 from quadcbf.kernels.layout import State
@@ -219,10 +221,10 @@ def advance_in(status, x, obstacles, params, flags, memory, r):  # type: ignore[
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
-    """:func:`control_step` on the :class:`~quadcbf.kernels.regions.Regions` ``r``: the
-    compiled solver (DAQP-compatible primal tolerance) solves every QP of the step."""
-    phase = begin_in(t, x, obstacles, params, flags, memory, r)
+def _solve(phase, x, obstacles, params, flags, memory, r, guard):  # type: ignore[no-untyped-def]
+    """Solve the step's QPs from ``phase`` with the compiled solver until the step is done;
+    returns ``False`` (the step left unfinished) as soon as a solve's acceleration exceeds
+    ``guard`` (:func:`.near.answer_within`; ``inf``: never)."""
     timing = flags[Flag.TIMING] != 0
     while phase != Phase.DONE.value:
         n = int(memory[Memory.QP_N])
@@ -239,11 +241,65 @@ def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyp
             else:
                 memory[Memory.ATT_SOLVE_TIME] += seconds
         multipliers(n, m, r.solver_f, r.solver_i, r.qp_duals)
+        if guard < math.inf and not near.answer_within(
+            phase == Phase.POSITION_QP.value, x, r.qp_x, params, guard
+        ):
+            return False
         phase = advance_in(status, x, obstacles, params, flags, memory, r)
     if not timing:  # not measured: no number (an unmeasured solve is not a 0 s solve)
         memory[Memory.ATT_SOLVE_TIME] = math.nan
         if memory[Memory.POSITION_UPDATED] != 0.0:
             memory[Memory.POS_SOLVE_TIME] = math.nan
+    return True
+
+
+@njit(**UNCOUNTED)
+def _near_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """The step on the near set (:mod:`.near`); returns whether it stands. When it does not
+    (not eligible, no useful near set, a solve beyond ``accel_guess``, or a case where the
+    far obstacles could matter), the memory is as it was before the call."""
+    if not near.eligible(t, obstacles, flags, memory):
+        return False
+    guess = memory[Memory.ACCEL_GUESS]
+    count, radius, bound = near.find(x, obstacles, params, flags, guess, r)
+    if count < 0:
+        return False
+    table = r.near_table[:count]
+    near.gather(obstacles, r.near_index, count, table)
+    saved = r.saved_memory
+    for i in range(saved.shape[0]):
+        saved[i] = memory[i]
+    phase = begin_in(t, x, table, params, flags, memory, r)
+    if (
+        memory[Memory.ERROR] != StepError.NONE.value
+        or not _solve(phase, x, table, params, flags, memory, r, guess)
+        or near.needs_whole_table(memory, flags)
+    ):
+        for i in range(saved.shape[0]):
+            memory[i] = saved[i]
+        return False
+    n = obstacles.shape[0]
+    near.to_whole_table(memory, r, count, n, flags)
+    if flags[Flag.NEAR_SET] == NearSet.ALL_VALUES.value:
+        barrier_values(x, obstacles, params, flags, -1, r.rows_h, r.values)
+    memory[Memory.NEAR_COUNT] = count
+    memory[Memory.NEAR_RADIUS] = radius
+    memory[Memory.NEAR_BOUND] = bound
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """:func:`control_step` on the :class:`~quadcbf.kernels.regions.Regions` ``r``: the
+    compiled solver (DAQP-compatible primal tolerance) solves every QP of the step, on the
+    near set when it stands (:mod:`.near`), else on the whole table."""
+    if flags[Flag.NEAR_SET] != NearSet.OFF.value and _near_step(
+        t, x, obstacles, params, flags, memory, r
+    ):
+        return int(memory[Memory.ERROR])
+    memory[Memory.NEAR_COUNT] = -1.0
+    phase = begin_in(t, x, obstacles, params, flags, memory, r)
+    _solve(phase, x, obstacles, params, flags, memory, r, math.inf)
     return int(memory[Memory.ERROR])
 
 

@@ -28,6 +28,7 @@ _INTEGER_COLUMNS: dict[str, Any] = {
     "fallback_o": np.int8,
     "position_updated": np.bool_,
     "n_active_p": np.int16,
+    "near_rows": np.int32,
 }
 SCALAR_COLUMNS: dict[str, Any] = {
     column.name: _INTEGER_COLUMNS.get(column.name, np.float64) for column in LogColumn

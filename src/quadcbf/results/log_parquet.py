@@ -80,6 +80,7 @@ UNITS: dict[str, str] = {
     "full_qp_o": "1",
     "clearance": "m",
     "clearance_obstacle": "1",
+    "near_rows": "1",
     "h_obstacle": _BARRIER,
     "obs_y": "m",
     "obs_z": "m",
