@@ -2,7 +2,8 @@
 
 ``python scripts/flight_10k.py [N] [duration] [engine]`` (defaults 10000, 3, compiled):
 ``dynamic15`` with N small moving discs in a 90 m square arena; prints the field's
-generation time and the time of ``quadcbf.run`` (fly + metrics).
+generation time and the time of ``quadcbf.run`` (construction + fly + metrics), after one
+untimed run of the same scenario (so numba's cached kernels are loaded, not timed).
 """
 
 from __future__ import annotations
@@ -23,8 +24,11 @@ scenario = resolve(load_scenario("dynamic15", [
     "arena.y_max=50", "arena.z_min=-40", "arena.z_max=50", "planner.kind=none",
 ]))
 t1 = time.perf_counter()
+run(scenario, engine=engine)  # untimed: loads the compiled kernels
+t_run = time.perf_counter()
 result = run(scenario, engine=engine)
 t2 = time.perf_counter()
-print(f"field {t1 - t0:.2f} s; run ({engine}) {t2 - t1:.2f} s; {len(result.log)} steps; "
+print(f"field {t1 - t0:.2f} s; run ({engine}) {t2 - t_run:.2f} s, "
+      f"{(t2 - t_run) / len(result.log) * 1e6:.0f} µs a step; {len(result.log)} steps; "
       f"per-obstacle log columns {result.log['obs_y'].shape[1]}; "
       f"min clearance {result.metrics['min_clearance_m']:.3f} m; {result.metrics['outcome']}")

@@ -53,6 +53,7 @@ class Regions(NamedTuple):
     solver_i: NDArray[np.int64]
     near_table: Array
     saved_memory: Array
+    tick_memory: Array
     grid_real: Array
     near_index: NDArray[np.int64]
     grid_shape: NDArray[np.int64]

@@ -21,6 +21,8 @@ from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import State
+from quadcbf.kernels.motion import obstacle_states
+from quadcbf.kernels.motion import states_near
 from quadcbf.runner import run
 from quadcbf.scenarios import Scenario
 from quadcbf.scenarios import build
@@ -173,7 +175,7 @@ def recorded(count: int, duration: float = 1.0) -> tuple[Scenario, np.ndarray]:
     return scenario, np.array(columns).T
 
 
-@pytest.mark.parametrize("count", [100, 10_000])
+@pytest.mark.parametrize("count", [400, 10_000])
 def test_the_near_step_equals_the_whole_table_step_and_the_full_qp(count: int) -> None:
     """On recorded states, position-layer steps: the near-set step's memory, barrier values
     and active set equal the whole-table step's bit for bit, and its answer the full QP's
@@ -183,7 +185,7 @@ def test_the_near_step_equals_the_whole_table_step_and_the_full_qp(count: int) -
     on, off = controller(scenario), controller(scenario, NearSet.OFF)
     full = controller(scenario, NearSet.OFF, selection=False)
     used = 0
-    steps = range(0, states.shape[0], 10 if count < 1000 else 40)
+    steps = range(0, states.shape[0], 20 if count < 1000 else 40)
     for k in steps:
         t, x = float(states[k, 0]), states[k, 1:].copy()
         snap = field.at(t)
@@ -244,3 +246,51 @@ def test_a_flight_with_the_near_set_is_the_flight_without_it(moving: bool) -> No
     assert {k: v for k, v in a.metrics.items() if k not in timing} == {
         k: v for k, v in b.metrics.items() if k not in timing
     }
+
+
+def test_the_far_movers_stand_ins_bound_their_true_states() -> None:
+    """``states_near``: every obstacle it evaluates equals ``obstacle_states``; every
+    stand-in is farther than ``reach``, and so is the true position (it stays in the box),
+    with speed and acceleration bounding the true ones (at many times)."""
+    scenario = resolve(load_scenario("dynamic15", [REACTIVE, "random_obstacles.count=600",
+                                                   "arena.y_min=-30", "arena.y_max=40",
+                                                   "arena.z_min=-30", "arena.z_max=40"]))
+    field = build(scenario).obstacles
+    rng = np.random.default_rng(5)
+    exact, lazy = field.base.copy(), field.base.copy()
+    stood_in = 0
+    for _ in range(60):
+        t = float(rng.uniform(0, 60))
+        p = rng.uniform(-30, 40, 2)
+        reach = float(rng.uniform(1, 30))
+        obstacle_states(t, field.law, field.parameters, field.wp_pts, field.wp_len,
+                        field.wp_cum, exact)
+        skipped = states_near(t, field.law, field.parameters, field.wp_pts, field.wp_len,
+                              field.wp_cum, lazy, p[0], p[1], reach)
+        distance = np.hypot(lazy[:, 0] - p[0], lazy[:, 1] - p[1])
+        stand_in = np.any(lazy[:, :6] != exact[:, :6], axis=1)
+        assert stand_in.sum() == skipped
+        assert np.all(distance[stand_in] > reach)
+        assert np.all(np.hypot(exact[stand_in, 0] - p[0], exact[stand_in, 1] - p[1]) > reach)
+        for cols in ((2, 3), (4, 5)):
+            assert np.all(np.hypot(*lazy[stand_in][:, cols].T)
+                          >= np.hypot(*exact[stand_in][:, cols].T))
+        stood_in += skipped
+    assert stood_in > 60 * 100  # most movers were far, most of the time
+
+
+def test_a_flight_among_many_movers_with_stand_ins_is_the_exact_flight() -> None:
+    """2 000 movers for 2.5 s (the log keeps no per-obstacle column, so far movers get
+    stand-ins): the log equals the flight with the near set off, column for column."""
+    overrides = [REACTIVE, "random_obstacles.count=2000", "random_obstacles.radius=[0.02, 0.05]",
+                 "random_obstacles.clearance=0.3", "duration=2.5", "arena.y_min=-40",
+                 "arena.y_max=50", "arena.z_min=-40", "arena.z_max=50"]
+    a = run(resolve(load_scenario("dynamic15", overrides)), engine="compiled")
+    b = run(resolve(load_scenario("dynamic15",
+                                  [*overrides, "controller.position.near_set=false"])),
+            engine="compiled")
+    assert a.log["obs_y"].shape[1] == 0  # no per-obstacle column: NEAR_VALUES, stand-ins
+    for name in a.log.columns:
+        if name not in ("step_time", "solve_time_p", "solve_time_o", "near_rows"):
+            np.testing.assert_array_equal(a.log[name], b.log[name], err_msg=name)
+    assert np.count_nonzero(a.log["near_rows"] >= 0) > 0.9 * len(a.log)

@@ -128,7 +128,7 @@ class PositionSettings(Strict):
     ``selection_horizon`` seconds (paper §IV's constraint pruning); every left-out row is
     checked against the answer and, if violated, added and the QP solved again, so the
     answer is that of the full QP. ``near_set`` (with selection; issue 13,
-    ``kernels/near.py``): among 64 obstacles or more a step builds rows only for the
+    ``kernels/near.py``): among 256 obstacles or more a step builds rows only for the
     obstacles within the distance beyond which selection provably leaves a row out and the
     answer meets it, and runs again on the whole table whenever that proof does not cover
     the step; the answer is the same bit for bit (``false`` measures the old way).

@@ -18,6 +18,7 @@ from numba import njit
 from quadcbf.kernels import near
 from quadcbf.kernels.clock import cycles
 from quadcbf.kernels.layout import LOGGED_MEMORY
+from quadcbf.kernels.layout import MEMORY_SIZE
 from quadcbf.kernels.layout import STATE_SIZE
 from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import Hit
@@ -29,6 +30,7 @@ from quadcbf.kernels.layout import Outcome
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import State
 from quadcbf.kernels.motion import obstacle_states
+from quadcbf.kernels.motion import states_near
 from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.plant import integrate
@@ -136,22 +138,68 @@ def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, moti
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _next_reach(memory):  # type: ignore[no-untyped-def]
+    """How far from the vehicle the next tick evaluates movers exactly: a little beyond
+    this step's near radius when its near set stood, else everywhere (``inf``)."""
+    if memory[Memory.NEAR_COUNT] >= 0.0:
+        return 1.25 * memory[Memory.NEAR_RADIUS] + 1.0
+    return math.inf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _fly(x, plant, params, flags, memory, regions, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder):  # type: ignore[no-untyped-def]  # noqa: E501
-    """:func:`fly`'s loop on regions ``regions``."""
+    """:func:`fly`'s loop on regions ``regions``.
+
+    Among many movers whose log keeps no per-obstacle column (``NearSet.NEAR_VALUES``) a
+    tick first evaluates only the movers that can be within ``reach`` of the vehicle (a
+    little beyond the last step's near radius; the others get bounding stand-ins,
+    :func:`~quadcbf.kernels.motion.states_near`). That tick stands only when its step ran
+    on a near set within ``reach`` (no stand-in in it, every stand-in provably far) and the
+    clearance is settled by the near set; otherwise every mover is evaluated and the step,
+    if it read a stand-in, is run again from the memory it started with. The flight is
+    therefore the one with every mover evaluated, bit for bit."""
     timing = flags[Flag.TIMING] != 0
+    radius = world[4]
+    lazy = (flags[Flag.NEAR_SET] == NearSet.NEAR_VALUES.value
+            and obstacles.shape[0] >= near.NEAR_MIN_OBSTACLES)
+    reach = math.inf
     k = 0
     while True:
         t = k * dt
-        obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        skipped = 0
+        if lazy and reach < math.inf:
+            skipped = states_near(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles,
+                                  x[State.Y], x[State.Z], reach)
+        else:
+            obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
         if not finite_state(x):
             return k, Outcome.NON_FINITE.value, k, Hit.NONE.value, -1
         started = cycles() if timing else 0
-        if step_in(t, x, obstacles, params, flags, memory, regions):
+        if skipped:
+            for i in range(MEMORY_SIZE):
+                regions.tick_memory[i] = memory[i]
+        error = step_in(t, x, obstacles, params, flags, memory, regions)
+        if skipped and not (memory[Memory.NEAR_COUNT] >= 0.0
+                            and memory[Memory.NEAR_RADIUS] <= reach):
+            for i in range(MEMORY_SIZE):
+                memory[i] = regions.tick_memory[i]
+            obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+            skipped = 0
+            error = step_in(t, x, obstacles, params, flags, memory, regions)
+        if error:
             return k, Outcome.NON_FINITE.value, k, Hit.NONE.value, -1  # a motion overflowed
         seconds = (cycles() - started) * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
+        near_count = int(memory[Memory.NEAR_COUNT])
+        if skipped and not near.settles_clearance(
+            x, obstacles, radius, regions.near_index, near_count, memory[Memory.NEAR_RADIUS],
+            memory[Memory.NEAR_BOUND],
+        ):
+            obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        if lazy:
+            reach = _next_reach(memory)
         u1, u2, outcome, hit, hit_index = settle(
             k, n_ticks, t, x, memory, seconds, plant, obstacles, regions.values, world, recorder,
-            regions.near_index, int(memory[Memory.NEAR_COUNT]),
+            regions.near_index, near_count,
         )
         if outcome != FLYING:
             return k + 1, outcome, k, hit, hit_index

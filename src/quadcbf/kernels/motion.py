@@ -93,6 +93,20 @@ def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped
 @njit(**UNCOUNTED)
 def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
     """``out[j, :6] = (oy, oz, ȯy, ȯz, öy, öz)`` of every obstacle at time ``t``."""
+    states_near(t, kind, mpar, wp_pts, wp_len, wp_cum, out, 0.0, 0.0, math.inf)
+
+
+@njit(**UNCOUNTED)
+def states_near(t, kind, mpar, wp_pts, wp_len, wp_cum, out, py, pz, reach):  # type: ignore[no-untyped-def]
+    """:func:`obstacle_states`, exact for every obstacle that can be within ``reach`` of
+    ``(py, pz)``; returns how many were not evaluated. A sinusoid stays within the box
+    ``centre ± |amplitude|`` with ``|ȯ| <= |A ω|``, ``|ö| <= |A| ω²`` per axis; when that
+    box is farther than ``reach``, its row gets the box's nearest point, ``ȯ = (|A_y ω_y|,
+    |A_z ω_z|)`` and ``ö = (|A_y| ω_y², |A_z| ω_z²)`` instead of its state at ``t``: a
+    stand-in farther than ``reach`` whose speed and acceleration bound the true ones (what
+    the near set of a step needs, :mod:`quadcbf.kernels.near`). ``reach = inf``: every
+    obstacle exact."""
+    skipped = 0
     for j in range(kind.shape[0]):
         p = mpar[j]
         kd = kind[j]
@@ -109,6 +123,9 @@ def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore
             out[j, 4] = 0.0
             out[j, 5] = 0.0
         elif kd == MotionKind.SINUSOID.value:
+            if reach < math.inf and _stand_in(p, out, j, py, pz, reach):
+                skipped += 1
+                continue
             arg = p[4] * t + p[6]
             s = math.sin(arg)
             c = math.cos(arg)
@@ -126,6 +143,29 @@ def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore
                 out[j, 4 + ax] = -amp * (w * w) * s
         else:
             _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j)
+    return skipped
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stand_in(p, out, j, py, pz, reach):  # type: ignore[no-untyped-def]
+    """Write sinusoid ``j``'s stand-in (:func:`states_near`) when its box is farther than
+    ``reach`` from ``(py, pz)`` (with a relative 10⁻⁹ to spare); returns whether it did."""
+    amp_y = abs(p[2])
+    amp_z = abs(p[3])
+    near_y = min(max(py, p[0] - amp_y), p[0] + amp_y)
+    near_z = min(max(pz, p[1] - amp_z), p[1] + amp_z)
+    dy = near_y - py
+    dz = near_z - pz
+    limit = reach * (1.0 + 1e-9) + 1e-9
+    if not dy * dy + dz * dz > limit * limit:
+        return False
+    out[j, 0] = near_y
+    out[j, 1] = near_z
+    out[j, 2] = abs(amp_y * p[4])
+    out[j, 3] = abs(amp_z * p[5])
+    out[j, 4] = amp_y * (p[4] * p[4])
+    out[j, 5] = amp_z * (p[5] * p[5])
+    return True
 
 
 @njit(**UNCOUNTED)

@@ -54,7 +54,7 @@ from quadcbf.kernels.options import COUNTED
 from quadcbf.kernels.options import UNCOUNTED
 
 #: below this many obstacles the whole table is used (the near set would save nothing)
-NEAR_MIN_OBSTACLES = 64
+NEAR_MIN_OBSTACLES = 256
 #: relative widening of :func:`far_radius` over the exact threshold (rounding of the tests)
 RADIUS_SLACK = 1e-9
 #: obstacles per grid cell on average
@@ -379,15 +379,18 @@ def all_static(motion_kind):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def clearance(x, obstacles, radius, arena, near_index, count, near_radius, bound):  # type: ignore[no-untyped-def]
-    """:func:`.barriers.collision_clearance` from the near set of the step at ``x``
-    (``count`` obstacles within ``near_radius``, bounding radii ``<= bound``): every other
-    obstacle's centre is farther than ``near_radius``, so its gap exceeds ``near_radius -
-    bound - radius``; when the near set's smallest gap is below that, it is the table's
-    (ties: the first in table order, as the whole pass). Otherwise, or without a near set
-    (``count < 0``), the whole pass."""
+def settles_clearance(x, obstacles, radius, near_index, count, near_radius, bound):  # type: ignore[no-untyped-def]
+    """Whether :func:`clearance` takes the smallest gap from the near set (it does not read
+    any other obstacle then)."""
     if count <= 0:
-        return collision_clearance(x, obstacles, radius, arena)
+        return False
+    return _near_gap(x, obstacles, radius, near_index, count, near_radius, bound)[2]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _near_gap(x, obstacles, radius, near_index, count, near_radius, bound):  # type: ignore[no-untyped-def]
+    """``(smallest gap, its obstacle, whether no obstacle outside the set can be nearer)``
+    over the ``count > 0`` obstacles of the near set."""
     py = x[State.Y]
     pz = x[State.Z]
     j_min = -1
@@ -399,9 +402,24 @@ def clearance(x, obstacles, radius, arena, near_index, count, near_radius, bound
             gap_min = gap
             j_min = j
     beyond = near_radius - bound - radius
-    if not gap_min < beyond - 1e-9 * (1.0 + abs(beyond)):
+    return gap_min, j_min, gap_min < beyond - 1e-9 * (1.0 + abs(beyond))
+
+
+@njit(**UNCOUNTED)
+def clearance(x, obstacles, radius, arena, near_index, count, near_radius, bound):  # type: ignore[no-untyped-def]
+    """:func:`.barriers.collision_clearance` from the near set of the step at ``x``
+    (``count`` obstacles within ``near_radius``, bounding radii ``<= bound``): every other
+    obstacle's centre is farther than ``near_radius``, so its gap exceeds ``near_radius -
+    bound - radius``; when the near set's smallest gap is below that, it is the table's
+    (ties: the first in table order, as the whole pass). Otherwise, or without a near set
+    (``count < 0``), the whole pass."""
+    if count <= 0:
+        return collision_clearance(x, obstacles, radius, arena)
+    gap_min, j_min, settled = _near_gap(x, obstacles, radius, near_index, count, near_radius,
+                                        bound)
+    if not settled:
         return collision_clearance(x, obstacles, radius, arena)
     if gap_min < 0.0:
         return Hit.OBSTACLE.value, j_min, gap_min, j_min
-    hit, side = wall_hit(py, pz, radius, arena)
+    hit, side = wall_hit(x[State.Y], x[State.Z], radius, arena)
     return hit, side, gap_min, j_min

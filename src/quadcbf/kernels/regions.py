@@ -16,7 +16,8 @@ buffers) and the solver's int workspace.
 
 The near set (:mod:`.near`) has its own regions: the table of the obstacles that could
 matter (``near_table``, float; ``near_index``, their rows in the whole table, int), the
-memory saved before a step on the near set (``saved_memory``), and a uniform grid over a
+memory saved before a step on the near set (``saved_memory``) and before a flight's tick
+whose far movers were not evaluated (``tick_memory``, :mod:`.flight`), and a uniform grid over a
 static table (``grid_real``: ``y0, z0, cell``, the largest bound, speed and acceleration;
 ``grid_shape``: ``built, n_y, n_z``; ``grid_starts``, ``grid_order``: :mod:`.spatial`'s cell
 slices and order).
@@ -43,8 +44,8 @@ Regions = namedtuple(
         "rows_G", "rows_c", "rows_h", "values", "qp_hess", "qp_cost", "qp_A", "qp_lower",
         "qp_upper", "qp_lb", "qp_ub", "qp_x", "qp_duals", "solver_f", "rows_keep",
         "qp_row_kind", "qp_row_index", "active_kind", "active_index", "solver_i",
-        "near_table", "saved_memory", "grid_real", "near_index", "grid_shape", "grid_starts",
-        "grid_order",
+        "near_table", "saved_memory", "tick_memory", "grid_real", "near_index", "grid_shape",
+        "grid_starts", "grid_order",
     ],
 )
 
@@ -71,7 +72,7 @@ def scratch_sizes(capacity):  # type: ignore[no-untyped-def]
     """``(float length, int length)`` of the scratch arrays for ``capacity`` barrier rows."""
     m = qp_rows_max(capacity)
     floats = 5 * capacity + 5 * N_MAX + 3 * m + m * N_MAX + N_MAX + m + float_workspace_size(m)
-    floats += capacity * OBSTACLE_COLUMNS + MEMORY_SIZE + GRID_REAL
+    floats += capacity * OBSTACLE_COLUMNS + 2 * MEMORY_SIZE + GRID_REAL
     ints = 1 + capacity + 4 * m + int_workspace_size(m)
     ints += capacity + GRID_SHAPE + (capacity + GRID_EXTRA_CELLS + 1) + capacity
     return floats, ints
@@ -115,6 +116,8 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     )
     at += capacity * OBSTACLE_COLUMNS
     saved_memory = scratch_f[at : at + MEMORY_SIZE]
+    at += MEMORY_SIZE
+    tick_memory = scratch_f[at : at + MEMORY_SIZE]
     at += MEMORY_SIZE
     grid_real = scratch_f[at : at + GRID_REAL]
     at += GRID_REAL
@@ -162,6 +165,7 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
         solver_i,
         near_table,
         saved_memory,
+        tick_memory,
         grid_real,
         near_index,
         grid_shape,
