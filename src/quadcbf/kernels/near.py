@@ -187,39 +187,15 @@ def clear_grid(r):  # type: ignore[no-untyped-def]
     r.grid_shape[0] = 0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _clamped(value, low, high):  # type: ignore[no-untyped-def]
-    return min(max(value, low), high)
-
-
 @njit(**UNCOUNTED)
 def grid_query(py, pz, radius, table, r):  # type: ignore[no-untyped-def]
     """:func:`scan` through the built grid of regions ``r``: only the cells whose nearest
     point is within ``radius`` are visited; the result is sorted into table order
     (:func:`heap_sort`). Returns how many."""
-    y0 = r.grid_real[0]
-    z0 = r.grid_real[1]
-    cell = r.grid_real[2]
-    n_y = r.grid_shape[1]
-    n_z = r.grid_shape[2]
-    iy_lo = _clamped(math.floor((py - radius - y0) / cell), 0, n_y - 1)
-    iy_hi = _clamped(math.floor((py + radius - y0) / cell), 0, n_y - 1)
-    iz_lo = _clamped(math.floor((pz - radius - z0) / cell), 0, n_z - 1)
-    iz_hi = _clamped(math.floor((pz + radius - z0) / cell), 0, n_z - 1)
-    r2 = radius * radius
-    count = 0
-    for iy in range(iy_lo, iy_hi + 1):
-        for iz in range(iz_lo, iz_hi + 1):
-            q = iy * n_z + iz
-            if spatial.nearest(py, pz, q, y0, z0, cell, n_y, n_z) > radius:
-                continue
-            for s in range(r.grid_starts[q], r.grid_starts[q + 1]):
-                j = r.grid_order[s]
-                dy = table[j, Obstacle.CENTRE_Y] - py
-                dz = table[j, Obstacle.CENTRE_Z] - pz
-                if dy * dy + dz * dz <= r2:
-                    r.near_index[count] = j
-                    count += 1
+    count = spatial.within(
+        py, pz, radius, table, r.grid_real[0], r.grid_real[1], r.grid_real[2],
+        r.grid_shape[1], r.grid_shape[2], r.grid_starts, r.grid_order, r.near_index,
+    )
     heap_sort(r.near_index, count)
     return count
 

@@ -24,6 +24,7 @@ from numba import njit
 
 from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.options import COUNTED
+from quadcbf.kernels.options import UNCOUNTED
 
 CELL_STATS = 3  # per cell: largest bound, largest |ȯ|, largest |ö|
 
@@ -97,7 +98,7 @@ def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats):  # type
         fill[q] += 1
 
 
-@njit(**COUNTED)
+@njit(cache=True, error_model="numpy", inline="always")
 def nearest(py, pz, q, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
     """The smallest distance from ``(py, pz)`` to any point that cell ``q`` can hold (border
     cells extend to infinity on their open sides, where clamped obstacles go)."""
@@ -112,22 +113,36 @@ def nearest(py, pz, q, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
     return math.sqrt(dy * dy + dz * dz)
 
 
-@njit(**COUNTED)
+@njit(cache=True, error_model="numpy", inline="always")
+def _cell_range(low, high, origin, cell, count):  # type: ignore[no-untyped-def]
+    """The (clamped) cell indices ``first, last`` along one axis that ``[low, high]``
+    touches."""
+    first = min(max(math.floor((low - origin) / cell), 0), count - 1)
+    last = min(max(math.floor((high - origin) / cell), 0), count - 1)
+    return first, last
+
+
+@njit(**UNCOUNTED)
 def within(py, pz, radius, table, y0, z0, cell, n_y, n_z, starts, order, out):  # type: ignore[no-untyped-def]
     """The obstacles whose centre is within ``radius`` of ``(py, pz)``, into ``out`` (cell by
-    cell, visiting only the cells whose nearest point is that close); returns how many."""
+    cell, visiting only the cells of the square around it whose nearest point is that
+    close); returns how many."""
     count = 0
     r2 = radius * radius
-    for q in range(n_y * n_z):
-        if nearest(py, pz, q, y0, z0, cell, n_y, n_z) > radius:
-            continue
-        for s in range(starts[q], starts[q + 1]):
-            j = order[s]
-            dy = table[j, Obstacle.CENTRE_Y] - py
-            dz = table[j, Obstacle.CENTRE_Z] - pz
-            if dy * dy + dz * dz <= r2:
-                out[count] = j
-                count += 1
+    iy_first, iy_last = _cell_range(py - radius, py + radius, y0, cell, n_y)
+    iz_first, iz_last = _cell_range(pz - radius, pz + radius, z0, cell, n_z)
+    for iy in range(iy_first, iy_last + 1):
+        for iz in range(iz_first, iz_last + 1):
+            q = iy * n_z + iz
+            if nearest(py, pz, q, y0, z0, cell, n_y, n_z) > radius:
+                continue
+            for s in range(starts[q], starts[q + 1]):
+                j = order[s]
+                dy = table[j, Obstacle.CENTRE_Y] - py
+                dz = table[j, Obstacle.CENTRE_Z] - pz
+                if dy * dy + dz * dz <= r2:
+                    out[count] = j
+                    count += 1
     return count
 
 
