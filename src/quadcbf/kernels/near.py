@@ -145,11 +145,7 @@ def scan(py, pz, table, radius, near_index):  # type: ignore[no-untyped-def]
     count = 0
     r2 = radius * radius
     for j in range(table.shape[0]):
-        dy = table[j, Obstacle.CENTRE_Y] - py
-        dz = table[j, Obstacle.CENTRE_Z] - pz
-        if dy * dy + dz * dz <= r2:
-            near_index[count] = j
-            count += 1
+        count = spatial.take_if_within(table, j, py, pz, r2, near_index, count)
     return count
 
 
@@ -169,12 +165,9 @@ def build_grid(table, r):  # type: ignore[no-untyped-def]
     stats = np.empty((n_y * n_z, spatial.CELL_STATS))
     spatial.build(table, y0, z0, cell, n_y, n_z, r.grid_starts, r.grid_order, cell_of, stats)
     bound, speed, accel = table_extent(table)
-    r.grid_real[0] = y0
-    r.grid_real[1] = z0
-    r.grid_real[2] = cell
-    r.grid_real[3] = bound
-    r.grid_real[4] = speed
-    r.grid_real[5] = accel
+    real = (y0, z0, cell, bound, speed, accel)  # the order of grid_real (regions.py)
+    for i in range(len(real)):
+        r.grid_real[i] = real[i]
     r.grid_shape[1] = n_y
     r.grid_shape[2] = n_z
     r.grid_shape[0] = 1

@@ -137,12 +137,19 @@ def within(py, pz, radius, table, y0, z0, cell, n_y, n_z, starts, order, out):  
             if nearest(py, pz, q, y0, z0, cell, n_y, n_z) > radius:
                 continue
             for s in range(starts[q], starts[q + 1]):
-                j = order[s]
-                dy = table[j, Obstacle.CENTRE_Y] - py
-                dz = table[j, Obstacle.CENTRE_Z] - pz
-                if dy * dy + dz * dz <= r2:
-                    out[count] = j
-                    count += 1
+                count = take_if_within(table, order[s], py, pz, r2, out, count)
+    return count
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def take_if_within(table, j, py, pz, radius2, out, count):  # type: ignore[no-untyped-def]
+    """Append obstacle ``j`` to ``out[:count]`` when its centre is within ``sqrt(radius2)``
+    of ``(py, pz)``; returns the new count."""
+    dy = table[j, Obstacle.CENTRE_Y] - py
+    dz = table[j, Obstacle.CENTRE_Z] - pz
+    if dy * dy + dz * dz <= radius2:
+        out[count] = j
+        return count + 1
     return count
 
 

@@ -293,8 +293,10 @@ def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyp
     """:func:`control_step` on the :class:`~quadcbf.kernels.regions.Regions` ``r``: the
     compiled solver (DAQP-compatible primal tolerance) solves every QP of the step, on the
     near set when it stands (:mod:`.near`), else on the whole table."""
-    if flags[Flag.NEAR_SET] != NearSet.OFF.value and _near_step(
-        t, x, obstacles, params, flags, memory, r
+    if (
+        obstacles.shape[0] >= near.NEAR_MIN_OBSTACLES
+        and flags[Flag.NEAR_SET] != NearSet.OFF.value
+        and _near_step(t, x, obstacles, params, flags, memory, r)
     ):
         return int(memory[Memory.ERROR])
     memory[Memory.NEAR_COUNT] = -1.0
