@@ -5,6 +5,7 @@ stay exact from the kernel's clearance."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from quadcbf.results import log as log_module
 from quadcbf.runner import run
@@ -34,3 +35,35 @@ def test_a_huge_log_drops_the_obstacle_columns_and_keeps_exact_metrics(monkeypat
     np.testing.assert_array_equal(small.log["y"], full.log["y"])
     for key in ("min_clearance_m", "min_clearance_obstacle", "min_clearance_time", "collision"):
         assert small.metrics[key] == full.metrics[key], key
+
+
+def _hit() -> dict:
+    # the nominal controller (no obstacle barrier) flies straight into a static disc
+    return {
+        "start": [1.0, 5.0], "goal": [9.0, 5.0], "duration": 5.0,
+        "obstacles": [{"radius": 0.5, "motion": {"kind": "static", "position": [5.0, 5.0]}}],
+        "controller": {"position": {"obstacle_barrier": "none"}}, "planner": {"kind": "none"},
+    }
+
+
+@pytest.mark.parametrize("source", ["ellipses", "dynamic15", "hit"])
+def test_metrics_from_the_logged_clearance_equal_the_recomputed_gaps(source: str) -> None:
+    # runner.run reads the flight's own per-step clearance instead of recomputing the T x N
+    # gaps: the metrics are the same, bit for bit (the wall-clock ones aside)
+    from quadcbf.results.metrics import compute_metrics
+    from quadcbf.runner import geometry_of
+    from quadcbf.scenarios.loader import validate
+
+    scenario = (validate(_hit()) if source == "hit"
+                else load_scenario(source, [REACTIVE, "duration=4"]))
+    result = run(scenario, engine="compiled")
+    geometry = geometry_of(result.scenario)
+    outcome = str(result.simulation.outcome)
+    logged = compute_metrics(result.log, geometry, outcome, logged_clearance=True)
+    recomputed = compute_metrics(result.log, geometry, outcome)
+    assert logged.keys() == recomputed.keys()
+    for key, value in recomputed.items():
+        if not key.endswith("_us"):
+            assert logged[key] == value, key
+    assert recomputed["collision"] == (source == "hit")
+    assert result.metrics["min_clearance_m"] == recomputed["min_clearance_m"]

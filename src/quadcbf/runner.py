@@ -114,7 +114,10 @@ def run(
         sim = fly_scanned(resolved, setup.simulator, progress)
     else:
         sim = run_flight(setup.simulator, resolved.start_state(), engine, progress)
-    metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
+    # the flight's collision check measured the per-step clearance on this same truth
+    metrics = compute_metrics(
+        sim.log, geometry_of(resolved), str(sim.outcome), logged_clearance=True
+    )
     metrics["collided_with"] = sim.collided_with or None
     if metrics.get("collision"):
         # issue 8's avoidability oracle: searched for collisions only (safe flights pay nothing)

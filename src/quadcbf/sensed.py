@@ -434,7 +434,10 @@ def run_sensed(scenario: Scenario, progress: Callable[[float], None] | None = No
 
     resolved = resolve(scenario)
     sim = sensed_simulator(resolved).run(resolved.start_state(), progress)
-    metrics = compute_metrics(sim.log, geometry_of(resolved), str(sim.outcome))
+    # the flight's collision check measured the per-step clearance on this same truth
+    metrics = compute_metrics(
+        sim.log, geometry_of(resolved), str(sim.outcome), logged_clearance=True
+    )
     metrics["collided_with"] = sim.collided_with or None
     metrics.update(estimation_metrics(sim.log))
     return RunResult(resolved, sim, metrics)

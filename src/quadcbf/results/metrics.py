@@ -60,8 +60,38 @@ def clearances(log: RunLog, geometry: Geometry) -> NDArray[np.float64]:
     )
 
 
-def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, Any]:
-    """All metrics of a flight as a flat JSON-ready dict (see ``docs/metrics.md``)."""
+def nearest_obstacle(
+    log: RunLog, geometry: Geometry, logged_clearance: bool = False
+) -> tuple[NDArray[np.float64], NDArray[Any]] | None:
+    """Per step, the smallest gap between the vehicle's disc and any obstacle's true shape
+    and the first obstacle at it (``None`` without obstacles).
+
+    From the per-obstacle :func:`clearances` when the log has them; else, or when
+    ``logged_clearance`` says the log's ``clearance`` / ``clearance_obstacle`` columns were
+    measured on this very ``geometry`` (a flight's own collision check, the same
+    true-geometry gaps: ``tests/test_scale_log.py``), those columns, which saves the
+    ``T x N`` recomputation."""
+    if not geometry.obstacle_radii:
+        return None
+    logged = "clearance" in log.columns and "clearance_obstacle" in log.columns
+    if logged_clearance and logged:
+        return log["clearance"], log["clearance_obstacle"]
+    gaps = clearances(log, geometry)
+    if gaps.shape[1]:
+        return np.min(gaps, axis=1), np.argmin(gaps, axis=1)
+    if logged:
+        # a log without per-obstacle columns (results/log.py): the kernel's per-step
+        # smallest true-geometry gap stands for them
+        return log["clearance"], log["clearance_obstacle"]
+    return None
+
+
+def compute_metrics(
+    log: RunLog, geometry: Geometry, outcome: str, logged_clearance: bool = False
+) -> dict[str, Any]:
+    """All metrics of a flight as a flat JSON-ready dict (see ``docs/metrics.md``);
+    ``logged_clearance``: the log's per-step clearance columns were measured on
+    ``geometry`` (:func:`nearest_obstacle`)."""
     t = log["t"]
     n = len(log)
     dt = float(t[1] - t[0]) if n > 1 else 0.0
@@ -85,24 +115,14 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
         "max_speed": float(np.max(np.hypot(log["vy"], log["vz"]))),
         "max_abs_roll": float(np.max(np.abs(log["phi"]))),
     }
-    gaps = clearances(log, geometry)
-    if geometry.obstacle_radii and not gaps.shape[1] and "clearance" in log.columns:
-        # a log without per-obstacle columns (results/log.py): the kernel's per-step
-        # smallest true-geometry gap stands for them
-        gaps = log["clearance"][:, None]
-        worst = int(np.argmin(gaps[:, 0]))
-        m["min_clearance_m"] = float(gaps[worst, 0])
-        m["min_clearance_obstacle"] = int(log["clearance_obstacle"][worst])
-        m["min_clearance_time"] = float(t[worst])
-        m["mean_clearance_m"] = float(np.mean(gaps[:, 0]))
-    elif gaps.shape[1]:
+    nearest = nearest_obstacle(log, geometry, logged_clearance)
+    if nearest is not None:
         # the first smallest gap in row-major order: the first step holding the overall
-        # minimum, then the first obstacle at it (what argmin over the whole array gives)
-        nearest_gap = np.min(gaps, axis=1)
+        # minimum, then the first obstacle at it (what argmin over the whole T x N gaps gives)
+        nearest_gap, nearest_index = nearest
         k = int(np.argmin(nearest_gap))
-        j = int(np.argmin(gaps[k]))
-        m["min_clearance_m"] = float(gaps[k, j])
-        m["min_clearance_obstacle"] = j
+        m["min_clearance_m"] = float(nearest_gap[k])
+        m["min_clearance_obstacle"] = int(nearest_index[k])
         m["min_clearance_time"] = float(t[k])
         m["mean_clearance_m"] = float(np.mean(nearest_gap))
     else:
@@ -124,13 +144,11 @@ def compute_metrics(log: RunLog, geometry: Geometry, outcome: str) -> dict[str, 
     # issue 8: how long the flight rode within twice the default safety margin (0.1 m) of
     # anything (obstacles' true shapes, walls, ground, ceiling)
     near = nearest_wall - geometry.vehicle_radius
-    nearest_obstacle = np.min(gaps, axis=1) if gaps.shape[1] else None
-    if nearest_obstacle is not None:
-        near = np.minimum(near, nearest_obstacle)
+    if nearest is not None:
+        near = np.minimum(near, nearest[0])
     m["time_below_0p1m_s"] = float(np.count_nonzero(near < NEAR_CLEARANCE) * dt)
     m["collision"] = bool(
-        (nearest_obstacle is not None and gaps.size and float(np.min(nearest_obstacle)) < 0.0)
-        or m["min_wall_clearance_m"] < 0.0
+        (nearest is not None and m["min_clearance_m"] < 0.0) or m["min_wall_clearance_m"] < 0.0
     )
     upd = log["position_updated"]
     for layer, key, mask in (("position", "p", upd), ("attitude", "o", np.ones(n, dtype=bool))):
