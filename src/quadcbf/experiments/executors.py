@@ -22,10 +22,9 @@ import os
 import sys
 from collections.abc import Iterator
 from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED
 from concurrent.futures import Future
 from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures import wait
+from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 from typing import Protocol
@@ -176,19 +175,20 @@ class PoolExecutor:
         try:
             for t in trials:
                 pending[pool.submit(run_trial, t)] = t
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    t = pending.pop(fut)
-                    exc = fut.exception()
-                    if isinstance(exc, BrokenProcessPool):
-                        raise exc
-                    if exc is not None and not isinstance(exc, Exception):
-                        raise exc  # KeyboardInterrupt / SystemExit in a worker
-                    if exc is not None:
-                        yield t, {}, " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
-                    else:
-                        yield t, fut.result(), None
+            # as_completed waits on every future once (a wait() per completion would walk
+            # all the pending futures each time: quadratic in the trials, ~1.5 s of this
+            # process's time for 1000 trials, taken from the workers' cores)
+            for fut in as_completed(list(pending)):
+                t = pending.pop(fut)
+                exc = fut.exception()
+                if isinstance(exc, BrokenProcessPool):
+                    raise exc
+                if exc is not None and not isinstance(exc, Exception):
+                    raise exc  # KeyboardInterrupt / SystemExit in a worker
+                if exc is not None:
+                    yield t, {}, " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
+                else:
+                    yield t, fut.result(), None
             clean = True
         finally:
             if clean:
