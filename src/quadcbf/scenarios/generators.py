@@ -23,6 +23,9 @@ MAX_TRIES = 20000  # rejection-sampling attempts per field, at least (see _tries
 TRIES_PER_OBSTACLE = 20  # ... and per obstacle asked for, for large fields
 CROSS_LEAD = 15.0  # s: how long before reaching its arena point a crossing obstacle starts
 
+#: ``sin`` at 200 instants of one period: where a sinusoidal sweep's path is checked
+_PERIOD_SINE = np.sin(np.linspace(0, 2 * math.pi, 200))
+
 #: a box ``(y_min, y_max, z_min, z_max)`` (m)
 Box = tuple[float, float, float, float]
 #: discs ``(centre, radius)`` no obstacle may enter
@@ -135,25 +138,20 @@ def _sweep(rng: np.random.Generator, speed: float, box: Box, radius: float,
     d = np.array([math.cos(heading), math.sin(heading)])
     omega = speed / amp
     phase = rng.uniform(0, 2 * math.pi)
-    motion = SinusoidMotion(
+    # its whole path: one period, whatever the scenario's duration
+    path = centre[None, :] + np.outer(_PERIOD_SINE, amp * d)
+    low, high = path.min(axis=0), path.max(axis=0)
+    if not (low[0] >= y0 and high[0] <= y1 and low[1] >= z0 and high[1] <= z1):
+        return None
+    if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
+        return None
+    return SinusoidMotion(
         kind="sinusoid",
         center=_pair(centre),
         amplitude=_pair(amp * d),
         omega=(omega, omega),
         phase=(phase, phase),
     )
-    # its whole path: one period, whatever the scenario's duration
-    path = centre[None, :] + np.outer(np.sin(np.linspace(0, 2 * math.pi, 200)), amp * d)
-    if not (
-        np.all(path[:, 0] >= y0)
-        and np.all(path[:, 0] <= y1)
-        and np.all(path[:, 1] >= z0)
-        and np.all(path[:, 1] <= z1)
-    ):
-        return None
-    if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
-        return None
-    return motion
 
 
 def _crossing(rng: np.random.Generator, speed: float, box: Box, radius: float,

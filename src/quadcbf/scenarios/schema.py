@@ -28,7 +28,7 @@ from quadcbf.settings import PositiveFloat
 from quadcbf.settings import Rates
 from quadcbf.settings import Strict
 from quadcbf.settings import VehicleParams
-from quadcbf.world.geometry import shape_gap
+from quadcbf.world.geometry import point_gaps
 from quadcbf.world.obstacles import Disc
 from quadcbf.world.obstacles import Ellipse
 
@@ -558,6 +558,8 @@ class Scenario(Strict):
         margin = self.controller.position.safety_margin
         r = self.vehicle.collision_radius + margin
         a = self.arena
+        centres = [ob.initial_position() for ob in self.obstacles]
+        shapes = [ob.geometry() for ob in self.obstacles]
         for label, (y, z) in (("start", self.start), ("goal", self.goal)):
             if not (a.y_min + r <= y <= a.y_max - r and a.z_min + r <= z <= a.z_max - r):
                 raise ValueError(
@@ -565,15 +567,17 @@ class Scenario(Strict):
                     f"[{a.y_min:g}, {a.y_max:g}] x [{a.z_min:g}, {a.z_max:g}] "
                     f"(with the vehicle radius and the safety margin, {r:g} m)"
                 )
-            for i, ob in enumerate(self.obstacles):
-                oy, oz = ob.initial_position()
-                gap = shape_gap(ob.geometry(), (oy, oz), (y, z)) - self.vehicle.collision_radius
-                if gap < margin:
-                    where = "inside" if gap < 0 else f"within the {margin:g} m safety margin of"
-                    raise ValueError(
-                        f"{label}: ({y:g}, {z:g}) is {where} obstacle {i} "
-                        f"(centre ({oy:g}, {oz:g}), size {ob.bounding_radius:g} m)"
-                    )
+            # every obstacle's gap in one pass; the first one too close is reported
+            gaps = point_gaps(shapes, centres, (y, z)) - self.vehicle.collision_radius
+            close = np.flatnonzero(gaps < margin)
+            if close.size:
+                i = int(close[0])
+                (oy, oz), gap = centres[i], float(gaps[i])
+                where = "inside" if gap < 0 else f"within the {margin:g} m safety margin of"
+                raise ValueError(
+                    f"{label}: ({y:g}, {z:g}) is {where} obstacle {i} "
+                    f"(centre ({oy:g}, {oz:g}), size {self.obstacles[i].bounding_radius:g} m)"
+                )
         return self
 
     @model_validator(mode="after")

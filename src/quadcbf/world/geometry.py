@@ -52,17 +52,25 @@ def gaps(
     return out
 
 
+def point_gaps(
+    shapes: Sequence[Disc | Ellipse],
+    centres: Sequence[tuple[float, float]],
+    point: tuple[float, float],
+) -> Array:
+    """The distance from ``point`` to each of ``shapes`` centred at its entry of
+    ``centres`` (negative inside), in one pass."""
+    return gaps(
+        shapes,
+        np.array([[c[0] for c in centres]], dtype=float).reshape(1, len(centres)),
+        np.array([[c[1] for c in centres]], dtype=float).reshape(1, len(centres)),
+        np.array([point[0]], dtype=float),
+        np.array([point[1]], dtype=float),
+        0.0,
+    )[0]
+
+
 def shape_gap(
     shape: Disc | Ellipse, centre: tuple[float, float], point: tuple[float, float]
 ) -> float:
     """The distance from ``point`` to the shape centred at ``centre`` (negative inside)."""
-    return float(
-        gaps(
-            [shape],
-            np.array([[centre[0]]]),
-            np.array([[centre[1]]]),
-            np.array([point[0]]),
-            np.array([point[1]]),
-            0.0,
-        )[0, 0]
-    )
+    return float(point_gaps([shape], [centre], point)[0])
