@@ -20,6 +20,6 @@ def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray
     array = np.asarray(value, dtype=float)
     if array.shape != shape:
         raise QuadcbfError(f"{name}: expected shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():  # the method: no dispatch wrapper (built per motion)
         raise QuadcbfError(f"{name}: must be finite")
     return array

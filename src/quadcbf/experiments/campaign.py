@@ -18,6 +18,7 @@ from quadcbf.experiments.executors import Executor
 from quadcbf.experiments.plan import Plan
 from quadcbf.experiments.plan import trial_identity
 from quadcbf.experiments.store import ResultsFolder
+from quadcbf.experiments.store import load_table_writer
 
 
 @dataclass
@@ -92,6 +93,7 @@ def run_plan(
         meta = metadata(plan, executor.name)
         ran = failed = 0
         bar = _progress(len(todo), plan.spec.name) if progress and todo else None
+        load_table_writer()  # while the pool's fork server boots (experiments.cli starts it)
         failing = True
         try:
             for _trial, row in executor.run(todo):

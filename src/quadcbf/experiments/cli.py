@@ -39,17 +39,22 @@ def _duration(seconds: float) -> str:
     return f"{h}h{m:02d}m{s:02d}s" if h else (f"{m}m{s:02d}s" if m else f"{seconds:.1f}s")
 
 
-def _executor(args: argparse.Namespace) -> Any:
-    from quadcbf.experiments.executors import DaskExecutor
-    from quadcbf.experiments.executors import PoolExecutor
-    from quadcbf.experiments.executors import SerialExecutor
-
+def _executor_kind(args: argparse.Namespace) -> str:
+    """``pool``, ``serial`` or ``dask``: the executor the options ask for."""
     kind = args.executor
     if args.scheduler:
         if kind not in (None, "dask"):
             raise QuadcbfError(f"--scheduler: cannot be combined with --executor {kind}")
         kind = "dask"
-    kind = kind or "pool"
+    return str(kind or "pool")
+
+
+def _executor(args: argparse.Namespace) -> Any:
+    from quadcbf.experiments.executors import DaskExecutor
+    from quadcbf.experiments.executors import PoolExecutor
+    from quadcbf.experiments.executors import SerialExecutor
+
+    kind = _executor_kind(args)
     if not 0 < args.scheduler_timeout <= 86400:
         raise QuadcbfError("--scheduler-timeout: must be between 0 and 86400 seconds")
     if kind == "dask":
@@ -108,6 +113,10 @@ def _run(args: argparse.Namespace, kind: str) -> int:
         if getattr(args, "list", False):
             return _list_specs()
         raise QuadcbfError(f"{kind}: give a spec (a YAML file or a built-in; see --list)")
+    if not args.dry_run and _executor_kind(args) == "pool":
+        from quadcbf.experiments.executors import start_pool_server
+
+        start_pool_server()  # it boots (~1 s) while this process plans
     spec, folder = load_spec(args.spec, kind, args.trials, args.set)  # type: ignore[arg-type]
     plan = make_plan(spec, folder)
     out = Path(args.out) if args.out else DEFAULT_ROOT / spec.name

@@ -108,6 +108,18 @@ def pool_context() -> Any:
     return ctx
 
 
+def start_pool_server() -> None:
+    """Start the pool's fork server now, without waiting for it (:func:`pool_context`: it
+    imports the flight chain and loads the kernels, about 1 s), so that it boots while this
+    process plans the campaign and prepares its folder; otherwise the pool's first worker
+    starts it and waits. Does nothing where the system has no fork server."""
+    if forks_warm():
+        from multiprocessing import forkserver
+
+        pool_context()
+        forkserver.ensure_running()
+
+
 class PoolExecutor:
     """A local pool of worker processes (:func:`pool_context`: no state inherited from
     this one).

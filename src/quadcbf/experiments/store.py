@@ -253,6 +253,17 @@ def rows_to_table(rows: list[dict[str, Any]]) -> Any:
     return pa.table(arrays)
 
 
+def load_table_writer() -> None:
+    """Import what :func:`write_table` needs: pyarrow, which also imports pandas on its
+    first array (about 0.3 s). A campaign calls it while its workers start (a core is idle
+    then), rather than after the last trial."""
+    import pyarrow as pa
+    import pyarrow.csv
+    import pyarrow.parquet
+
+    pa.array([0.0])
+
+
 def write_table(table: Any, meta: dict[str, Any], folder: Path) -> None:
     """Write ``results.parquet`` (metadata in the schema), ``results.csv`` and the sidecar."""
     import pyarrow.csv as pacsv
