@@ -113,10 +113,6 @@ def _run(args: argparse.Namespace, kind: str) -> int:
         if getattr(args, "list", False):
             return _list_specs()
         raise QuadcbfError(f"{kind}: give a spec (a YAML file or a built-in; see --list)")
-    if not args.dry_run and _executor_kind(args) == "pool":
-        from quadcbf.experiments.executors import start_pool_server
-
-        start_pool_server()  # it boots (~1 s) while this process plans
     spec, folder = load_spec(args.spec, kind, args.trials, args.set)  # type: ignore[arg-type]
     plan = make_plan(spec, folder)
     out = Path(args.out) if args.out else DEFAULT_ROOT / spec.name
@@ -127,6 +123,10 @@ def _run(args: argparse.Namespace, kind: str) -> int:
         print(f"{kind} {spec.name}: {len(plan.trials)} trials -> {out}")
         _print_plan(plan, out)
         return 0
+    if _executor_kind(args) == "pool":
+        from quadcbf.experiments.executors import start_pool_server
+
+        start_pool_server()  # it boots (~1 s) while this process prepares the campaign
     if args.engine != "auto":
         plan.trials[:] = [dataclasses.replace(t, engine=args.engine) for t in plan.trials]
     if args.keep_logs:  # each worker writes its trial's run folder to OUT/runs/<id>
