@@ -58,8 +58,24 @@ def controller(scenario: Scenario, near_set: NearSet = NearSet.ALL_VALUES,
     return ctrl
 
 
+def far_bound_holds(d: float, bound: float, speed: float, accel: float, vehicle: float,
+                    params: np.ndarray, moving: bool, guess: float) -> bool:
+    """The far bound of ``kernels/near.py``'s docstring, written out directly at centre
+    distance ``d``: the gap beyond the horizon's reach and ``c/|G|`` below ``-guess``, each
+    by ``FAR_MARGIN`` (relative)."""
+    mu = near.FAR_MARGIN
+    T = params[Param.SELECTION_HORIZON]
+    R = bound + params[Param.INFLATION]
+    w = vehicle + (speed if moving else 0.0)
+    a_obs = accel if moving else 0.0
+    reach = w * T + 0.5 * (params[Param.ACCEL_BOUND] + a_obs) * T**2
+    pull = guess + a_obs + params[Param.CBF_BETA] * w
+    push = params[Param.CBF_ALPHA] * (d**2 - R**2) / (2 * d)
+    return bool(d > R and d - R > reach * (1 + mu) + mu and push > pull * (1 + mu) + mu)
+
+
 def test_the_radius_is_the_far_bound_threshold() -> None:
-    """``far_cell`` holds at the radius and fails just inside it (not over-conservative)."""
+    """The far bound holds at the radius and fails just inside it (not over-conservative)."""
     scenario = resolve(load_scenario("dynamic15", [REACTIVE]))
     params = controller(scenario).params.copy()
     rng = np.random.default_rng(0)
@@ -73,10 +89,10 @@ def test_the_radius_is_the_far_bound_threshold() -> None:
         vehicle, guess = rng.uniform(0, 5), rng.uniform(0.5, 20)
         moving = bool(rng.integers(2))
         d = near.far_radius(params, vehicle, bound, speed, accel, moving, guess)
-        assert near.far_cell(d, bound, speed, accel, vehicle, params, moving, guess)
+        assert far_bound_holds(d, bound, speed, accel, vehicle, params, moving, guess)
         for farther in (1.01, 2.0, 10.0):
-            assert near.far_cell(d * farther, bound, speed, accel, vehicle, params, moving, guess)
-        tight += not near.far_cell(d * (1 - 1e-5), bound, speed, accel, vehicle, params, moving,
+            assert far_bound_holds(d * farther, bound, speed, accel, vehicle, params, moving, guess)
+        tight += not far_bound_holds(d * (1 - 1e-5), bound, speed, accel, vehicle, params, moving,
                                    guess)
     assert tight == 400
     params[Param.CBF_ALPHA] = 0.0

@@ -5,9 +5,13 @@ step among the few near ones costs (issue 13).
 **Why the other rows cannot matter.** Constraint selection (:mod:`.selection`) leaves a row
 out when its gap cannot close within the horizon and ``c/|G| < -accel_guess``; a row with
 ``c/|G| < -accel_guess`` holds for every answer with ``|a| <= accel_guess``, since
-``G·a >= -|G||a| > c``. :func:`far_cell` bounds both tests for every obstacle
-whose centre is at least ``d`` away, from the largest bounding radius, speed and
-acceleration of the table; both of its tests grow with ``d``, so there is one distance
+``G·a >= -|G||a| > c``. The *far bound* bounds both tests for every obstacle whose centre
+is at least ``d`` away, from the largest bounding radius ``bound``, speed and acceleration of
+the table: with ``R = bound + inflation`` and ``|w| <= |v| + speed``, every row has ``gap >=
+d - R``, ``closing <= |w|`` and ``c/|G| <= accel + β|w| - α (d² - R²)/(2d)`` (disc rows; an
+ellipse row's ``-αh`` is at most ``-α(d - R)``, smaller still). So the row is far when ``d -
+R`` exceeds the horizon's reach and ``α (d² - R²)/(2d) > accel_guess + accel + β|w|``, each
+with ``FAR_MARGIN`` to spare. Both tests grow with ``d``, so there is one distance
 :func:`far_radius` beyond which every obstacle passes them. The near set is the obstacles
 whose centre lies within it; a step on the near set (:func:`quadcbf.kernels.step.step_in`)
 sees the rows selection keeps, in the same order, so its QPs are the whole table's, bit for
@@ -63,44 +67,18 @@ PER_CELL = 8.0
 NEAR_MAX_FRACTION = 0.5
 
 
-#: a distance is far only when its bounds clear selection's tests by this much (relative):
-#: the rows' rounding can never turn the decision
+#: a distance is far only when the far bound clears selection's tests by this much
+#: (relative): the rows' rounding can never turn the decision
 FAR_MARGIN = 1e-6
-
-
-@njit(**UNCOUNTED)
-def far_cell(dmin, bound, speed, accel, vehicle_speed, params, time_varying, accel_guess):  # type: ignore[no-untyped-def]
-    """Whether selection's per-row test leaves out every row of a cell whose points are at
-    least ``dmin`` from the vehicle, whose obstacles' bounding radii are at most ``bound``,
-    speeds at most ``speed`` and accelerations at most ``accel``.
-
-    With ``R = bound + inflation`` and ``|w| <= |v| + speed``, every row of the cell has
-    ``gap >= dmin - R``, ``closing <= |w|`` and ``c / |G| <= accel + β |w| - α (d² - R²)/(2d)``
-    at its centre distance ``d >= dmin`` (disc rows; an ellipse row's ``- α h`` is at most
-    ``- α (d - R)``, which is smaller still). So the cell is far when ``dmin - R`` exceeds the
-    horizon's reach and ``α (dmin² - R²)/(2 dmin) > accel_guess + accel + β |w|``."""
-    moving = 1.0 if time_varying else 0.0
-    horizon = params[Param.SELECTION_HORIZON]
-    R = bound + params[Param.INFLATION]
-    if not dmin > R:
-        return False
-    w = vehicle_speed + moving * speed
-    a_obs = moving * accel
-    reach = w * horizon + 0.5 * (params[Param.ACCEL_BOUND] + a_obs) * horizon * horizon
-    if not (dmin - R) > reach * (1.0 + FAR_MARGIN) + FAR_MARGIN:
-        return False
-    pull = accel_guess + a_obs + params[Param.CBF_BETA] * w
-    push = params[Param.CBF_ALPHA] * (dmin * dmin - R * R) / (2.0 * dmin)
-    return push > pull * (1.0 + FAR_MARGIN) + FAR_MARGIN
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def far_radius(params, vehicle_speed, bound, speed, accel, time_varying, accel_guess):  # type: ignore[no-untyped-def]
-    """The centre distance ``D`` beyond which :func:`far_cell` holds for every
-    obstacle of bounding radius ``<= bound``, speed ``<= speed`` and acceleration ``<=
-    accel`` (``inf`` when no distance does: ``α <= 0``).
+    """The centre distance ``D`` beyond which the far bound (module docstring) holds for
+    every obstacle of bounding radius ``<= bound``, speed ``<= speed`` and acceleration
+    ``<= accel`` (``inf`` when no distance does: ``α <= 0``).
 
-    With ``R = bound + inflation``, ``far_cell`` asks ``d - R > reach (1 + μ) + μ`` and
+    With ``R = bound + inflation``, the bound asks ``d - R > reach (1 + μ) + μ`` and
     ``α (d² - R²) / (2d) > P`` with ``P = pull (1 + μ) + μ`` (``μ = FAR_MARGIN``); the
     second holds for ``d > P/α + sqrt((P/α)² + R²)``. ``D`` is the larger of the two
     thresholds, widened by ``RADIUS_SLACK``."""
@@ -217,18 +195,18 @@ def heap_sort(a, count):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def eligible(t, obstacles, flags, memory):  # type: ignore[no-untyped-def]
-    """Whether a step at ``t`` may run on the near set: the set is on, selection decides
-    the rows, the barriers are the disc/ellipse rows of :mod:`.barriers` at the current
-    state (no collision cone, no lag prediction), the table is large enough, and no backup
-    manoeuvre is being held (it rolls out against the whole table)."""
+def eligible(t, flags, memory):  # type: ignore[no-untyped-def]
+    """Whether a step at ``t`` (among at least ``NEAR_MIN_OBSTACLES``: the caller's test)
+    may run on the near set: the set is on, selection decides the rows, the barriers are
+    the disc/ellipse rows of :mod:`.barriers` at the current state (no collision cone, no
+    lag prediction), and no backup manoeuvre is being held (it rolls out against the whole
+    table)."""
     mode = flags[Flag.BARRIER_MODE]
     return (
         flags[Flag.NEAR_SET] != NearSet.OFF.value
         and flags[Flag.SELECTION] != 0
         and (mode == BarrierMode.TIME_VARYING.value or mode == BarrierMode.TIME_INVARIANT.value)
         and flags[Flag.LAG_COMPENSATION] == LagCompensation.NONE.value
-        and obstacles.shape[0] >= NEAR_MIN_OBSTACLES
         and not (flags[Flag.BACKUP] != 0 and t < memory[Memory.BACKUP_UNTIL])
     )
 
@@ -314,7 +292,7 @@ def _whole_row(row, r, count, n):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def to_whole_table(memory, r, count, n, flags):  # type: ignore[no-untyped-def]
+def to_whole_table(memory, r, count, n):  # type: ignore[no-untyped-def]
     """Rewrite what a step on the near set reports in the whole table's terms: the row
     count, the rows of the largest shortfalls and of the active set (obstacle rows through
     ``near_index``), and the barrier values (the walls' at ``n + side``; the near

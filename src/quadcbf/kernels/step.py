@@ -13,6 +13,9 @@ One step at time ``t`` and state ``x`` (called at the attitude rate):
 4. the mapping at the current roll and the attitude QP (``Phase.ATTITUDE_QP``);
 5. the barrier values of every obstacle and wall (``Phase.DONE``).
 
+Among many obstacles, :func:`step_in` runs these on the near set (:mod:`.near`) and runs
+them again on the whole table when the near set's proof does not cover the step.
+
 A driver calls :func:`begin`, then, while the phase is not ``DONE``, solves the QP in the
 scratch buffers (``qp_*`` regions: the answer into ``qp_x``, the multipliers of
 ``[bounds; rows]`` into ``qp_duals``) and calls :func:`advance` with the status.
@@ -258,7 +261,7 @@ def _near_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-un
     """The step on the near set (:mod:`.near`); returns whether it stands. When it does not
     (not eligible, no useful near set, a solve beyond ``accel_guess``, or a case where the
     far obstacles could matter), the memory is as it was before the call."""
-    if not near.eligible(t, obstacles, flags, memory):
+    if not near.eligible(t, flags, memory):
         return False
     guess = memory[Memory.ACCEL_GUESS]
     count, radius, bound = near.find(x, obstacles, params, flags, guess, r)
@@ -279,7 +282,7 @@ def _near_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-un
             memory[i] = saved[i]
         return False
     n = obstacles.shape[0]
-    near.to_whole_table(memory, r, count, n, flags)
+    near.to_whole_table(memory, r, count, n)
     if flags[Flag.NEAR_SET] == NearSet.ALL_VALUES.value:
         barrier_values(x, obstacles, params, flags, -1, r.rows_h, r.values)
     memory[Memory.NEAR_COUNT] = count
