@@ -21,8 +21,8 @@ from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import State
+from quadcbf.kernels.motion import law_bounds
 from quadcbf.kernels.motion import obstacle_states
-from quadcbf.kernels.motion import states_near
 from quadcbf.runner import run
 from quadcbf.scenarios import Scenario
 from quadcbf.scenarios import build
@@ -120,10 +120,10 @@ def test_every_obstacle_outside_the_near_set_is_left_out_and_met(moving: bool) -
         guess = float(rng.uniform(0.5, 18.0))
         grid = not moving and trial % 2 == 0
         if grid:
-            assert near.build_grid(table, r)
+            assert near.build_grid(table, r, 0.0, 0.0, 0.0)
         else:
             near.clear_grid(r)
-        count, radius, bound = near.find(x, table, ctrl.params, ctrl.flags, guess, r)
+        count, radius, bound = near.find(0.0, x, table, ctrl.params, ctrl.flags, guess, r)
         centre = table[:, [Obstacle.CENTRE_Y, Obstacle.CENTRE_Z]]
         brute = np.flatnonzero(
             (centre[:, 0] - x[State.Y]) ** 2 + (centre[:, 1] - x[State.Z]) ** 2 <= radius ** 2
@@ -264,40 +264,84 @@ def test_a_flight_with_the_near_set_is_the_flight_without_it(moving: bool) -> No
     }
 
 
-def test_the_far_movers_stand_ins_bound_their_true_states() -> None:
-    """``states_near``: every obstacle it evaluates equals ``obstacle_states``; every
-    stand-in is farther than ``reach``, and so is the true position (it stays in the box),
-    with speed and acceleration bounding the true ones (at many times)."""
-    scenario = resolve(load_scenario("dynamic15", [REACTIVE, "random_obstacles.count=600",
-                                                   "arena.y_min=-30", "arena.y_max=40",
-                                                   "arena.z_min=-30", "arena.z_max=40"]))
-    field = build(scenario).obstacles
+def many_movers(count: int) -> Scenario:
+    """``dynamic15`` with ``count`` random movers (every motion law of the generators)."""
+    return resolve(load_scenario("dynamic15", [REACTIVE, f"random_obstacles.count={count}",
+                                               "arena.y_min=-30", "arena.y_max=40",
+                                               "arena.z_min=-30", "arena.z_max=40"]))
+
+
+def test_the_motion_bounds_hold_at_every_time() -> None:
+    """``law_bounds``: at many times, no obstacle's speed or acceleration (as the motion
+    laws write them) exceeds the bounds, and no obstacle moves farther than ``v̄ τ`` in
+    ``τ`` seconds; the bounds are reached to 2 % (not loose)."""
+    field = build(many_movers(600)).obstacles
+    speed, accel = law_bounds(field.law, field.parameters)
     rng = np.random.default_rng(5)
-    exact, lazy = field.base.copy(), field.base.copy()
-    stood_in = 0
-    for _ in range(60):
-        t = float(rng.uniform(0, 60))
-        p = rng.uniform(-30, 40, 2)
-        reach = float(rng.uniform(1, 30))
+    now, later = field.base.copy(), field.base.copy()
+    top_speed = top_accel = 0.0
+    for _ in range(300):
+        t, tau = float(rng.uniform(0, 60)), float(rng.uniform(0, 3))
         obstacle_states(t, field.law, field.parameters, field.wp_pts, field.wp_len,
-                        field.wp_cum, exact)
-        skipped = states_near(t, field.law, field.parameters, field.wp_pts, field.wp_len,
-                              field.wp_cum, lazy, p[0], p[1], reach)
-        distance = np.hypot(lazy[:, 0] - p[0], lazy[:, 1] - p[1])
-        stand_in = np.any(lazy[:, :6] != exact[:, :6], axis=1)
-        assert stand_in.sum() == skipped
-        assert np.all(distance[stand_in] > reach)
-        assert np.all(np.hypot(exact[stand_in, 0] - p[0], exact[stand_in, 1] - p[1]) > reach)
-        for cols in ((2, 3), (4, 5)):
-            assert np.all(np.hypot(*lazy[stand_in][:, cols].T)
-                          >= np.hypot(*exact[stand_in][:, cols].T))
-        stood_in += skipped
-    assert stood_in > 60 * 100  # most movers were far, most of the time
+                        field.wp_cum, now)
+        obstacle_states(t + tau, field.law, field.parameters, field.wp_pts, field.wp_len,
+                        field.wp_cum, later)
+        top_speed = max(top_speed, float(np.hypot(now[:, 2], now[:, 3]).max()))
+        top_accel = max(top_accel, float(np.hypot(now[:, 4], now[:, 5]).max()))
+        moved = np.hypot(later[:, 0] - now[:, 0], later[:, 1] - now[:, 1])
+        assert np.all(moved <= speed * tau + 1e-12)
+    assert top_speed <= speed and top_accel <= accel
+    assert top_speed > 0.98 * speed and top_accel > 0.98 * accel
 
 
-def test_a_flight_among_many_movers_with_stand_ins_is_the_exact_flight() -> None:
-    """2 000 movers for 2.5 s (the log keeps no per-obstacle column, so far movers get
-    stand-ins): the log equals the flight with the near set off, column for column."""
+def test_the_grid_of_movers_finds_the_near_set_as_they_drift() -> None:
+    """A grid binned at ``t0`` with the motion laws' bounds: at later times ``find`` through
+    it gives the brute-force near set of the obstacles' true states (in table order), and
+    ``candidates`` holds every obstacle now within the reach; rebinning falls due once the
+    drift reaches ``REBIN_CELLS`` cells."""
+    scenario = many_movers(2000)
+    field = build(scenario).obstacles
+    ctrl = controller(scenario, NearSet.NEAR_VALUES)
+    n = field.base.shape[0]
+    ctrl.ensure_capacity(n)
+    r = ctrl.regions
+    speed, accel = law_bounds(field.law, field.parameters)
+    table = field.base.copy()
+    t0 = 3.0
+    obstacle_states(t0, field.law, field.parameters, field.wp_pts, field.wp_len, field.wp_cum,
+                    table)
+    assert near.build_grid(table, r, t0, speed, accel)
+    rng = np.random.default_rng(6)
+    out = np.zeros(n, dtype=np.int64)
+    found = 0
+    for _ in range(60):
+        t = t0 + float(rng.uniform(0, 4))
+        obstacle_states(t, field.law, field.parameters, field.wp_pts, field.wp_len,
+                        field.wp_cum, table)
+        x = np.array([rng.uniform(-30, 40), rng.normal(0, 1), rng.uniform(-30, 40),
+                      rng.normal(0, 1), 0.0, 0.0])
+        count, radius, _ = near.find(t, x, table, ctrl.params, ctrl.flags,
+                                     float(rng.uniform(1, 15)), r)
+        centre = table[:, [Obstacle.CENTRE_Y, Obstacle.CENTRE_Z]]
+        distance = np.hypot(centre[:, 0] - x[State.Y], centre[:, 1] - x[State.Z])
+        if count >= 0:
+            assert r.near_index[:count].tolist() == np.flatnonzero(distance <= radius).tolist()
+            found += count
+        reach = float(rng.uniform(0, 20))
+        k = near.candidates(x[State.Y], x[State.Z], reach, t, r, out)
+        assert set(np.flatnonzero(distance <= reach)) <= set(out[:k].tolist())
+        assert k < n  # not the whole table
+        threshold = near.REBIN_CELLS * r.grid_real[near.GRID_CELL]
+        if abs(speed * (t - t0) - threshold) > 1e-6:
+            assert near.rebin_due(t, r) == (speed * (t - t0) > threshold)
+    near.clear_grid(r)
+    assert found > 100
+
+
+def test_a_flight_among_many_movers_evaluated_lazily_is_the_exact_flight() -> None:
+    """2 000 movers for 2.5 s (the log keeps no per-obstacle column, so a tick evaluates
+    only the movers binned near the vehicle): the log equals the flight with the near set
+    off, column for column."""
     overrides = [REACTIVE, "random_obstacles.count=2000", "random_obstacles.radius=[0.02, 0.05]",
                  "random_obstacles.clearance=0.3", "duration=2.5", "arena.y_min=-40",
                  "arena.y_max=50", "arena.z_min=-40", "arena.z_max=50"]
@@ -305,7 +349,7 @@ def test_a_flight_among_many_movers_with_stand_ins_is_the_exact_flight() -> None
     b = run(resolve(load_scenario("dynamic15",
                                   [*overrides, "controller.position.near_set=false"])),
             engine="compiled")
-    assert a.log["obs_y"].shape[1] == 0  # no per-obstacle column: NEAR_VALUES, stand-ins
+    assert a.log["obs_y"].shape[1] == 0  # no per-obstacle column: NEAR_VALUES, lazy
     for name in a.log.columns:
         if name not in ("step_time", "solve_time_p", "solve_time_o", "near_rows"):
             np.testing.assert_array_equal(a.log[name], b.log[name], err_msg=name)

@@ -190,7 +190,8 @@ def feasibility_map(
             if collision(x, table, radius, box)[0] != Hit.NONE.value:
                 continue
             grid[i, k] = 1.0 if feasible(position_rows(controller, t, x, table)) else 0.0
-    return FeasibilityMap(ys, zs, grid, table, tuple(box), radius)  # type: ignore[arg-type]
+    return FeasibilityMap(ys, zs, grid, table,
+                          (arena.y_min, arena.y_max, arena.z_min, arena.z_max), radius)
 
 
 def feasibility_grid(

@@ -8,12 +8,18 @@ position QP, mapping, attitude QP) in compiled code, ``repeats`` times at each o
 seeded states; it prints the median µs per step with the near set (``Flag.NEAR_SET``,
 :mod:`quadcbf.kernels.near`) off and on and checks that both give the same answer.
 
-``quadcbf bench --scaling`` prints the scaling curve: the full step as flown among 15 … 10⁵
-moving and static discs at that fixed density (the near set on, reporting the near
-obstacles' barrier values, as a flight whose log keeps no per-obstacle column; a static
-table binned once into the near set's grid, as the compiled flight does), the growth
-exponent fitted to ``log step`` against ``log N`` from 10³ obstacles up, and a point-cloud
-row (the full step among one ``forest_lidar`` scan's points, each a static disc).
+``quadcbf bench --scaling`` prints the scaling curve: the full step *as flown* among 15 …
+10⁵ moving (constant velocity) and static discs at that fixed density. Each call is what a
+compiled flight whose log keeps no per-obstacle column does at a position update
+(:func:`quadcbf.kernels.flight.sample_and_step`): the obstacles' motion laws evaluated
+where they can matter, the full step on the near set (or the whole table when its proof
+does not cover it), at times ``period`` apart with the vehicle held at a seeded state. The
+grid of the near set is binned before the first call, as a flight does at its start; its
+re-binning (one pass over the table, due every ``REBIN_CELLS`` cells of drift) is timed on
+its own and spread over the position updates between two of them (the *amortised* step).
+Beside it, the same calls with the near set off (every motion law, every row). The growth
+exponent is fitted to ``log(amortised step)`` against ``log N`` from 10³ obstacles up; a
+point-cloud row times the full step among one ``forest_lidar`` scan's points (static discs).
 """
 
 from __future__ import annotations
@@ -27,12 +33,18 @@ import numpy as np
 from numba import njit
 
 from quadcbf.controllers import HierarchicalController
+from quadcbf.kernels import clock
 from quadcbf.kernels import near
+from quadcbf.kernels.flight import sample_and_step
+from quadcbf.kernels.flight import start_grid
 from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import Memory
+from quadcbf.kernels.layout import MotionKind
 from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import StepPart
+from quadcbf.kernels.motion import MPAR_WIDTH
+from quadcbf.kernels.regions import views
 from quadcbf.kernels.step import control_step
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
@@ -88,7 +100,7 @@ def time_steps(table: np.ndarray, centre: tuple[float, float], near_set: NearSet
     ctrl = _controller(table.shape[0], near_set)
     static = not np.any(table[:, Obstacle.VELOCITY_Y : Obstacle.ACCEL_Z + 1])
     if near_set != NearSet.OFF and static:
-        near.build_grid(table, ctrl.regions)
+        near.build_grid(table, ctrl.regions, 0.0, 0.0, 0.0)
     rng = np.random.default_rng(3)
     times, answers = [], []
     for _ in range(states):
@@ -115,17 +127,138 @@ def measure(n: int, near_set: NearSet, repeats: int, states: int = 5,
 SCALING_COUNTS = (15, 100, 1000, 10000, 100000)
 #: the growth exponent is fitted over the counts from this one up
 EXPONENT_FROM = 1000
+#: untimed calls before the timed ones at each state (the first evaluates every mover)
+WARM_UP_CALLS = 3
+
+
+@njit(cache=True, error_model="numpy")
+def _flown(t0, x, table, kind, mpar, wp_pts, wp_len, wp_cum, params, flags, memory, scratch_f, scratch_i, calls, period, answers, spent):  # type: ignore[no-untyped-def]  # noqa: E501
+    """``calls`` full steps as flown (:func:`sample_and_step`) at ``t0 + i period`` from
+    state ``x``; the answer ``a`` of each into ``answers``, the cycles of each (when the
+    cycle counter is there) into ``spent``. Returns the number of refused steps."""
+    r = views(scratch_f, scratch_i)
+    reach = math.inf
+    errors = 0
+    for i in range(calls):
+        started = clock.cycles() if clock.AVAILABLE else 0
+        memory[Memory.STEP_PART] = StepPart.FULL.value
+        error, reach, _ = sample_and_step(t0 + i * period, x, params, flags, memory, r, kind,
+                                          mpar, wp_pts, wp_len, wp_cum, table, reach, 0.0)
+        if clock.AVAILABLE:
+            spent[i] = clock.cycles() - started
+        errors += error != 0
+        answers[i, 0] = memory[Memory.ACCEL_Y]
+        answers[i, 1] = memory[Memory.ACCEL_Z]
+    return errors
+
+
+@njit(cache=True, error_model="numpy")
+def _rebin(t, table, kind, mpar, wp_pts, wp_len, wp_cum, params, flags, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """The grid binned at ``t`` as a flight re-bins it (every motion law evaluated)."""
+    start_grid(t, kind, mpar, wp_pts, wp_len, wp_cum, table, params, flags,
+               views(scratch_f, scratch_i))
+
+
+def laws(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The motion laws of :func:`field`'s table: constant velocity from ``t = 0`` (static
+    where the velocity is zero)."""
+    n = table.shape[0]
+    kind = np.full(n, MotionKind.STATIC.value, dtype=np.int64)
+    mpar = np.zeros((n, MPAR_WIDTH))
+    mpar[:, :2] = table[:, [Obstacle.CENTRE_Y, Obstacle.CENTRE_Z]]
+    velocity = table[:, [Obstacle.VELOCITY_Y, Obstacle.VELOCITY_Z]]
+    moving = np.any(velocity != 0.0, axis=1)
+    kind[moving] = MotionKind.CONSTANT_VELOCITY.value
+    mpar[moving, 2:4] = velocity[moving]
+    return kind, mpar
+
+
+@dataclass(frozen=True)
+class FlownSteps:
+    """What :func:`time_flown` measured."""
+
+    median_us: float  # the median call (µs)
+    mean_us: float  # the mean call (µs)
+    answers: np.ndarray  # the answer ``a`` of every call, state by state
+    rebin_us: float  # one re-binning of the grid (µs; 0: no grid)
+    updates_per_rebin: float  # position updates between two re-binnings (0: never)
+
+
+#: timed calls per state with the near set on (its cost does not grow with the table)
+NEAR_CALLS = 100
+#: the seconds between the first calls at two states
+STATE_STRIDE = (WARM_UP_CALLS + NEAR_CALLS) * 0.01
+
+
+def time_flown(table: np.ndarray, centre: tuple[float, float], near_set: NearSet,
+               calls: int, states: int = 5, period: float = 0.01) -> FlownSteps:
+    """``calls`` full steps as flown (module docstring) among ``table``'s obstacles moving
+    by :func:`laws`, at each of ``states`` seeded states at ``centre`` (velocities ~ N(0,
+    1) m/s) from ``t = state · STATE_STRIDE``, after ``WARM_UP_CALLS`` untimed ones; and
+    the grid's re-binning timed alone."""
+    ctrl = _controller(table.shape[0], near_set)
+    kind, mpar = laws(table)
+    flown = table.copy()
+    wp_pts, wp_len, wp_cum = np.zeros((1, 2)), np.zeros(1), np.zeros(1)
+    seconds_per_cycle = clock.seconds_per_cycle() if clock.AVAILABLE else math.nan
+    rng = np.random.default_rng(3)
+    per_call: list[float] = []
+    answers: list[np.ndarray] = []
+    for s in range(states):
+        x = np.array([centre[0], rng.normal(0, 1), centre[1], rng.normal(0, 1), 0.0, 0.0])
+        t0 = s * STATE_STRIDE
+        _rebin(t0, flown, kind, mpar, wp_pts, wp_len, wp_cum, ctrl.params, ctrl.flags,
+               ctrl.scratch_f, ctrl.scratch_i)
+        a = np.zeros((WARM_UP_CALLS + calls, 2))
+        spent = np.zeros(WARM_UP_CALLS + calls, dtype=np.int64)
+        started = time.perf_counter()
+        errors = _flown(t0, x, flown, kind, mpar, wp_pts, wp_len, wp_cum, ctrl.params,
+                        ctrl.flags, ctrl.memory, ctrl.scratch_f, ctrl.scratch_i,
+                        WARM_UP_CALLS + calls, period, a, spent)
+        elapsed = time.perf_counter() - started
+        if errors:
+            raise RuntimeError(f"bench.scale: the step refused its input ({errors})")
+        if clock.AVAILABLE:
+            per_call.extend(spent[WARM_UP_CALLS:] * seconds_per_cycle * 1e6)
+        else:
+            per_call.extend([elapsed / (WARM_UP_CALLS + calls) * 1e6] * calls)
+        answers.append(a[WARM_UP_CALLS:])
+    rebin_us, per_rebin = 0.0, 0.0
+    r = ctrl.regions
+    speed = float(r.grid_real[near.GRID_SPEED])
+    if near_set != NearSet.OFF and r.grid_shape[0] != 0 and speed > 0.0:
+        times = []
+        for _ in range(5):
+            started = time.perf_counter()
+            _rebin(0.0, flown, kind, mpar, wp_pts, wp_len, wp_cum, ctrl.params, ctrl.flags,
+                   ctrl.scratch_f, ctrl.scratch_i)
+            times.append((time.perf_counter() - started) * 1e6)
+        rebin_us = float(np.median(times))
+        per_rebin = near.REBIN_CELLS * float(r.grid_real[near.GRID_CELL]) / speed / period
+    near.clear_grid(r)
+    return FlownSteps(float(np.median(per_call)), float(np.mean(per_call)),
+                      np.concatenate(answers), rebin_us, per_rebin)
 
 
 @dataclass(frozen=True)
 class ScalingRow:
-    """One point of the scaling curve: the median full step among ``obstacles`` discs, as
-    flown (the near set on) and with the near set off (every obstacle's row), in one run."""
+    """One point of the scaling curve: the median full step among ``obstacles`` discs as
+    flown (the near set on), the grid's re-binning and how many position updates it is
+    spread over (moving tables), and the same calls with the near set off, in one run."""
 
     obstacles: int
     moving: bool
     step_us: float
     whole_table_us: float
+    rebin_us: float = 0.0
+    updates_per_rebin: float = 0.0  # 0: never re-binned
+
+    @property
+    def amortised_us(self) -> float:
+        """The median step plus its share of the re-binning."""
+        if self.updates_per_rebin <= 0.0:
+            return self.step_us
+        return self.step_us + self.rebin_us / self.updates_per_rebin
 
 
 def repeats_for(n: int, budget_steps: float = 2e6) -> int:
@@ -135,25 +268,31 @@ def repeats_for(n: int, budget_steps: float = 2e6) -> int:
 
 
 def scaling(counts: tuple[int, ...] = SCALING_COUNTS) -> list[ScalingRow]:
-    """The full step's median (as flown at scale: ``NearSet.NEAR_VALUES``) against the
-    obstacle count, moving and static, at the fixed density of :func:`field`, beside the
-    same step with the near set off; both give the same answers (checked)."""
+    """The full step's median as flown (``NearSet.NEAR_VALUES``) against the obstacle count,
+    moving and static, at the fixed density of :func:`field`, beside the same calls with
+    the near set off; both give the same answers (checked)."""
     rows = []
     for moving in (True, False):
         for n in counts:
-            step, a_near = measure(n, NearSet.NEAR_VALUES, repeats_for(n), moving=moving)
-            whole, a_whole = measure(n, NearSet.OFF, repeats_for(n), moving=moving)
-            if not np.array_equal(a_near, a_whole):
+            table = field(n, 7, moving)
+            calls = min(NEAR_CALLS, repeats_for(n))
+            on = time_flown(table, (5.0, 5.0), NearSet.NEAR_VALUES, NEAR_CALLS)
+            off = time_flown(table, (5.0, 5.0), NearSet.OFF, calls)
+            # the same calls (each state's first ones) give the same answers
+            first = on.answers.reshape(-1, NEAR_CALLS, 2)[:, :calls]
+            if not np.array_equal(first, off.answers.reshape(-1, calls, 2)):
                 raise RuntimeError(f"bench.scale: the near set changed the answer at N = {n}")
-            rows.append(ScalingRow(n, moving, step, whole))
+            rows.append(ScalingRow(n, moving, on.median_us, off.median_us, on.rebin_us,
+                                   on.updates_per_rebin))
     return rows
 
 
 def growth_exponent(rows: list[ScalingRow], moving: bool,
                     low: int = EXPONENT_FROM) -> float | None:
-    """The least-squares slope ``k`` of ``log(step) = k log(N) + b`` over the rows of
-    ``moving`` with ``N >= low`` (``None`` with fewer than two such counts)."""
-    points = [(r.obstacles, r.step_us) for r in rows if r.moving == moving and r.obstacles >= low]
+    """The least-squares slope ``k`` of ``log(amortised step) = k log(N) + b`` over the rows
+    of ``moving`` with ``N >= low`` (``None`` with fewer than two such counts)."""
+    points = [(r.obstacles, r.amortised_us) for r in rows
+              if r.moving == moving and r.obstacles >= low]
     if len(points) < 2:
         return None
     n, step = np.log(np.array(points, dtype=float)).T
@@ -193,21 +332,31 @@ def format_scaling(rows: list[ScalingRow], cloud: PointCloudRow | None) -> str:
     """The scaling curve's table, its fitted exponents and the point-cloud row."""
     counts = sorted({r.obstacles for r in rows})
     by = {(r.obstacles, r.moving): r for r in rows}
-    lines = [f"  {'N':>7}  {'moving µs':>10}  {'near off':>10}  {'ratio':>6}  "
+    lines = [f"  {'N':>7}  {'moving µs':>10}  {'re-bin µs':>10}  {'every':>6}  "
+             f"{'amortised':>10}  {'near off':>10}  {'ratio':>6}  "
              f"{'static µs':>10}  {'near off':>10}  {'ratio':>6}"]
     for n in counts:
+        moving, static = by.get((n, True)), by.get((n, False))
         cells = []
-        for m in (True, False):
-            row = by.get((n, m))
-            if row is None:
-                cells.append(f"{'—':>10}  {'—':>10}  {'—':>6}")
-            else:
-                cells.append(f"{row.step_us:10.2f}  {row.whole_table_us:10.2f}  "
-                             f"{row.whole_table_us / row.step_us:6.1f}")
+        if moving is None:
+            cells.append(f"{'—':>10}  {'—':>10}  {'—':>6}  {'—':>10}  {'—':>10}  {'—':>6}")
+        else:
+            every = f"{moving.updates_per_rebin:6.0f}" if moving.updates_per_rebin else \
+                f"{'never':>6}"
+            cells.append(f"{moving.step_us:10.2f}  {moving.rebin_us:10.1f}  {every}  "
+                         f"{moving.amortised_us:10.2f}  {moving.whole_table_us:10.2f}  "
+                         f"{moving.whole_table_us / moving.amortised_us:6.1f}")
+        if static is None:
+            cells.append(f"{'—':>10}  {'—':>10}  {'—':>6}")
+        else:
+            cells.append(f"{static.step_us:10.2f}  {static.whole_table_us:10.2f}  "
+                         f"{static.whole_table_us / static.step_us:6.1f}")
         lines.append(f"  {n:>7}  {cells[0]}  {cells[1]}")
-    for moving in (True, False):
-        k = growth_exponent(rows, moving)
-        what = "moving" if moving else "static"
+    lines.append("  (moving: the median call; the grid's re-binning, timed alone, falls due every "
+                 "'every' position updates; amortised = median + re-bin / every)")
+    for moving_rows in (True, False):
+        k = growth_exponent(rows, moving_rows)
+        what = "moving (amortised)" if moving_rows else "static"
         fitted = f"{k:.2f}" if k is not None else "— (fewer than two counts)"
         lines.append(f"  growth exponent, {what}, N >= {EXPONENT_FROM}: {fitted}")
     if cloud is not None:

@@ -17,6 +17,7 @@ from numba import njit
 
 from quadcbf.kernels import near
 from quadcbf.kernels.clock import cycles
+from quadcbf.kernels.finite import all_finite
 from quadcbf.kernels.layout import LOGGED_MEMORY
 from quadcbf.kernels.layout import MEMORY_SIZE
 from quadcbf.kernels.layout import STATE_SIZE
@@ -29,8 +30,9 @@ from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import Outcome
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import State
+from quadcbf.kernels.motion import law_bounds
 from quadcbf.kernels.motion import obstacle_states
-from quadcbf.kernels.motion import states_near
+from quadcbf.kernels.motion import states_of
 from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.plant import integrate
@@ -128,13 +130,25 @@ def fly(x, plant, params, flags, memory, scratch_f, scratch_i, motion_kind, moti
     loop's control step ~2.5× slower per tick; docs/performance.md).
     """
     regions = views(scratch_f, scratch_i)
-    if flags[Flag.NEAR_SET] != NearSet.OFF.value and near.all_static(motion_kind):
-        obstacle_states(0.0, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
-        near.build_grid(obstacles, regions)
+    start_grid(0.0, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, params, flags,
+               regions)
     flown = _fly(x, plant, params, flags, memory, regions, motion_kind, motion_par, wp_pts,
                  wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder)
     near.clear_grid(regions)
     return flown
+
+
+@njit(**UNCOUNTED)
+def start_grid(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, params, flags, regions):  # type: ignore[no-untyped-def]  # noqa: E501
+    """With the near set on and enough obstacles, bin the obstacles at ``t`` into the near
+    set's grid, with the bounds of their motion laws (:func:`.near.build_grid`)."""
+    regions.grid_shape[0] = 0
+    if (flags[Flag.NEAR_SET] == NearSet.OFF.value
+            or obstacles.shape[0] < near.NEAR_MIN_OBSTACLES):
+        return
+    obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+    speed, accel = law_bounds(motion_kind, motion_par)
+    near.build_grid(obstacles, regions, t, speed, accel)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -147,59 +161,86 @@ def _next_reach(memory):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _fly(x, plant, params, flags, memory, regions, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder):  # type: ignore[no-untyped-def]  # noqa: E501
-    """:func:`fly`'s loop on regions ``regions``.
+def sample_and_step(t, x, params, flags, memory, regions, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, reach, vehicle_radius):  # type: ignore[no-untyped-def]  # noqa: E501
+    """A tick's obstacles at ``t`` and its control step; returns ``(error, reach, cycles)``:
+    the step's error, the ``reach`` for the next tick (``inf``: evaluate every obstacle) and
+    the clock cycles spent in the control step (:func:`.step.step_in`, both runs when it ran
+    twice; 0 when ``Flag.TIMING`` is off).
 
-    Among many movers whose log keeps no per-obstacle column (``NearSet.NEAR_VALUES``) a
-    tick first evaluates only the movers that can be within ``reach`` of the vehicle (a
-    little beyond the last step's near radius; the others get bounding stand-ins,
-    :func:`~quadcbf.kernels.motion.states_near`). That tick stands only when its step ran
-    on a near set within ``reach`` (no stand-in in it, every stand-in provably far) and the
-    clearance is settled by the near set; otherwise every mover is evaluated and the step,
-    if it read a stand-in, is run again from the memory it started with. The flight is
-    therefore the one with every mover evaluated, bit for bit."""
+    With the near set's grid built, the grid is binned again when due
+    (:func:`.near.rebin_due`, every obstacle evaluated at ``t``); and with a finite
+    ``reach`` (a flight whose log keeps no per-obstacle column, ``NearSet.NEAR_VALUES``)
+    only the obstacles that can be within ``reach`` are evaluated
+    (:func:`.near.candidates`). Such a tick stands only when its step ran on a near set
+    within ``reach`` (it read no obstacle left unevaluated) and the clearance is settled
+    by the near set; otherwise every obstacle is evaluated and the step, if it read one
+    left out, is run again from the memory it started with. The tick is therefore the one
+    with every obstacle evaluated, bit for bit. Evaluated obstacles that are not finite (a
+    motion law overflowed) drop the grid, so that the step refuses the table."""
     timing = flags[Flag.TIMING] != 0
-    radius = world[4]
-    lazy = (flags[Flag.NEAR_SET] == NearSet.NEAR_VALUES.value
-            and obstacles.shape[0] >= near.NEAR_MIN_OBSTACLES)
+    n = obstacles.shape[0]
+    grid = regions.grid_shape[0] != 0
+    lazy = reach < math.inf and grid
+    if grid and near.rebin_due(t, regions):
+        obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        near.build_grid(obstacles, regions, t, regions.grid_real[near.GRID_SPEED],
+                        regions.grid_real[near.GRID_ACCEL])
+        lazy = False
+    if lazy:
+        evaluated = near.candidates(x[State.Y], x[State.Z], reach, t, regions,
+                                    regions.near_index)
+        states_of(t, regions.near_index, evaluated, motion_kind, motion_par, wp_pts, wp_len,
+                  wp_cum, obstacles)
+        if not near.rows_finite(obstacles, regions.near_index, evaluated):
+            near.clear_grid(regions)
+        lazy = evaluated < n and regions.grid_shape[0] != 0
+        for i in range(MEMORY_SIZE):
+            regions.tick_memory[i] = memory[i]
+    if not lazy:
+        obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        if regions.grid_shape[0] != 0 and not all_finite(obstacles):
+            near.clear_grid(regions)
+    started = cycles() if timing else 0
+    error = step_in(t, x, obstacles, params, flags, memory, regions)
+    spent = cycles() - started if timing else 0
+    if lazy and not (memory[Memory.NEAR_COUNT] >= 0.0 and memory[Memory.NEAR_RADIUS] <= reach):
+        for i in range(MEMORY_SIZE):
+            memory[i] = regions.tick_memory[i]
+        obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        lazy = False
+        started = cycles() if timing else 0
+        error = step_in(t, x, obstacles, params, flags, memory, regions)
+        spent += cycles() - started if timing else 0
+    if lazy and not near.settles_clearance(
+        x, obstacles, vehicle_radius, regions.near_index, int(memory[Memory.NEAR_COUNT]),
+        memory[Memory.NEAR_RADIUS], memory[Memory.NEAR_BOUND],
+    ):
+        obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+    if flags[Flag.NEAR_SET] == NearSet.NEAR_VALUES.value and regions.grid_shape[0] != 0:
+        return error, _next_reach(memory), spent
+    return error, math.inf, spent
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _fly(x, plant, params, flags, memory, regions, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, world, n_ticks, substeps, dt, recorder):  # type: ignore[no-untyped-def]  # noqa: E501
+    """:func:`fly`'s loop on regions ``regions``: each tick :func:`sample_and_step`, then
+    :func:`settle`, then the plant."""
+    timing = flags[Flag.TIMING] != 0
     reach = math.inf
     k = 0
     while True:
         t = k * dt
-        skipped = 0
-        if lazy and reach < math.inf:
-            skipped = states_near(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles,
-                                  x[State.Y], x[State.Z], reach)
-        else:
-            obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
         if not finite_state(x):
             return k, Outcome.NON_FINITE.value, k, Hit.NONE.value, -1
-        started = cycles() if timing else 0
-        if skipped:
-            for i in range(MEMORY_SIZE):
-                regions.tick_memory[i] = memory[i]
-        error = step_in(t, x, obstacles, params, flags, memory, regions)
-        if skipped and not (memory[Memory.NEAR_COUNT] >= 0.0
-                            and memory[Memory.NEAR_RADIUS] <= reach):
-            for i in range(MEMORY_SIZE):
-                memory[i] = regions.tick_memory[i]
-            obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
-            skipped = 0
-            error = step_in(t, x, obstacles, params, flags, memory, regions)
+        error, reach, spent = sample_and_step(t, x, params, flags, memory, regions, motion_kind,
+                                              motion_par, wp_pts, wp_len, wp_cum, obstacles,
+                                              reach, world[4])
         if error:
             return k, Outcome.NON_FINITE.value, k, Hit.NONE.value, -1  # a motion overflowed
-        seconds = (cycles() - started) * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
-        near_count = int(memory[Memory.NEAR_COUNT])
-        if skipped and not near.settles_clearance(
-            x, obstacles, radius, regions.near_index, near_count, memory[Memory.NEAR_RADIUS],
-            memory[Memory.NEAR_BOUND],
-        ):
-            obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
-        if lazy:
-            reach = _next_reach(memory)
+        seconds = spent * params[Param.SECONDS_PER_CYCLE] if timing else math.nan
         u1, u2, outcome, hit, hit_index = settle(
             k, n_ticks, t, x, memory, seconds, plant, obstacles, regions.values, world, recorder,
-            regions.near_index, near_count,
+            regions.near_index, int(memory[Memory.NEAR_COUNT]),
         )
         if outcome != FLYING:
             return k + 1, outcome, k, hit, hit_index

@@ -93,79 +93,79 @@ def _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j):  # type: ignore[no-untyped
 @njit(**UNCOUNTED)
 def obstacle_states(t, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
     """``out[j, :6] = (oy, oz, ȯy, ȯz, öy, öz)`` of every obstacle at time ``t``."""
-    states_near(t, kind, mpar, wp_pts, wp_len, wp_cum, out, 0.0, 0.0, math.inf)
+    for j in range(kind.shape[0]):
+        state_of(t, j, kind, mpar, wp_pts, wp_len, wp_cum, out)
 
 
 @njit(**UNCOUNTED)
-def states_near(t, kind, mpar, wp_pts, wp_len, wp_cum, out, py, pz, reach):  # type: ignore[no-untyped-def]
-    """:func:`obstacle_states`, exact for every obstacle that can be within ``reach`` of
-    ``(py, pz)``; returns how many were not evaluated. A sinusoid stays within the box
-    ``centre ± |amplitude|`` with ``|ȯ| <= |A ω|``, ``|ö| <= |A| ω²`` per axis; when that
-    box is farther than ``reach``, its row gets the box's nearest point, ``ȯ = (|A_y ω_y|,
-    |A_z ω_z|)`` and ``ö = (|A_y| ω_y², |A_z| ω_z²)`` instead of its state at ``t``: a
-    stand-in farther than ``reach`` whose speed and acceleration bound the true ones (what
-    the near set of a step needs, :mod:`quadcbf.kernels.near`). ``reach = inf``: every
-    obstacle exact."""
-    skipped = 0
-    for j in range(kind.shape[0]):
-        p = mpar[j]
-        kd = kind[j]
-        if kd == MotionKind.STATIC.value:
-            out[j, 0] = p[0]
-            out[j, 1] = p[1]
-            out[j, 2] = out[j, 3] = out[j, 4] = out[j, 5] = 0.0
-        elif kd == MotionKind.CONSTANT_VELOCITY.value:
-            dt = t - p[4]
-            out[j, 0] = p[0] + p[2] * dt
-            out[j, 1] = p[1] + p[3] * dt
-            out[j, 2] = p[2]
-            out[j, 3] = p[3]
-            out[j, 4] = 0.0
-            out[j, 5] = 0.0
-        elif kd == MotionKind.SINUSOID.value:
-            if reach < math.inf and _stand_in(p, out, j, py, pz, reach):
-                skipped += 1
-                continue
-            arg = p[4] * t + p[6]
-            s = math.sin(arg)
-            c = math.cos(arg)
-            for ax in range(2):
-                w = p[4 + ax]
-                if ax == 1 and (w != p[4] or p[7] != p[6]):
-                    # the z axis has its own frequency or phase (the generators' sweeps share
-                    # them: one sin and cos then serve both axes, bit for bit the same)
-                    arg = w * t + p[7]
-                    s = math.sin(arg)
-                    c = math.cos(arg)
-                amp = p[2 + ax]
-                out[j, ax] = p[ax] + amp * s
-                out[j, 2 + ax] = amp * w * c
-                out[j, 4 + ax] = -amp * (w * w) * s
-        else:
-            _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j)
-    return skipped
+def states_of(t, index, count, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
+    """:func:`obstacle_states` of the obstacles ``index[:count]`` only."""
+    for i in range(count):
+        state_of(t, index[i], kind, mpar, wp_pts, wp_len, wp_cum, out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _stand_in(p, out, j, py, pz, reach):  # type: ignore[no-untyped-def]
-    """Write sinusoid ``j``'s stand-in (:func:`states_near`) when its box is farther than
-    ``reach`` from ``(py, pz)`` (with a relative 10⁻⁹ to spare); returns whether it did."""
-    amp_y = abs(p[2])
-    amp_z = abs(p[3])
-    near_y = min(max(py, p[0] - amp_y), p[0] + amp_y)
-    near_z = min(max(pz, p[1] - amp_z), p[1] + amp_z)
-    dy = near_y - py
-    dz = near_z - pz
-    limit = reach * (1.0 + 1e-9) + 1e-9
-    if not dy * dy + dz * dz > limit * limit:
-        return False
-    out[j, 0] = near_y
-    out[j, 1] = near_z
-    out[j, 2] = abs(amp_y * p[4])
-    out[j, 3] = abs(amp_z * p[5])
-    out[j, 4] = amp_y * (p[4] * p[4])
-    out[j, 5] = amp_z * (p[5] * p[5])
-    return True
+def state_of(t, j, kind, mpar, wp_pts, wp_len, wp_cum, out):  # type: ignore[no-untyped-def]
+    """``out[j, :6] = (oy, oz, ȯy, ȯz, öy, öz)`` of obstacle ``j`` at time ``t``."""
+    p = mpar[j]
+    kd = kind[j]
+    if kd == MotionKind.STATIC.value:
+        out[j, 0] = p[0]
+        out[j, 1] = p[1]
+        out[j, 2] = out[j, 3] = out[j, 4] = out[j, 5] = 0.0
+    elif kd == MotionKind.CONSTANT_VELOCITY.value:
+        dt = t - p[4]
+        out[j, 0] = p[0] + p[2] * dt
+        out[j, 1] = p[1] + p[3] * dt
+        out[j, 2] = p[2]
+        out[j, 3] = p[3]
+        out[j, 4] = 0.0
+        out[j, 5] = 0.0
+    elif kd == MotionKind.SINUSOID.value:
+        arg = p[4] * t + p[6]
+        s = math.sin(arg)
+        c = math.cos(arg)
+        for ax in range(2):
+            w = p[4 + ax]
+            if ax == 1 and (w != p[4] or p[7] != p[6]):
+                # the z axis has its own frequency or phase (the generators' sweeps share
+                # them: one sin and cos then serve both axes, bit for bit the same)
+                arg = w * t + p[7]
+                s = math.sin(arg)
+                c = math.cos(arg)
+            amp = p[2 + ax]
+            out[j, ax] = p[ax] + amp * s
+            out[j, 2 + ax] = amp * w * c
+            out[j, 4 + ax] = -amp * (w * w) * s
+    else:
+        _waypoints(t, p, wp_pts, wp_len, wp_cum, out, j)
+
+
+#: relative widening of :func:`law_bounds` (the rounding of the states it bounds)
+BOUND_SLACK = 1e-12
+
+
+@njit(**UNCOUNTED)
+def law_bounds(kind, mpar):  # type: ignore[no-untyped-def]
+    """``(v̄, ā)``: bounds on every obstacle's speed ``|ȯ|`` and on the acceleration ``|ö|``
+    that :func:`obstacle_states` writes, at every time. Static: 0, 0; constant velocity:
+    ``|v|``, 0; sinusoid: ``|(A_y ω_y, A_z ω_z)|``, ``|(A_y ω_y², A_z ω_z²)|``; waypoints:
+    the path's speed, 0 (its corners are instantaneous turns, written as ``ö = 0``). Each
+    is widened by ``BOUND_SLACK`` (relative). An obstacle therefore moves at most ``v̄ τ``
+    in any ``τ`` seconds (its position is continuous: a looping path is closed)."""
+    speed = 0.0
+    accel = 0.0
+    for j in range(kind.shape[0]):
+        p = mpar[j]
+        kd = kind[j]
+        if kd == MotionKind.CONSTANT_VELOCITY.value:
+            speed = max(speed, math.hypot(p[2], p[3]))
+        elif kd == MotionKind.SINUSOID.value:
+            speed = max(speed, math.hypot(p[2] * p[4], p[3] * p[5]))
+            accel = max(accel, math.hypot(p[2] * p[4] * p[4], p[3] * p[5] * p[5]))
+        elif kd != MotionKind.STATIC.value and p[1] != 0.0:  # a waypoint path that moves
+            speed = max(speed, abs(p[0]))
+    return speed * (1.0 + BOUND_SLACK), accel * (1.0 + BOUND_SLACK)
 
 
 @njit(**UNCOUNTED)

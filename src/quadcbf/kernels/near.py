@@ -22,11 +22,18 @@ backup manoeuvre rolls out against the table). :func:`needs_whole_table` names t
 the step then runs again on the whole table from the memory it started with, so the answer
 is always the whole table's.
 
-**Finding it.** A moving table is scanned (:func:`scan`: one squared distance per obstacle,
-after one pass for the finiteness and the largest radius, speed and acceleration). A static
-table (every motion law static, in the compiled flight) is binned once into a uniform grid
-(:func:`build_grid`, :mod:`.spatial`), and a step visits only the cells within the radius
-(:func:`grid_query`): its cost no longer grows with the table.
+**Finding it.** A table given step by step is scanned (:func:`scan`: one squared distance
+per obstacle, after one pass for the finiteness and the largest radius, speed and
+acceleration). In the compiled flight the motion laws are known, and with them bounds on
+every obstacle's speed ``v̄`` and acceleration ``ā`` for all time
+(:func:`quadcbf.kernels.motion.law_bounds`). The table is binned into a uniform grid
+(:func:`build_grid`, :mod:`.spatial`) at a time ``t₀``; at ``t`` every obstacle is within
+``v̄ |t - t₀|`` (its *drift*, :func:`drift`) of where it was binned, so a step visits only
+the cells within the radius plus the drift (:func:`grid_query`), and the flight evaluates
+the motion laws of only the obstacles binned there (:func:`candidates`). The grid is binned
+again once the drift reaches ``REBIN_CELLS`` cells (:func:`rebin_due`; never, for a static
+table). A step's cost then no longer grows with the table; the re-binning is one pass over
+it every ``REBIN_CELLS · cell / v̄`` seconds.
 """
 
 from __future__ import annotations
@@ -47,7 +54,6 @@ from quadcbf.kernels.layout import Flag
 from quadcbf.kernels.layout import Hit
 from quadcbf.kernels.layout import LagCompensation
 from quadcbf.kernels.layout import Memory
-from quadcbf.kernels.layout import MotionKind
 from quadcbf.kernels.layout import NearSet
 from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import Param
@@ -65,6 +71,12 @@ RADIUS_SLACK = 1e-9
 PER_CELL = 8.0
 #: a near set holding more than this fraction of the table is not used
 NEAR_MAX_FRACTION = 0.5
+#: a grid of movers is binned again once they can have moved this many cells (its drift)
+REBIN_CELLS = 0.5
+#: the entries of ``regions.grid_real``: the grid's geometry (:mod:`.spatial`), the largest
+#: bounding radius, the bounds on every obstacle's speed and acceleration while the grid
+#: stands, and the time its obstacles were binned at
+GRID_Y0, GRID_Z0, GRID_CELL, GRID_BOUND, GRID_SPEED, GRID_ACCEL, GRID_BINNED_AT = range(7)
 
 
 #: a distance is far only when the far bound clears selection's tests by this much
@@ -128,10 +140,14 @@ def scan(py, pz, table, radius, near_index):  # type: ignore[no-untyped-def]
 
 
 @njit(**COUNTED)
-def build_grid(table, r):  # type: ignore[no-untyped-def]
-    """Bin a static ``table`` into the grid of regions ``r`` (``grid_*``, :mod:`.spatial`)
-    and mark it built; a table that is not finite, too small for the near set or whose grid
-    does not fit is left unbinned (``grid_shape[0] = 0``). Returns whether it was built."""
+def build_grid(table, r, binned_at, speed, accel):  # type: ignore[no-untyped-def]
+    """Bin ``table`` (the obstacles at time ``binned_at``) into the grid of regions ``r``
+    (``grid_*``, :mod:`.spatial`) and mark it built. ``speed`` and ``accel`` bound every
+    obstacle's speed and acceleration from ``binned_at`` on while the grid stands (the
+    caller's promise, from the motion laws; the table's own are taken where larger: pass
+    zeros for a static table). A table that is not finite, too small for the near set or
+    whose grid does not fit is left unbinned (``grid_shape[0] = 0``). Returns whether it
+    was built."""
     r.grid_shape[0] = 0
     n = table.shape[0]
     if n < NEAR_MIN_OBSTACLES or not all_finite(table):
@@ -140,16 +156,37 @@ def build_grid(table, r):  # type: ignore[no-untyped-def]
     if n_y * n_z + 1 > r.grid_starts.shape[0]:
         return False
     cell_of = np.empty(n, dtype=np.int64)
-    stats = np.empty((n_y * n_z, spatial.CELL_STATS))
-    spatial.build(table, y0, z0, cell, n_y, n_z, r.grid_starts, r.grid_order, cell_of, stats)
-    bound, speed, accel = table_extent(table)
-    real = (y0, z0, cell, bound, speed, accel)  # the order of grid_real (regions.py)
-    for i in range(len(real)):
-        r.grid_real[i] = real[i]
+    spatial.build(table, y0, z0, cell, n_y, n_z, r.grid_starts, r.grid_order, cell_of)
+    bound, table_speed, table_accel = table_extent(table)
+    real = r.grid_real
+    real[GRID_Y0] = y0
+    real[GRID_Z0] = z0
+    real[GRID_CELL] = cell
+    real[GRID_BOUND] = bound
+    real[GRID_SPEED] = max(speed, table_speed)
+    real[GRID_ACCEL] = max(accel, table_accel)
+    real[GRID_BINNED_AT] = binned_at
     r.grid_shape[1] = n_y
     r.grid_shape[2] = n_z
     r.grid_shape[0] = 1
     return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def drift(t, r):  # type: ignore[no-untyped-def]
+    """How far any obstacle of the built grid of regions ``r`` can be at ``t`` from where it
+    was binned: ``v̄ |t - t₀|``, widened by a relative 10⁻⁹ (0 for a static table)."""
+    speed = r.grid_real[GRID_SPEED]
+    if speed == 0.0:
+        return 0.0
+    return speed * abs(t - r.grid_real[GRID_BINNED_AT]) * (1.0 + 1e-9) + 1e-9
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rebin_due(t, r):  # type: ignore[no-untyped-def]
+    """Whether the built grid of regions ``r`` should be binned again at ``t``: its drift
+    has reached ``REBIN_CELLS`` cells."""
+    return r.grid_shape[0] != 0 and drift(t, r) > REBIN_CELLS * r.grid_real[GRID_CELL]
 
 
 @njit(**UNCOUNTED)
@@ -159,16 +196,30 @@ def clear_grid(r):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def grid_query(py, pz, radius, table, r):  # type: ignore[no-untyped-def]
-    """:func:`scan` through the built grid of regions ``r``: only the cells whose nearest
-    point is within ``radius`` are visited; the result is sorted into table order
+def grid_query(py, pz, radius, t, table, r):  # type: ignore[no-untyped-def]
+    """:func:`scan` at ``t`` through the built grid of regions ``r``: only the cells whose
+    nearest point is within ``radius`` plus the :func:`drift` are visited (every obstacle
+    now within ``radius`` was binned in one of them); the result is sorted into table order
     (:func:`heap_sort`). Returns how many."""
     count = spatial.within(
-        py, pz, radius, table, r.grid_real[0], r.grid_real[1], r.grid_real[2],
-        r.grid_shape[1], r.grid_shape[2], r.grid_starts, r.grid_order, r.near_index,
+        py, pz, radius, radius + drift(t, r), table, r.grid_real[GRID_Y0],
+        r.grid_real[GRID_Z0], r.grid_real[GRID_CELL], r.grid_shape[1], r.grid_shape[2],
+        r.grid_starts, r.grid_order, r.near_index,
     )
     heap_sort(r.near_index, count)
     return count
+
+
+@njit(**UNCOUNTED)
+def candidates(py, pz, reach, t, r, out):  # type: ignore[no-untyped-def]
+    """Every obstacle of the built grid of regions ``r`` that can be within ``reach`` of
+    ``(py, pz)`` at ``t`` (binned in a cell within ``reach`` plus the :func:`drift`), into
+    ``out``, cell by cell; returns how many. Reads no obstacle's state."""
+    return spatial.within(
+        py, pz, math.inf, reach + drift(t, r), r.near_table, r.grid_real[GRID_Y0],
+        r.grid_real[GRID_Z0], r.grid_real[GRID_CELL], r.grid_shape[1], r.grid_shape[2],
+        r.grid_starts, r.grid_order, out,
+    )
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -212,15 +263,15 @@ def eligible(t, flags, memory):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def find(x, obstacles, params, flags, accel_guess, r):  # type: ignore[no-untyped-def]
-    """The near set of state ``x`` into ``r.near_index`` (through the grid when one is
-    built, else by :func:`scan`); returns ``(count, radius, bound)``, ``count = -1`` when
+def find(t, x, obstacles, params, flags, accel_guess, r):  # type: ignore[no-untyped-def]
+    """The near set of state ``x`` at ``t`` into ``r.near_index`` (through the grid when one
+    is built, else by :func:`scan`); returns ``(count, radius, bound)``, ``count = -1`` when
     the whole table should be used (not finite, or the set is most of the table)."""
     n = obstacles.shape[0]
     if r.grid_shape[0] != 0:
-        bound = r.grid_real[3]
-        speed = r.grid_real[4]
-        accel = r.grid_real[5]
+        bound = r.grid_real[GRID_BOUND]
+        speed = r.grid_real[GRID_SPEED]
+        accel = r.grid_real[GRID_ACCEL]
     else:
         if not all_finite(obstacles):
             return -1, math.inf, 0.0
@@ -231,7 +282,7 @@ def find(x, obstacles, params, flags, accel_guess, r):  # type: ignore[no-untype
     if not radius < math.inf:
         return -1, radius, bound
     if r.grid_shape[0] != 0:
-        count = grid_query(x[State.Y], x[State.Z], radius, obstacles, r)
+        count = grid_query(x[State.Y], x[State.Z], radius, t, obstacles, r)
     else:
         count = scan(x[State.Y], x[State.Z], obstacles, radius, r.near_index)
     if count > NEAR_MAX_FRACTION * n:
@@ -317,11 +368,13 @@ def to_whole_table(memory, r, count, n):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def all_static(motion_kind):  # type: ignore[no-untyped-def]
-    """Whether every obstacle's motion law is static."""
-    for j in range(motion_kind.shape[0]):  # noqa: SIM110 (a loop numba compiles)
-        if motion_kind[j] != MotionKind.STATIC.value:
-            return False
+def rows_finite(table, index, count):  # type: ignore[no-untyped-def]
+    """Whether the rows ``index[:count]`` of ``table`` are finite."""
+    for i in range(count):
+        row = table[index[i]]
+        for col in range(row.shape[0]):
+            if not math.isfinite(row[col]):
+                return False
     return True
 
 

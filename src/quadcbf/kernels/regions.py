@@ -17,8 +17,9 @@ buffers) and the solver's int workspace.
 The near set (:mod:`.near`) has its own regions: the table of the obstacles that could
 matter (``near_table``, float; ``near_index``, their rows in the whole table, int), the
 memory saved before a step on the near set (``saved_memory``) and before a flight's tick
-whose far movers were not evaluated (``tick_memory``, :mod:`.flight`), and a uniform grid over a
-static table (``grid_real``: ``y0, z0, cell``, the largest bound, speed and acceleration;
+whose far movers were not evaluated (``tick_memory``, :mod:`.flight`), and a uniform grid over
+the table (``grid_real``: ``y0, z0, cell``, the largest bound, the bounds on every
+obstacle's speed and acceleration while the grid stands, the time it was binned at;
 ``grid_shape``: ``built, n_y, n_z``; ``grid_starts``, ``grid_order``: :mod:`.spatial`'s cell
 slices and order).
 """
@@ -54,7 +55,7 @@ Regions = namedtuple(
 EXTRA_ROWS = 4
 
 #: ``grid_real`` and ``grid_shape`` entries (module docstring)
-GRID_REAL = 6
+GRID_REAL = 7
 GRID_SHAPE = 3
 #: cells beyond ``capacity / per_cell`` a grid may need (its rounding at the sides: at most
 #: ``n_y + n_z + 1`` with ``n_y, n_z <= 1024``, :func:`quadcbf.kernels.spatial.geometry`)

@@ -2,11 +2,10 @@
 
 :func:`build` bins every obstacle by its centre with a counting sort: ``order`` lists the
 obstacles cell by cell, ``starts[cell] : starts[cell + 1]`` is a cell's slice of it, and
-``cell_of[j]`` is obstacle ``j``'s cell. Per cell it keeps the largest bounding radius
-(``Obstacle.BOUND``), the largest speed ``|ȯ|`` and the largest acceleration ``|ö|`` of its
-obstacles, so that a caller can bound every row of a cell at once from the nearest possible
-distance (:func:`nearest`) without visiting its obstacles. Moving obstacles are re-binned
-whenever the table changes (the barrier rows rebuild it at every step).
+``cell_of[j]`` is obstacle ``j``'s cell. :func:`within` visits only the cells whose nearest
+possible point (:func:`nearest`) is close enough. Moving obstacles stay binned where they
+were when the grid was built; a caller that knows how far they can have gone since widens
+the cells it visits by that much (:mod:`.near`).
 
 The geometry of the grid is ``(y0, z0, cell, n_y, n_z)``: cell ``(iy, iz)`` (index
 ``iy * n_z + iz``) covers ``[y0 + iy cell, y0 + (iy + 1) cell) × [z0 + iz cell, ...)``;
@@ -25,8 +24,6 @@ from numba import njit
 from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.options import COUNTED
 from quadcbf.kernels.options import UNCOUNTED
-
-CELL_STATS = 3  # per cell: largest bound, largest |ȯ|, largest |ö|
 
 
 @njit(**COUNTED)
@@ -66,29 +63,17 @@ def cell_index(y, z, y0, z0, cell, n_y, n_z):  # type: ignore[no-untyped-def]
 
 
 @njit(**COUNTED)
-def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats):  # type: ignore[no-untyped-def]
+def build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of):  # type: ignore[no-untyped-def]
     """Bin ``table``'s obstacles into the grid (counting sort; see the module docstring).
-    ``starts`` has ``n_y n_z + 1`` entries, ``order`` and ``cell_of`` one per obstacle,
-    ``stats`` is ``(n_y n_z, CELL_STATS)``."""
+    ``starts`` has ``n_y n_z + 1`` entries, ``order`` and ``cell_of`` one per obstacle."""
     n_cells = n_y * n_z
     n = table.shape[0]
     starts[: n_cells + 1] = 0
-    # an explicit loop: numba's 2-D slice assignment (stats[:n_cells] = 0.0) measured slower
-    for q in range(n_cells):
-        for s in range(CELL_STATS):
-            stats[q, s] = 0.0
     for j in range(n):
         q = cell_index(table[j, Obstacle.CENTRE_Y], table[j, Obstacle.CENTRE_Z], y0, z0, cell,
                        n_y, n_z)
         cell_of[j] = q
         starts[q + 1] += 1
-        vy = table[j, Obstacle.VELOCITY_Y]
-        vz = table[j, Obstacle.VELOCITY_Z]
-        ay = table[j, Obstacle.ACCEL_Y]
-        az = table[j, Obstacle.ACCEL_Z]
-        stats[q, 0] = max(stats[q, 0], table[j, Obstacle.BOUND])
-        stats[q, 1] = max(stats[q, 1], math.sqrt(vy * vy + vz * vz))
-        stats[q, 2] = max(stats[q, 2], math.sqrt(ay * ay + az * az))
     for q in range(n_cells):
         starts[q + 1] += starts[q]
     fill = starts[:n_cells].copy()
@@ -123,21 +108,30 @@ def _cell_range(low, high, origin, cell, count):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def within(py, pz, radius, table, y0, z0, cell, n_y, n_z, starts, order, out):  # type: ignore[no-untyped-def]
-    """The obstacles whose centre is within ``radius`` of ``(py, pz)``, into ``out`` (cell by
-    cell, visiting only the cells of the square around it whose nearest point is that
-    close); returns how many."""
+def within(py, pz, radius, cell_reach, table, y0, z0, cell, n_y, n_z, starts, order, out):  # type: ignore[no-untyped-def]
+    """The obstacles whose centre in ``table`` is within ``radius`` of ``(py, pz)``, into
+    ``out``, among those binned in the cells whose nearest point is within ``cell_reach``
+    (cell by cell, visiting only the square of cells around it); returns how many.
+
+    With ``cell_reach = radius`` and the table the grid was built from, that is every
+    obstacle within ``radius``. With ``radius = inf``, every obstacle of those cells (the
+    table is not read then)."""
     count = 0
+    every = radius == math.inf
     r2 = radius * radius
-    iy_first, iy_last = _cell_range(py - radius, py + radius, y0, cell, n_y)
-    iz_first, iz_last = _cell_range(pz - radius, pz + radius, z0, cell, n_z)
+    iy_first, iy_last = _cell_range(py - cell_reach, py + cell_reach, y0, cell, n_y)
+    iz_first, iz_last = _cell_range(pz - cell_reach, pz + cell_reach, z0, cell, n_z)
     for iy in range(iy_first, iy_last + 1):
         for iz in range(iz_first, iz_last + 1):
             q = iy * n_z + iz
-            if nearest(py, pz, q, y0, z0, cell, n_y, n_z) > radius:
+            if nearest(py, pz, q, y0, z0, cell, n_y, n_z) > cell_reach:
                 continue
             for s in range(starts[q], starts[q + 1]):
-                count = take_if_within(table, order[s], py, pz, r2, out, count)
+                if every:
+                    out[count] = order[s]
+                    count += 1
+                else:
+                    count = take_if_within(table, order[s], py, pz, r2, out, count)
     return count
 
 
@@ -154,13 +148,12 @@ def take_if_within(table, j, py, pz, radius2, out, count):  # type: ignore[no-un
 
 
 def make(table: np.ndarray, per_cell: float = 4.0):  # type: ignore[no-untyped-def]
-    """A built grid of ``table`` (for tests and tools): ``(geometry, starts, order, cell_of,
-    stats)``."""
+    """A built grid of ``table`` (for tests and tools): ``(geometry, starts, order,
+    cell_of)``."""
     y0, z0, cell, n_y, n_z = geometry(table, per_cell)
     n = table.shape[0]
     starts = np.zeros(n_y * n_z + 1, dtype=np.int64)
     order = np.zeros(n, dtype=np.int64)
     cell_of = np.zeros(n, dtype=np.int64)
-    stats = np.zeros((n_y * n_z, CELL_STATS))
-    build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of, stats)
-    return (y0, z0, cell, n_y, n_z), starts, order, cell_of, stats
+    build(table, y0, z0, cell, n_y, n_z, starts, order, cell_of)
+    return (y0, z0, cell, n_y, n_z), starts, order, cell_of

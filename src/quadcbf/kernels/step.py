@@ -264,7 +264,7 @@ def _near_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-un
     if not near.eligible(t, flags, memory):
         return False
     guess = memory[Memory.ACCEL_GUESS]
-    count, radius, bound = near.find(x, obstacles, params, flags, guess, r)
+    count, radius, bound = near.find(t, x, obstacles, params, flags, guess, r)
     if count < 0:
         return False
     table = r.near_table[:count]
