@@ -158,14 +158,10 @@ def build_grid(table, r, binned_at, speed, accel):  # type: ignore[no-untyped-de
     cell_of = np.empty(n, dtype=np.int64)
     spatial.build(table, y0, z0, cell, n_y, n_z, r.grid_starts, r.grid_order, cell_of)
     bound, table_speed, table_accel = table_extent(table)
-    real = r.grid_real
-    real[GRID_Y0] = y0
-    real[GRID_Z0] = z0
-    real[GRID_CELL] = cell
-    real[GRID_BOUND] = bound
-    real[GRID_SPEED] = max(speed, table_speed)
-    real[GRID_ACCEL] = max(accel, table_accel)
-    real[GRID_BINNED_AT] = binned_at
+    # in the order of the GRID_* entries
+    real = (y0, z0, cell, bound, max(speed, table_speed), max(accel, table_accel), binned_at)
+    for i in range(len(real)):
+        r.grid_real[i] = real[i]
     r.grid_shape[1] = n_y
     r.grid_shape[2] = n_z
     r.grid_shape[0] = 1
