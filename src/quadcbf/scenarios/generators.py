@@ -14,6 +14,7 @@ import numpy as np
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.scenarios.schema import ConstantVelocityMotion
+from quadcbf.scenarios.schema import MapSpec
 from quadcbf.scenarios.schema import ObstacleSpec
 from quadcbf.scenarios.schema import RandomField
 from quadcbf.scenarios.schema import Scenario
@@ -30,9 +31,11 @@ _PERIOD_SINE = np.sin(np.linspace(0, 2 * math.pi, 200))
 Box = tuple[float, float, float, float]
 #: discs ``(centre, radius)`` no obstacle may enter
 KeepOut = list[tuple[np.ndarray, float]]
+#: one rejection-sampling attempt: an obstacle, or ``None`` where the draw is rejected
+Draw = Callable[[], ObstacleSpec | None]
 
 
-def _place(field: RandomField, draw: Callable[[], ObstacleSpec | None]) -> list[ObstacleSpec]:
+def _place(field: RandomField, draw: Draw) -> list[ObstacleSpec]:
     """Call ``draw`` (one rejection-sampling attempt: an obstacle or ``None``) until the
     field has ``field.count`` obstacles, or fail after ``MAX_TRIES`` attempts."""
     out: list[ObstacleSpec] = []
@@ -93,10 +96,10 @@ def _arena_box(scenario: Scenario, inset: float) -> Box:
     return a.y_min + inset, a.y_max - inset, a.z_min + inset, a.z_max - inset
 
 
-def _static_field(
-    scenario: Scenario, field: RandomField, rng: np.random.Generator
-) -> list[ObstacleSpec]:
-    keep = _keepout(scenario, field)
+def _static_draw(
+    scenario: Scenario, field: RandomField, rng: np.random.Generator, keep: KeepOut
+) -> Draw:
+    """One attempt at a static (sparse or dense) obstacle outside ``keep``."""
     start, goal = np.array(scenario.start), np.array(scenario.goal)
     axis = goal - start
     length = float(np.linalg.norm(axis))
@@ -124,7 +127,7 @@ def _static_field(
         placed.add(c, radius)
         return ObstacleSpec(radius=radius, position=_pair(c))
 
-    return _place(field, draw)
+    return draw
 
 
 def _sweep(rng: np.random.Generator, speed: float, box: Box, radius: float,
@@ -176,10 +179,10 @@ def _crossing(rng: np.random.Generator, speed: float, box: Box, radius: float,
     return motion
 
 
-def _dynamic_field(
-    scenario: Scenario, field: RandomField, rng: np.random.Generator
-) -> list[ObstacleSpec]:
-    keep = _keepout(scenario, field)
+def _dynamic_draw(
+    scenario: Scenario, field: RandomField, rng: np.random.Generator, keep: KeepOut
+) -> Draw:
+    """One attempt at a moving obstacle (a sweep or a crossing) that never enters ``keep``."""
 
     def draw() -> ObstacleSpec | None:
         radius = float(rng.uniform(*field.radius))
@@ -193,7 +196,7 @@ def _dynamic_field(
         motion = make(rng, speed, box, radius, keep)
         return None if motion is None else ObstacleSpec(radius=radius, motion=motion)
 
-    return _place(field, draw)
+    return draw
 
 
 def generate(scenario: Scenario) -> list[ObstacleSpec]:
@@ -202,16 +205,12 @@ def generate(scenario: Scenario) -> list[ObstacleSpec]:
     if field is None:
         return []
     rng = np.random.default_rng(scenario.seed)
-    if field.kind == "dynamic":
-        return _dynamic_field(scenario, field, rng)
-    return _static_field(scenario, field, rng)
+    make_draw = _dynamic_draw if field.kind == "dynamic" else _static_draw
+    return _place(field, make_draw(scenario, field, rng, _keepout(scenario, field)))
 
 
-def map_obstacles(scenario: Scenario) -> list[ObstacleSpec]:
-    """The static discs of ``scenario.map`` (see :class:`~.schema.MapSpec`)."""
-    spec = scenario.map
-    if spec is None:
-        return []
+def map_obstacles(spec: MapSpec) -> list[ObstacleSpec]:
+    """The static discs of an occupancy map (see :class:`~.schema.MapSpec`)."""
     from pathlib import Path
 
     from quadcbf.world.occupancy import occupied_points
@@ -237,7 +236,7 @@ def resolve(scenario: Scenario) -> Scenario:
         scenario = scenario.model_copy(update={"planner": planner})
     if scenario.random_obstacles is None and scenario.map is None:
         return scenario
-    extra = generate(scenario) + map_obstacles(scenario)
+    extra = generate(scenario) + ([] if scenario.map is None else map_obstacles(scenario.map))
     data = scenario.model_dump()
     data["map"] = None
     data["obstacles"] = [o.model_dump() for o in scenario.obstacles] + [
