@@ -1023,18 +1023,20 @@ def _sections(df: Any, meta: dict[str, Any], results: Path, out: Path,
                  histogram_figure(df, "min_clearance_m", "min clearance [m]",
                                   out / "clearance_hist.png", marker=0.0)))
     settings = [x for x in dict.fromkeys(ok["setting"])]
-    for setting in settings[:MAX_ECDF_FIGURES]:
-        figs.append((f"min clearance ECDF: {setting}",
-                     ecdf_figure(df, setting, out / f"clearance_ecdf_{_slug(setting)}.png")))
-    figs.append(("final error",
-                 histogram_figure(df, "final_error_pct", "final error [% of start-goal]",
-                                  out / "error_hist.png")))
-    figs.append(("success and collision vs number of obstacles",
-                 rate_curve_figure(df, "cfg.n_obstacles", "number of obstacles",
-                                   out / "success_vs_obstacles.png")))
-    figs.append(("success and collision vs obstacle speed",
-                 rate_curve_figure(df, "cfg.speed_max", "obstacle speed, upper end [m/s]",
-                                   out / "success_vs_speed.png", kinds=["dynamic"])))
+    figs += [(f"min clearance ECDF: {setting}",
+              ecdf_figure(df, setting, out / f"clearance_ecdf_{_slug(setting)}.png"))
+             for setting in settings[:MAX_ECDF_FIGURES]]
+    figs += [
+        ("final error",
+         histogram_figure(df, "final_error_pct", "final error [% of start-goal]",
+                          out / "error_hist.png")),
+        ("success and collision vs number of obstacles",
+         rate_curve_figure(df, "cfg.n_obstacles", "number of obstacles",
+                           out / "success_vs_obstacles.png")),
+        ("success and collision vs obstacle speed",
+         rate_curve_figure(df, "cfg.speed_max", "obstacle speed, upper end [m/s]",
+                           out / "success_vs_speed.png", kinds=["dynamic"])),
+    ]
     drawn = [(t, p) for t, p in figs if p is not None]
     if drawn:
         md += ["## Figures", ""]
