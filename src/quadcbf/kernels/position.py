@@ -244,15 +244,14 @@ def digest(  # type: ignore[no-untyped-def]
         else:
             brake(x, params, memory)
         return False
-    elif flags[Flag.RELAXATION] == Relaxation.PRIORITISED.value:
-        memory[Memory.POS_FALLBACK] = Fallback.RELAXED.value
-        memory[Memory.RELAX_STAGE] = 1.0
-        memory[Memory.QP_SLACK_MODE] = SlackMode.NONE.value
-        for j in range(n_rows):
-            keep[j] = 0
-        return _next_trial(x, obstacles, memory, params, flags, n_rows, keep)
     else:
         memory[Memory.POS_FALLBACK] = Fallback.RELAXED.value
+        if flags[Flag.RELAXATION] == Relaxation.PRIORITISED.value:
+            memory[Memory.RELAX_STAGE] = 1.0
+            memory[Memory.QP_SLACK_MODE] = SlackMode.NONE.value
+            for j in range(n_rows):
+                keep[j] = 0
+            return _next_trial(x, obstacles, memory, params, flags, n_rows, keep)
         memory[Memory.QP_SLACK_MODE] = SlackMode.SEPARATE.value
         memory[Memory.QP_SLACK_WEIGHT] = params[Param.FALLBACK_SLACK_WEIGHT]
         selection.keep_every_row(n_rows, keep)
