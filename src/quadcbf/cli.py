@@ -409,6 +409,19 @@ class OneLineParser(argparse.ArgumentParser):
         sys.exit(EXIT_BAD_INPUT)
 
 
+def _command(
+    sub: argparse._SubParsersAction[Any],
+    name: str,
+    run: Callable[[argparse.Namespace], int],
+    about: str,
+) -> argparse.ArgumentParser:
+    """Register the subcommand ``name`` on ``sub`` (``about``: its help line), run by
+    ``run``; returns its parser, for its arguments."""
+    p = sub.add_parser(name, help=about)
+    p.set_defaults(func=run)
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadcbf`` command."""
     from quadcbf import __version__
@@ -420,7 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"quadcbf {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("run", help="fly a scenario (a built-in name or a YAML file)")
+    p = _command(sub, "run", cmd_run, "fly a scenario (a built-in name or a YAML file)")
     p.add_argument("scenario", help="built-in scenario name or path to a YAML file")
     p.add_argument(
         "--set",
@@ -433,33 +446,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
     p.add_argument("--plot", action="store_true", help="also write the figures")
     add_engine_argument(p)
-    p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("scenarios", help="list the built-in scenarios")
-    p.set_defaults(func=cmd_scenarios)
+    _command(sub, "scenarios", cmd_scenarios, "list the built-in scenarios")
 
-    p = sub.add_parser("schema", help="print the JSON Schema of a scenario file (for editors)")
-    p.set_defaults(func=cmd_schema)
+    _command(sub, "schema", cmd_schema, "print the JSON Schema of a scenario file (for editors)")
 
-    p = sub.add_parser(
-        "plot", help="write the figures of a run folder, or overlay two runs (RUN_A RUN_B)"
-    )
+    p = _command(sub, "plot", cmd_plot,
+                 "write the figures of a run folder, or overlay two runs (RUN_A RUN_B)")
     p.add_argument("run_dir", nargs="+", metavar="RUN", help="one run folder, or two to overlay")
     p.add_argument("--out", help="folder to write into (default: the (first) run folder)")
     p.add_argument("--labels", nargs=2, metavar=("A", "B"), help="legend labels of an overlay")
-    p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser(
-        "compare", help="overlay two or more runs on one scene (paths, clearance, goal, roll)"
-    )
+    p = _command(sub, "compare", cmd_compare,
+                 "overlay two or more runs on one scene (paths, clearance, goal, roll)")
     p.add_argument("run_dir", nargs="+", metavar="RUN", help="two or more run folders")
     p.add_argument("--labels", nargs="+", metavar="LABEL",
                    help="legend labels, one a run (default: folder name and barrier)")
     p.add_argument("--out", help="figure to write (.png, .pdf or .svg; default: "
                    "RUN_A/compare-B-C....png)")
-    p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("animate", help="write an animation (GIF, or MP4 with ffmpeg) of a run")
+    p = _command(sub, "animate", cmd_animate,
+                 "write an animation (GIF, or MP4 with ffmpeg) of a run")
     p.add_argument("run_dir")
     p.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     p.add_argument(
@@ -474,29 +481,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("gif", "mp4"), default=None,
                    help="gif (pillow) or mp4 (needs ffmpeg); default: from --out, else gif")
     p.add_argument("--out", help="file to write (default: RUN/animation.gif or .mp4)")
-    p.set_defaults(func=cmd_animate)
 
-    p = sub.add_parser(
-        "avoidability",
-        help="was a run's collision avoidable? (search escapes against the true obstacle motion)",
-    )
+    p = _command(sub, "avoidability", cmd_avoidability, "was a run's collision avoidable? "
+                 "(search escapes against the true obstacle motion)")
     p.add_argument("run_dir", metavar="RUN", help="a run folder")
     p.add_argument("--json", action="store_true", help="print the metric keys as JSON")
-    p.set_defaults(func=cmd_avoidability)
 
-    p = sub.add_parser(
-        "view", help="write an interactive HTML viewer of a run (time slider; one offline file)"
-    )
+    p = _command(sub, "view", cmd_view,
+                 "write an interactive HTML viewer of a run (time slider; one offline file)")
     p.add_argument("run_dir")
     p.add_argument("--out", help="file to write (default: RUN/view.html)")
     p.add_argument("--max-frames", type=int, default=4000,
                    help="most log rows in the page; longer logs are thinned (default 4000)")
-    p.set_defaults(func=cmd_view)
 
-    p = sub.add_parser(
-        "feasibility",
-        help="map where the position QP's hard rows are feasible (panels: gains x obstacle speed)",
-    )
+    p = _command(sub, "feasibility", cmd_feasibility, "map where the position QP's hard rows "
+                 "are feasible (panels: gains x obstacle speed)")
     p.add_argument("scenario", help="built-in scenario name or path to a YAML file")
     p.add_argument("--velocity", nargs=2, type=float, default=[0.0, 0.0], metavar=("VY", "VZ"),
                    help="the vehicle's velocity at every cell, m/s (default 0 0)")
@@ -511,7 +510,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a setting, e.g. controller.position.obstacle_barrier="
                         "collision_cone (repeatable)")
     p.add_argument("--out", required=True, help="figure file (.png, .pdf or .svg)")
-    p.set_defaults(func=cmd_feasibility)
 
     from quadcbf.bench.cli import add_commands as add_bench
     from quadcbf.experiments.cli import add_commands as add_experiments
