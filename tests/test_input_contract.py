@@ -208,6 +208,22 @@ def test_an_obstacle_that_overflows_mid_flight_stops_the_flight_as_non_finite(
     assert 1.7 < result.t_end < 1.9
 
 
+def test_the_flight_clock_stops_at_the_first_non_finite_true_state() -> None:
+    from quadcbf.simulator import FlightTicks
+    from quadcbf.world import ObstacleField
+
+    x = STATE.copy()
+    heard: list[float] = []
+    clock = FlightTicks(200, 0.01, ObstacleField([]), x, heard.append)
+    for k, t, snap in clock:
+        assert t == k * 0.01
+        assert snap.table.shape[0] == 0
+        if k == 5:
+            x[0] = math.inf  # read at the next tick, which is not given
+    assert clock.k == 6
+    assert heard == pytest.approx([0.0, 0.02, 0.04, 0.06])  # every 200 // 100 ticks
+
+
 def test_plant_and_motion_inputs_are_refused_by_name() -> None:
     from quadcbf.model.plant import PlanarQuadrotor
     from quadcbf.world.motion import ConstantVelocity

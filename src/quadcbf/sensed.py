@@ -57,14 +57,11 @@ from quadcbf.kernels.flight import settle
 from quadcbf.kernels.layout import MISMATCH_SIZE
 from quadcbf.kernels.layout import STATE_SIZE
 from quadcbf.kernels.layout import TRUE_STATE_SIZE
-from quadcbf.kernels.layout import Hit
 from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.layout import Mismatch
 from quadcbf.kernels.layout import Obstacle
-from quadcbf.kernels.layout import Outcome as OutcomeCode
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import PlantParam
-from quadcbf.kernels.motion import finite_table
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.plant import rotor_forces
 from quadcbf.kernels.true_plant import integrate as true_integrate
@@ -73,11 +70,12 @@ from quadcbf.scenarios.schema import PlantSpec
 from quadcbf.scenarios.schema import Scenario
 from quadcbf.scenarios.schema import SensingSpec
 from quadcbf.sensing.model import Sensors
+from quadcbf.simulator import NON_FINITE_STOP
+from quadcbf.simulator import FlightTicks
 from quadcbf.simulator import Outcome
 from quadcbf.simulator import SimulationResult
 from quadcbf.simulator import Simulator
 from quadcbf.simulator import hit_name
-from quadcbf.simulator import ticks
 from quadcbf.simulator import world_array
 from quadcbf.world.obstacles import ObstacleSnapshot
 
@@ -236,10 +234,8 @@ class SensedSimulator:
                                       spec.obstacle_process_noise, dt)
         raw_detection = (0, snap0.table.copy())  # tracker 'none': last detection
 
-        for k, t, snap in ticks(n_ticks, dt, sim.obstacles, progress):
-            if not (finite_state(x) and finite_table(snap.table)):
-                outcome, hit, hit_index = OutcomeCode.NON_FINITE, Hit.NONE, -1
-                break
+        clock = FlightTicks(n_ticks, dt, sim.obstacles, x, progress)
+        for k, t, snap in clock:
             truth_history[k] = x[:STATE_SIZE]
             # -- sensing and estimation: what the controller is given at tick k
             sensors.sense(k, x, snap.table)
@@ -290,7 +286,7 @@ class SensedSimulator:
             extra["rotor_right"][k] = x[STATE_SIZE + 1]
             if not (finite_state(x_hat) and np.all(np.isfinite(table))):
                 # the estimate diverged: the flight stops here, logged as non-finite
-                outcome, hit, hit_index = OutcomeCode.NON_FINITE, Hit.NONE, -1
+                outcome, hit, hit_index = NON_FINITE_STOP
                 break
             cmd = controller.step(t, x_hat, ObstacleSnapshot.from_table(table))
             # -- actuation latency: the command of tick k acts at tick k + act
@@ -318,6 +314,8 @@ class SensedSimulator:
                     mismatch[Mismatch.WIND_Y] = gp.wind_mps[0] + g[0]
                     mismatch[Mismatch.WIND_Z] = gp.wind_mps[1] + g[1]
                 true_integrate(x, u1, u2, dt / substeps, substeps, true_plant, mismatch)
+        else:  # the clock stopped at a non-finite true state or obstacle
+            outcome, hit, hit_index = NON_FINITE_STOP
         run_log = log.finish()
         rows = run_log.length
         for name, values in extra.items():
@@ -325,7 +323,7 @@ class SensedSimulator:
         return SensedResult(
             log=run_log,
             outcome=Outcome.of(int(outcome)),
-            t_end=k * dt,
+            t_end=clock.k * dt,
             collided_with=hit_name(int(hit), int(hit_index)),
             engine="sensed",
             applied=applied[:rows].copy(),

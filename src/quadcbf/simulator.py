@@ -122,18 +122,37 @@ class SimulationResult:
     engine: str = "python"
 
 
-def ticks(
-    n_ticks: int, dt: float, obstacles: ObstacleField, progress: Callable[[float], None] | None
-) -> Iterator[tuple[int, float, ObstacleSnapshot]]:
-    """The ticks of a flight loop, ``(k, t = k·dt, the obstacles at t)``, for as long as
-    the loop asks (it stops on its own outcome); ``progress`` hears the time about 100
-    times over the ``n_ticks`` of a flight."""
-    every = max(n_ticks // 100, 1)
-    for k in itertools.count():
-        if progress is not None and k % every == 0:
-            progress(k * dt)
-        t = k * dt
-        yield k, t, obstacles.at(t)
+@dataclass
+class FlightTicks:
+    """The ticks of a flight loop, ``(k, t = k·dt, the obstacles at t)``, for as long as the
+    loop asks (it stops on its own outcome) or until the first tick at which the true state
+    ``x`` (the loop's own array, read at each tick) or the obstacles are not finite: the
+    first stop condition, so a loop that runs out of ticks stopped as
+    :attr:`Outcome.NON_FINITE`. ``k`` is the last tick reached; ``progress`` hears the time
+    about 100 times over the ``n_ticks`` of a flight."""
+
+    n_ticks: int
+    dt: float
+    obstacles: ObstacleField
+    x: Array
+    progress: Callable[[float], None] | None
+    k: int = 0
+
+    def __iter__(self) -> Iterator[tuple[int, float, ObstacleSnapshot]]:
+        every = max(self.n_ticks // 100, 1)
+        for k in itertools.count():
+            self.k = k
+            if self.progress is not None and k % every == 0:
+                self.progress(k * self.dt)
+            t = k * self.dt
+            snap = self.obstacles.at(t)
+            if not (finite_state(self.x) and finite_table(snap.table)):
+                return
+            yield k, t, snap
+
+
+#: the outcome, hit kind and hit index of a flight stopped by a non-finite value
+NON_FINITE_STOP = (OutcomeCode.NON_FINITE, Hit.NONE, -1)
 
 
 class Simulator:
@@ -172,10 +191,8 @@ class Simulator:
         world = world_array(self.arena, self.radius, self.goal, self.stop_at_goal)
         self.controller.reset()
         x = np.array(x0, dtype=float)
-        for k, t, snap in ticks(n_ticks, dt, self.obstacles, progress):
-            if not (finite_state(x) and finite_table(snap.table)):
-                outcome, hit, hit_index = OutcomeCode.NON_FINITE, Hit.NONE, -1
-                break
+        clock = FlightTicks(n_ticks, dt, self.obstacles, x, progress)
+        for k, t, snap in clock:
             cmd = self.controller.step(t, x, snap)
             u1, u2, outcome, hit, hit_index = settle(
                 k, n_ticks, t, x, cmd.memory, cmd.step_time, plant, snap.table, cmd.values,
@@ -185,9 +202,11 @@ class Simulator:
             if outcome != FLYING:
                 break
             integrate(x, u1, u2, dt / self.rates.plant_substeps, self.rates.plant_substeps, plant)
+        else:  # the clock stopped at a non-finite true state or obstacle
+            outcome, hit, hit_index = NON_FINITE_STOP
         return SimulationResult(
             log=log.finish(),
             outcome=Outcome.of(int(outcome)),
-            t_end=k * dt,
+            t_end=clock.k * dt,
             collided_with=hit_name(int(hit), int(hit_index)),
         )
