@@ -163,13 +163,13 @@ def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
     """``d = Jᵀ N`` for the normal ``N`` of constraint ``c`` with side ``s``."""
     if c < n:
         for k in range(n):
-            d[k] = s * J[c, k]
+            d[k] = s * J[c * N_MAX + k]
         return
     j = c - n
     for k in range(n):
         acc = 0.0
         for i in range(n):
-            acc += J[i, k] * A[j, i]
+            acc += J[i * N_MAX + k] * A[j, i]
         d[k] = s * acc
 
 
@@ -181,14 +181,18 @@ def _givens(a, b):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def _rotate_columns(M, first, stop, i, j, cos, sin):  # type: ignore[no-untyped-def]
-    """Columns ``i``, ``j`` of ``M[first:stop]`` become ``cos·Mᵢ + sin·Mⱼ``,
-    ``-sin·Mᵢ + cos·Mⱼ`` (rows: pass ``M.T``)."""
-    for r in range(first, stop):
-        mi = M[r, i]
-        mj = M[r, j]
-        M[r, i] = cos * mi + sin * mj
-        M[r, j] = -sin * mi + cos * mj
+def _rotate(M, first, stop, i, j, cos, sin, lines, along):  # type: ignore[no-untyped-def]
+    """Lines ``i``, ``j`` of the flat matrix ``M`` (entry ``(line, e)`` at
+    ``line·lines + e·along``), from entry ``first`` to ``stop``, become ``cos·Mᵢ + sin·Mⱼ``,
+    ``-sin·Mᵢ + cos·Mⱼ``: columns of a row-major ``N_MAX × N_MAX`` matrix with
+    ``lines, along = 1, N_MAX``, rows with ``N_MAX, 1``."""
+    for e in range(first, stop):
+        at_i = i * lines + e * along
+        at_j = j * lines + e * along
+        mi = M[at_i]
+        mj = M[at_j]
+        M[at_i] = cos * mi + sin * mj
+        M[at_j] = -sin * mi + cos * mj
 
 
 @njit(**UNCOUNTED)
@@ -201,9 +205,9 @@ def _add_active(n, q, J, R, d):  # type: ignore[no-untyped-def]
         rho, cos, sin = _givens(d[i - 1], d[i])
         d[i - 1] = rho
         d[i] = 0.0
-        _rotate_columns(J, 0, n, i - 1, i, cos, sin)
+        _rotate(J, 0, n, i - 1, i, cos, sin, 1, N_MAX)
     for k in range(q + 1):
-        R[k, q] = d[k]
+        R[k * N_MAX + q] = d[k]
     return d[q] != 0.0
 
 
@@ -212,18 +216,18 @@ def _drop_active(n, q, k, J, R, u, act, side):  # type: ignore[no-untyped-def]
     """Remove active constraint number ``k`` of ``q`` and restore ``R`` to triangular."""
     for j in range(k, q - 1):
         for i in range(q):
-            R[i, j] = R[i, j + 1]
+            R[i * N_MAX + j] = R[i * N_MAX + (j + 1)]
         u[j] = u[j + 1]
         act[j] = act[j + 1]
         side[j] = side[j + 1]
     for i in range(q):
-        R[i, q - 1] = 0.0
+        R[i * N_MAX + (q - 1)] = 0.0
     for i in range(k, q - 1):
-        if R[i + 1, i] == 0.0:
+        if R[(i + 1) * N_MAX + i] == 0.0:
             continue
-        _, cos, sin = _givens(R[i, i], R[i + 1, i])
-        _rotate_columns(R.T, i, q - 1, i, i + 1, cos, sin)  # rows i, i + 1 of R
-        _rotate_columns(J, 0, n, i, i + 1, cos, sin)
+        _, cos, sin = _givens(R[i * N_MAX + i], R[(i + 1) * N_MAX + i])
+        _rotate(R, i, q - 1, i, i + 1, cos, sin, N_MAX, 1)  # rows i, i + 1 of R
+        _rotate(J, 0, n, i, i + 1, cos, sin, 1, N_MAX)
     return q - 1
 
 
@@ -255,8 +259,8 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     Returns ``(status, q)``; the working set is ``int_work[:q]`` (constraint numbers, bounds first
     then rows) with sides ``int_work[N_MAX:N_MAX+q]`` and multipliers ``float_work[_U:_U+q]``.
     """
-    J = float_work[_J : _J + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
-    R = float_work[_R : _R + N_MAX * N_MAX].reshape((N_MAX, N_MAX))
+    J = float_work[_J : _J + N_MAX * N_MAX]
+    R = float_work[_R : _R + N_MAX * N_MAX]
     u = float_work[_U : _U + N_MAX + 1]
     d = float_work[_D : _D + N_MAX]
     z = float_work[_Z : _Z + N_MAX]
@@ -264,15 +268,17 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     act = int_work[0:N_MAX]
     side = int_work[N_MAX : 2 * N_MAX]
     mark = int_work[_INT_WORK_FIXED : _INT_WORK_FIXED + n + m]
-    # explicit loops: numba's slice assignment (J[:, :] = 0) measured 3 % slower here
+    # J, R (row-major N_MAX × N_MAX) and the polish's K are flat views: a reshape per
+    # solve called numba's reshape helper; explicit loops, as slice assignment measured 3 %
+    # slower here
     for i in range(n + m):
         mark[i] = 0
     for i in range(N_MAX):
         for k in range(N_MAX):
-            J[i, k] = 0.0
-            R[i, k] = 0.0
+            J[i * N_MAX + k] = 0.0
+            R[i * N_MAX + k] = 0.0
     for i in range(n):
-        J[i, i] = 1.0 / math.sqrt(g[i])
+        J[i * N_MAX + i] = 1.0 / math.sqrt(g[i])
         x[i] = -f[i] / g[i]
     q = 0
     # exact mode: regularised slacks at their lower bounds (multiplier g lb + f >= 0), a
@@ -298,14 +304,17 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
         p = -1
         sp = 0
         for c in range(n + m):
-            nrm = rnorm[c]
             val = _dot_row(c, 1, n, A, x)
-            tol = max(PRIMAL_TOL * cscale[c], ptol)
             for lower_first in range(2):  # the lower bound, then the upper one
                 sense = 1 - 2 * lower_first
                 bound = _bound_of(c, sense, n, lb, ub, lower, upper)
                 shortfall = bound - sense * val
-                if mark[c] != sense and bound > -BIG and shortfall > tol:
+                # shortfall > max(PRIMAL_TOL scale, ptol), the scale computed only if needed
+                if (
+                    mark[c] != sense and bound > -BIG and shortfall > ptol
+                    and shortfall > PRIMAL_TOL * _scale_of(c, n, A, lower, upper, lb, ub, cscale)
+                ):
+                    nrm = _norm_of(c, n, A, g, rnorm)
                     if nrm == 0.0:
                         return INFEASIBLE, q
                     v = shortfall / nrm
@@ -332,13 +341,13 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
             for i in range(n):
                 acc = 0.0
                 for k in range(q, n):
-                    acc += J[i, k] * d[k]
+                    acc += J[i * N_MAX + k] * d[k]
                 z[i] = acc
             for k in range(q - 1, -1, -1):
                 acc = d[k]
                 for j in range(k + 1, q):
-                    acc -= R[k, j] * r[j]
-                r[k] = acc / R[k, k]
+                    acc -= R[k * N_MAX + j] * r[j]
+                r[k] = acc / R[k * N_MAX + k]
             # step 2b: partial (dual) step t1 and full step t2
             t1 = math.inf
             kdrop = -1
@@ -382,59 +391,59 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
     regular, primal feasible and dual feasible. Returns whether it was accepted."""
     act = int_work[0:N_MAX]
     side = int_work[N_MAX : 2 * N_MAX]
-    K = float_work[_K : _K + 2 * N_MAX * _KW].reshape((2 * N_MAX, _KW))
+    K = float_work[_K : _K + 2 * N_MAX * _KW]
     sol = float_work[_KS : _KS + 2 * N_MAX]
     xp = float_work[_XP : _XP + N_MAX]
     size = n + q
     for i in range(size):
         for j in range(size + 1):
-            K[i, j] = 0.0
+            K[i * _KW + j] = 0.0
     # stationarity rows: h_i x_i - Σ_j λ_j N_ji = -f_i ; active rows: N_j x = b_j
     for i in range(n):
-        K[i, i] = hess[i]
-        K[i, size] = -f[i]
+        K[i * _KW + i] = hess[i]
+        K[i * _KW + size] = -f[i]
     for jj in range(q):
         c = act[jj]
         s = side[jj]
         if c < n:
-            K[c, n + jj] = -s
-            K[n + jj, c] = s
+            K[c * _KW + (n + jj)] = -s
+            K[(n + jj) * _KW + c] = s
         else:
             for i in range(n):
-                K[i, n + jj] = -s * A[c - n, i]
-                K[n + jj, i] = s * A[c - n, i]
-        K[n + jj, size] = _bound_of(c, s, n, lb, ub, lower, upper)
+                K[i * _KW + (n + jj)] = -s * A[c - n, i]
+                K[(n + jj) * _KW + i] = s * A[c - n, i]
+        K[(n + jj) * _KW + size] = _bound_of(c, s, n, lb, ub, lower, upper)
     kmax = 0.0
     for i in range(size):
         for j in range(size):
-            v = abs(K[i, j])
+            v = abs(K[i * _KW + j])
             if v > kmax:
                 kmax = v
     # Gaussian elimination with partial pivoting
     for col in range(size):
         piv = col
-        pv = abs(K[col, col])
+        pv = abs(K[col * _KW + col])
         for i in range(col + 1, size):
-            if abs(K[i, col]) > pv:
-                pv = abs(K[i, col])
+            if abs(K[i * _KW + col]) > pv:
+                pv = abs(K[i * _KW + col])
                 piv = i
         if pv <= 1e-13 * kmax:
             return False
         if piv != col:
             for j in range(col, size + 1):
-                tmp = K[col, j]
-                K[col, j] = K[piv, j]
-                K[piv, j] = tmp
+                tmp = K[col * _KW + j]
+                K[col * _KW + j] = K[piv * _KW + j]
+                K[piv * _KW + j] = tmp
         for i in range(col + 1, size):
-            fac = K[i, col] / K[col, col]
+            fac = K[i * _KW + col] / K[col * _KW + col]
             if fac != 0.0:
                 for j in range(col, size + 1):
-                    K[i, j] -= fac * K[col, j]
+                    K[i * _KW + j] -= fac * K[col * _KW + j]
     for i in range(size - 1, -1, -1):
-        acc = K[i, size]
+        acc = K[i * _KW + size]
         for j in range(i + 1, size):
-            acc -= K[i, j] * sol[j]
-        sol[i] = acc / K[i, i]
+            acc -= K[i * _KW + j] * sol[j]
+        sol[i] = acc / K[i * _KW + i]
     lam_max = 0.0
     for jj in range(q):
         if abs(sol[n + jj]) > lam_max:
@@ -451,11 +460,16 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
             xmax = abs(xp[i])
     for c in range(n + m):
         val = _dot_row(c, 1, n, A, xp)
-        tol = max(CHECK_TOL * cscale[c] * (1.0 + xmax), ptol)
         for lower_first in range(2):
             sense = 1 - 2 * lower_first
             bound = _bound_of(c, sense, n, lb, ub, lower, upper)
-            if bound > -BIG and bound - sense * val > tol:
+            excess = bound - sense * val
+            # excess > max(CHECK_TOL scale (1 + xmax), ptol), the scale computed only if needed
+            if (
+                bound > -BIG and excess > ptol
+                and excess > CHECK_TOL * _scale_of(c, n, A, lower, upper, lb, ub, cscale)
+                * (1.0 + xmax)
+            ):
                 return False
     u = float_work[_U : _U + N_MAX + 1]
     for i in range(n):
@@ -466,18 +480,53 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
 
 
 @njit(**UNCOUNTED)
-def _metric(n, m, hess, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
-    """The regularised Hessian ``g`` and every constraint's norm in its metric,
-    ``|N diag(g)^-1/2|``, by which the most violated constraint is chosen (DAQP's
-    normalised slack)."""
-    for i in range(n):
-        g[i] = eps if hess[i] == 0.0 else hess[i]
-        rnorm[i] = 1.0 / math.sqrt(g[i])
-    for j in range(m):
+def _scale_of(c, n, A, lower, upper, lb, ub, cscale):  # type: ignore[no-untyped-def]
+    """Constraint ``c``'s scale, ``1 + |its largest finite bound|`` (plus ``|A_j|`` for a
+    row), to which its tolerances are relative; computed the first time a solve needs it
+    (a violation beyond the primal tolerance) and kept in ``cscale[c]`` (``-1``: not yet)."""
+    scale = cscale[c]
+    if scale >= 0.0:
+        return scale
+    if c < n:
+        scale = 1.0 + _finite_magnitude(lb[c], ub[c])
+    else:
+        j = c - n
         acc = 0.0
         for i in range(n):
-            acc += A[j, i] * A[j, i] / g[i]
-        rnorm[n + j] = math.sqrt(acc)
+            acc += A[j, i] * A[j, i]
+        scale = 1.0 + _finite_magnitude(lower[j], upper[j]) + math.sqrt(acc)
+    cscale[c] = scale
+    return scale
+
+
+@njit(**UNCOUNTED)
+def _metric(n, m, hess, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
+    """The regularised Hessian ``g``; every constraint's norm in its metric is forgotten
+    (``rnorm = -1``: :func:`_norm_of` computes it when the constraint is first violated)."""
+    for i in range(n):
+        g[i] = eps if hess[i] == 0.0 else hess[i]
+    for c in range(n + m):
+        rnorm[c] = -1.0
+
+
+@njit(**UNCOUNTED)
+def _norm_of(c, n, A, g, rnorm):  # type: ignore[no-untyped-def]
+    """Constraint ``c``'s norm in the metric of ``g``, ``|N diag(g)^-1/2|``, by which the
+    most violated constraint is chosen (DAQP's normalised slack); computed once per
+    :func:`_metric` and kept in ``rnorm[c]``. Only violated constraints need it, so the
+    others' (a division per entry and a root) are never computed."""
+    nrm = rnorm[c]
+    if nrm >= 0.0:
+        return nrm
+    if c < n:
+        nrm = 1.0 / math.sqrt(g[c])
+    else:
+        acc = 0.0
+        for i in range(n):
+            acc += A[c - n, i] * A[c - n, i] / g[i]
+        nrm = math.sqrt(acc)
+    rnorm[c] = nrm
+    return nrm
 
 
 @njit(**UNCOUNTED)
@@ -519,17 +568,14 @@ def solve_qp(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, pt
     for i in range(n):
         if hess[i] == 0.0:
             n_prox += 1
-        cscale[i] = 1.0 + _finite_magnitude(lb[i], ub[i])
+        cscale[i] = -1.0  # not computed yet (:func:`_scale_of`)
     for j in range(m):
-        acc = 0.0
         for i in range(n):
-            a = A[j, i]
-            if not math.isfinite(a):
+            if not math.isfinite(A[j, i]):
                 return FAILED
-            acc += a * a
         if math.isnan(lower[j]) or math.isnan(upper[j]):
             return FAILED
-        cscale[n + j] = 1.0 + _finite_magnitude(lower[j], upper[j]) + math.sqrt(acc)
+        cscale[n + j] = -1.0
     mode_tol = ptol
     eps = DAQP_EPS_PROX if mode_tol > 0.0 else EPS_PROX * hmax
     _metric(n, m, hess, A, eps, g, rnorm)
