@@ -168,11 +168,10 @@ def reweight(x, obstacles, params, flags, n_rows, r, m):  # type: ignore[no-unty
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def shortfall(n_rows, G, c, keep, phi, mass, g, u1):  # type: ignore[no-untyped-def]
+def shortfall(n_rows, G, c, keep, by, bz, mass, g, u1):  # type: ignore[no-untyped-def]
     """``(largest shortfall in m/s², its row or -1)`` of the kept barrier rows at thrust
-    ``u1`` along the current thrust axis (the rows without their slack)."""
-    by = -math.sin(phi)
-    bz = math.cos(phi)
+    ``u1`` along the current thrust axis ``b(φ) = (by, bz)`` (the rows without their
+    slack)."""
     worst = 0.0
     row = -1
     for j in range(n_rows):
@@ -225,12 +224,17 @@ def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x
         return False
     stage = int(memory[Memory.ATT_STAGE])
     barriers = obstacle_rows(flags, memory) and n_rows > 0
+    by = 0.0
+    bz = 0.0
+    if barriers:  # the thrust axis b(φ), once for the put-back check and the shortfall
+        by = -math.sin(x[State.PHI])
+        bz = math.cos(x[State.PHI])
     if (
         barriers
         and stage == 0
         and selection.put_back_violated(
-            n_rows, G, c, keep, -math.sin(x[State.PHI]), math.cos(x[State.PHI]),
-            params[Param.MASS], qp_x[0], qp_x[3], params[Param.GRAVITY],
+            n_rows, G, c, keep, by, bz, params[Param.MASS], qp_x[0], qp_x[3],
+            params[Param.GRAVITY],
         )
     ):
         selection.count_resolve(memory, Memory.ATT_RESOLVES, Memory.ATT_FULL_QP, n_rows, keep)
@@ -239,7 +243,7 @@ def digest(status, x, obstacles, memory, params, flags, n_rows, G, c, keep, qp_x
     row = -1
     if barriers:
         worst, row = shortfall(
-            n_rows, G, c, keep, x[State.PHI], params[Param.MASS], params[Param.GRAVITY], qp_x[0]
+            n_rows, G, c, keep, by, bz, params[Param.MASS], params[Param.GRAVITY], qp_x[0]
         )
     if (
         stage == 0
