@@ -42,6 +42,8 @@ INF = math.inf
 N_INSTANCES = 2000  # feasible instances compared per setting
 ORACLE = "daqp"
 CHECKED = (COMPILED, "quadprog")  # compared with the oracle on every instance
+#: instances a comparison may find where the oracle itself fails (each judged by an LP)
+ORACLE_FAILURES_ALLOWED = 2
 CLARABEL = "qpsolvers:clarabel"
 HAS_CLARABEL = CLARABEL in available_backends()
 VEHICLES = [VehicleParams(), VehicleParams(thrust_to_weight=None)]
@@ -227,12 +229,21 @@ def compare_backends(qps: Iterator[QP], n_feasible: int) -> dict[str, int]:
     """Solve until ``n_feasible`` instances are feasible for the oracle (DAQP); the
     compiled solver and quadprog must agree with it on every one."""
     counts = {"feasible": 0, "infeasible": 0, "semidefinite": 0, "clarabel_compared": 0,
-              "clarabel_unsolved": 0, "lp_checked": 0}
+              "clarabel_unsolved": 0, "lp_checked": 0, "oracle_failed": 0}
     while counts["feasible"] < n_feasible:
         qp = next(qps)
         oracle = solve(qp, ORACLE)
-        assert oracle.status != QPStatus.FAILED, oracle.message
         results = {name: solve(qp, name) for name in CHECKED}
+        if oracle.status == QPStatus.FAILED:
+            # DAQP gives up (code -2) on one infeasible instance of the linear setting on
+            # a CPU without AVX-512 (the generated instances differ in their last bits
+            # between CPUs); HiGHS's LP judges it instead, and it must stay rare
+            counts["oracle_failed"] += 1
+            assert counts["oracle_failed"] <= ORACLE_FAILURES_ALLOWED, oracle.message
+            assert certainly_infeasible(qp), "DAQP failed on a feasible instance"
+            for name, result in results.items():
+                assert result.status == QPStatus.INFEASIBLE, (name, result.status, result.x)
+            continue
         if oracle.status == QPStatus.INFEASIBLE:
             counts["infeasible"] += 1
             for name, result in results.items():
