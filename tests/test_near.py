@@ -328,7 +328,7 @@ def test_the_grid_of_movers_finds_the_near_set_as_they_drift() -> None:
             assert r.near_index[:count].tolist() == np.flatnonzero(distance <= radius).tolist()
             found += count
         reach = float(rng.uniform(0, 20))
-        k = near.candidates(x[State.Y], x[State.Z], reach, t, r, out)
+        k = near.candidates(x[State.Y], x[State.Z], reach, t, table, r, out)
         assert set(np.flatnonzero(distance <= reach)) <= set(out[:k].tolist())
         assert k < n  # not the whole table
         threshold = near.REBIN_CELLS * r.grid_real[near.GRID_CELL]

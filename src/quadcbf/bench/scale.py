@@ -1,14 +1,11 @@
 """The controller step against many obstacles, with and without the near set (issue 13).
 
-``python -m quadcbf.bench.scale [--counts 10 100 1000 10000] [--repeats 200]`` builds the
-``dynamic15`` controller, puts ``N`` obstacles (seeded: uniform over a square whose side
-grows as ``sqrt(N)``, so the local density is fixed, moving at up to 1 m/s) around the
-vehicle, and times :func:`quadcbf.kernels.step.control_step` with ``StepPart.FULL`` (rows,
-position QP, mapping, attitude QP) in compiled code, ``repeats`` times at each of a few
-seeded states; it prints the median µs per step with the near set (``Flag.NEAR_SET``,
-:mod:`quadcbf.kernels.near`) off and on and checks that both give the same answer.
+``python -m quadcbf.bench.scale [--counts 15 100 1000 10000]`` prints the scaling curve
+below for the given counts (``quadcbf bench --scaling`` adds 10⁵ and the point-cloud row).
+The obstacles of a count ``N`` are seeded discs uniform over a square whose side grows as
+``sqrt(N)`` around the vehicle, so the local density is fixed (:func:`field`).
 
-``quadcbf bench --scaling`` prints the scaling curve: the full step *as flown* among 15 …
+The scaling curve: the full step *as flown* among 15 …
 10⁵ moving (constant velocity) and static discs at that fixed density. Each call is what a
 compiled flight whose log keeps no per-obstacle column does at a position update
 (:func:`quadcbf.kernels.flight.sample_and_step`): the obstacles' motion laws evaluated
@@ -19,7 +16,7 @@ re-binning (one pass over the table, due every ``REBIN_CELLS`` cells of drift) i
 its own and spread over the position updates between two of them (the *amortised* step).
 Beside it, the same calls with the near set off (every motion law, every row). The growth
 exponent is fitted to ``log(amortised step)`` against ``log N`` from 10³ obstacles up; a
-point-cloud row times the full step among one ``forest_lidar`` scan's points (static discs).
+point-cloud row times the same calls among one ``forest_lidar`` scan's points (static discs).
 """
 
 from __future__ import annotations
@@ -45,7 +42,6 @@ from quadcbf.kernels.layout import Obstacle
 from quadcbf.kernels.layout import StepPart
 from quadcbf.kernels.motion import MPAR_WIDTH
 from quadcbf.kernels.regions import views
-from quadcbf.kernels.step import control_step
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
 from quadcbf.scenarios.build import make_arena
@@ -54,16 +50,6 @@ from quadcbf.scenarios.build import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 DENSITY = 0.25  # obstacles per m²
-
-
-@njit(cache=True, error_model="numpy")
-def _loop(x, table, params, flags, memory, scratch_f, scratch_i, repeats):  # type: ignore[no-untyped-def]
-    errors = 0
-    for _ in range(repeats):
-        memory[Memory.LAST_TIME] = -math.inf
-        memory[Memory.STEP_PART] = StepPart.FULL.value
-        errors += control_step(0.0, x, table, params, flags, memory, scratch_f, scratch_i)
-    return errors
 
 
 def field(n: int, seed: int, moving: bool = True) -> np.ndarray:
@@ -89,38 +75,6 @@ def _controller(capacity: int, near_set: NearSet) -> HierarchicalController:
     ctrl.ensure_capacity(capacity)
     ctrl.flags[Flag.NEAR_SET] = near_set
     return ctrl
-
-
-def time_steps(table: np.ndarray, centre: tuple[float, float], near_set: NearSet,
-               repeats: int, states: int = 5) -> tuple[float, np.ndarray]:
-    """(median µs per full step, the answers ``a``) at ``states`` seeded states at
-    ``centre`` (velocities ~ N(0, 1) m/s), each step timed ``repeats`` times in compiled
-    code after 3 untimed ones. With the near set on, a static table is binned once into its
-    grid first (:func:`quadcbf.kernels.near.build_grid`), as the compiled flight does."""
-    ctrl = _controller(table.shape[0], near_set)
-    static = not np.any(table[:, Obstacle.VELOCITY_Y : Obstacle.ACCEL_Z + 1])
-    if near_set != NearSet.OFF and static:
-        near.build_grid(table, ctrl.regions, 0.0, 0.0, 0.0)
-    rng = np.random.default_rng(3)
-    times, answers = [], []
-    for _ in range(states):
-        x = np.array([centre[0], rng.normal(0, 1), centre[1], rng.normal(0, 1), 0.0, 0.0])
-        _loop(x, table, ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f, ctrl.scratch_i, 3)
-        answers.append([ctrl.memory[Memory.ACCEL_Y], ctrl.memory[Memory.ACCEL_Z]])
-        started = time.perf_counter()
-        errors = _loop(x, table, ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f,
-                       ctrl.scratch_i, repeats)
-        times.append((time.perf_counter() - started) / repeats * 1e6)
-        if errors:
-            raise RuntimeError(f"bench.scale: the step refused its input ({errors})")
-    return float(np.median(times)), np.array(answers)
-
-
-def measure(n: int, near_set: NearSet, repeats: int, states: int = 5,
-            moving: bool = True) -> tuple[float, np.ndarray]:
-    """(median µs per full step, the answers ``a`` at each state) among :func:`field`'s
-    ``n`` obstacles, the vehicle at its centre (5, 5)."""
-    return time_steps(field(n, 7, moving), (5.0, 5.0), near_set, repeats, states)
 
 
 #: the scaling curve's obstacle counts (``quadcbf bench --scaling``)
@@ -324,8 +278,8 @@ def point_cloud(name: str = "forest_lidar") -> PointCloudRow:
     start = (float(scenario.start[0]), float(scenario.start[1]))
     points = lidar.scan(start, truth, 0.0, (arena.y_min, arena.y_max, arena.z_min, arena.z_max))
     table = lidar.snapshot(points).table
-    step, _ = time_steps(table, start, NearSet.NEAR_VALUES, repeats_for(table.shape[0]))
-    return PointCloudRow(name, int(table.shape[0]), lidar.point_radius, step)
+    step = time_flown(table, start, NearSet.NEAR_VALUES, NEAR_CALLS)
+    return PointCloudRow(name, int(table.shape[0]), lidar.point_radius, step.median_us)
 
 
 def format_scaling(rows: list[ScalingRow], cloud: PointCloudRow | None) -> str:
@@ -369,14 +323,9 @@ def format_scaling(rows: list[ScalingRow], cloud: PointCloudRow | None) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--counts", type=int, nargs="+", default=[10, 100, 1000, 10000])
-    parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--counts", type=int, nargs="+", default=[15, 100, 1000, 10000])
     args = parser.parse_args(argv)
-    print(f"{'N':>7} {'off µs':>9} {'near µs':>9} {'ratio':>6}  same answer")
-    for n in args.counts:
-        off, a_off = measure(n, NearSet.OFF, args.repeats)
-        on, a_on = measure(n, NearSet.NEAR_VALUES, args.repeats)
-        print(f"{n:>7} {off:9.2f} {on:9.2f} {off / on:6.2f}  {np.array_equal(a_off, a_on)}")
+    print(format_scaling(scaling(tuple(args.counts)), None))
 
 
 if __name__ == "__main__":

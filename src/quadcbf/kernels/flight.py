@@ -38,7 +38,7 @@ from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.plant import integrate
 from quadcbf.kernels.plant import saturate
 from quadcbf.kernels.regions import views
-from quadcbf.kernels.step import step_in
+from quadcbf.kernels.step import inlined_step
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -181,13 +181,16 @@ def sample_and_step(t, x, params, flags, memory, regions, motion_kind, motion_pa
     n = obstacles.shape[0]
     grid = regions.grid_shape[0] != 0
     lazy = reach < math.inf and grid
+    every_evaluated = False
     if grid and near.rebin_due(t, regions):
         obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+        # left unbuilt when an evaluated row is not finite
         near.build_grid(obstacles, regions, t, regions.grid_real[near.GRID_SPEED],
                         regions.grid_real[near.GRID_ACCEL])
+        every_evaluated = True
         lazy = False
     if lazy:
-        evaluated = near.candidates(x[State.Y], x[State.Z], reach, t, regions,
+        evaluated = near.candidates(x[State.Y], x[State.Z], reach, t, obstacles, regions,
                                     regions.near_index)
         states_of(t, regions.near_index, evaluated, motion_kind, motion_par, wp_pts, wp_len,
                   wp_cum, obstacles)
@@ -196,21 +199,23 @@ def sample_and_step(t, x, params, flags, memory, regions, motion_kind, motion_pa
         lazy = evaluated < n and regions.grid_shape[0] != 0
         for i in range(MEMORY_SIZE):
             regions.tick_memory[i] = memory[i]
-    if not lazy:
+    if not lazy and not every_evaluated:
         obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
         if regions.grid_shape[0] != 0 and not all_finite(obstacles):
             near.clear_grid(regions)
-    started = cycles() if timing else 0
-    error = step_in(t, x, obstacles, params, flags, memory, regions)
-    spent = cycles() - started if timing else 0
-    if lazy and not (memory[Memory.NEAR_COUNT] >= 0.0 and memory[Memory.NEAR_RADIUS] <= reach):
+    spent = 0
+    for _ in range(2):  # one site: the step is inlined once
+        started = cycles() if timing else 0
+        error = inlined_step(t, x, obstacles, params, flags, memory, regions)
+        spent += cycles() - started if timing else 0
+        if not lazy or (memory[Memory.NEAR_COUNT] >= 0.0
+                        and memory[Memory.NEAR_RADIUS] <= reach):
+            break
+        # the step read an obstacle left unevaluated: again, on every obstacle
         for i in range(MEMORY_SIZE):
             memory[i] = regions.tick_memory[i]
         obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
         lazy = False
-        started = cycles() if timing else 0
-        error = step_in(t, x, obstacles, params, flags, memory, regions)
-        spent += cycles() - started if timing else 0
     if lazy and not near.settles_clearance(
         x, obstacles, vehicle_radius, regions.near_index, int(memory[Memory.NEAR_COUNT]),
         memory[Memory.NEAR_RADIUS], memory[Memory.NEAR_BOUND],

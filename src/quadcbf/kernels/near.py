@@ -207,12 +207,13 @@ def grid_query(py, pz, radius, t, table, r):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def candidates(py, pz, reach, t, r, out):  # type: ignore[no-untyped-def]
-    """Every obstacle of the built grid of regions ``r`` that can be within ``reach`` of
-    ``(py, pz)`` at ``t`` (binned in a cell within ``reach`` plus the :func:`drift`), into
-    ``out``, cell by cell; returns how many. Reads no obstacle's state."""
+def candidates(py, pz, reach, t, table, r, out):  # type: ignore[no-untyped-def]
+    """Every obstacle of ``table`` binned in the built grid of regions ``r`` that can be
+    within ``reach`` of ``(py, pz)`` at ``t`` (binned in a cell within ``reach`` plus the
+    :func:`drift`), into ``out``, cell by cell; returns how many. Reads no row of
+    ``table`` (the rows not yet evaluated at ``t`` may be stale)."""
     return spatial.within(
-        py, pz, math.inf, reach + drift(t, r), r.near_table, r.grid_real[GRID_Y0],
+        py, pz, math.inf, reach + drift(t, r), table, r.grid_real[GRID_Y0],
         r.grid_real[GRID_Z0], r.grid_real[GRID_CELL], r.grid_shape[1], r.grid_shape[2],
         r.grid_starts, r.grid_order, out,
     )

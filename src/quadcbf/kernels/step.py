@@ -256,56 +256,75 @@ def _solve(phase, x, obstacles, params, flags, memory, r, guard):  # type: ignor
     return True
 
 
-@njit(**UNCOUNTED)
-def _near_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
-    """The step on the near set (:mod:`.near`); returns whether it stands. When it does not
-    (not eligible, no useful near set, a solve beyond ``accel_guess``, or a case where the
-    far obstacles could matter), the memory is as it was before the call."""
-    if not near.eligible(t, flags, memory):
-        return False
-    guess = memory[Memory.ACCEL_GUESS]
-    count, radius, bound = near.find(t, x, obstacles, params, flags, guess, r)
-    if count < 0:
-        return False
-    table = r.near_table[:count]
-    near.gather(obstacles, r.near_index, count, table)
-    saved = r.saved_memory
-    for i in range(saved.shape[0]):
-        saved[i] = memory[i]
-    phase = begin_in(t, x, table, params, flags, memory, r)
+@njit(cache=True, error_model="numpy", inline="always")
+def _near_set(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """The near set (:mod:`.near`) the step may run on: ``(count, radius, bound)``, its rows
+    gathered into ``r.near_table[:count]``; ``count = -1``: none (not eligible, or no
+    useful near set)."""
     if (
-        memory[Memory.ERROR] != StepError.NONE.value
-        or not _solve(phase, x, table, params, flags, memory, r, guess)
-        or near.needs_whole_table(memory, flags)
+        obstacles.shape[0] < near.NEAR_MIN_OBSTACLES
+        or flags[Flag.NEAR_SET] == NearSet.OFF.value
+        or not near.eligible(t, flags, memory)
     ):
-        for i in range(saved.shape[0]):
-            memory[i] = saved[i]
-        return False
-    n = obstacles.shape[0]
-    near.to_whole_table(memory, r, count, n)
-    if flags[Flag.NEAR_SET] == NearSet.ALL_VALUES.value:
-        barrier_values(x, obstacles, params, flags, -1, r.rows_h, r.values)
-    memory[Memory.NEAR_COUNT] = count
-    memory[Memory.NEAR_RADIUS] = radius
-    memory[Memory.NEAR_BOUND] = bound
-    return True
+        return -1, math.inf, 0.0
+    count, radius, bound = near.find(t, x, obstacles, params, flags,
+                                     memory[Memory.ACCEL_GUESS], r)
+    if count >= 0:
+        near.gather(obstacles, r.near_index, count, r.near_table)
+    return count, radius, bound
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def inlined_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
+    """:func:`step_in`, inlined into its caller: for the whole-flight loop
+    (:func:`quadcbf.kernels.flight.sample_and_step`), where calling the compiled step made
+    a 10 s ``dynamic15`` flight ~12 % slower (38-41 ms against 33-34 ms; docs/performance.md).
+    Every other caller calls :func:`step_in`, compiled once.
+
+    The step on the near set stands unless its input was refused, a solve's acceleration
+    went beyond ``memory[ACCEL_GUESS]`` (the near set's proof does not cover it) or it went
+    where the far obstacles could matter (:func:`.near.needs_whole_table`); then the memory
+    is put back as it was and the step is run on the whole table. Both runs go through the
+    one site of the loop below, so that the step's code is compiled once per caller."""
+    count, radius, bound = _near_set(t, x, obstacles, params, flags, memory, r)
+    saved = r.saved_memory
+    if count >= 0:
+        for i in range(saved.shape[0]):
+            saved[i] = memory[i]
+    n = obstacles.shape[0]
+    for run in range(2):
+        on_near_set = run == 0
+        if on_near_set and count < 0:
+            continue
+        table = r.near_table[:count] if on_near_set else obstacles[:n]
+        guard = memory[Memory.ACCEL_GUESS] if on_near_set else math.inf
+        if not on_near_set:
+            memory[Memory.NEAR_COUNT] = -1.0
+        phase = begin_in(t, x, table, params, flags, memory, r)
+        stands = not on_near_set or memory[Memory.ERROR] == StepError.NONE.value
+        stands = stands and _solve(phase, x, table, params, flags, memory, r, guard)
+        if on_near_set and (not stands or near.needs_whole_table(memory, flags)):
+            for i in range(saved.shape[0]):
+                memory[i] = saved[i]
+            continue
+        if on_near_set:
+            near.to_whole_table(memory, r, count, n)
+            if flags[Flag.NEAR_SET] == NearSet.ALL_VALUES.value:
+                barrier_values(x, obstacles, params, flags, -1, r.rows_h, r.values)
+            memory[Memory.NEAR_COUNT] = count
+            memory[Memory.NEAR_RADIUS] = radius
+            memory[Memory.NEAR_BOUND] = bound
+        break
+    return int(memory[Memory.ERROR])
+
+
+@njit(**UNCOUNTED)
 def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
     """:func:`control_step` on the :class:`~quadcbf.kernels.regions.Regions` ``r``: the
     compiled solver (DAQP-compatible primal tolerance) solves every QP of the step, on the
-    near set when it stands (:mod:`.near`), else on the whole table."""
-    if (
-        obstacles.shape[0] >= near.NEAR_MIN_OBSTACLES
-        and flags[Flag.NEAR_SET] != NearSet.OFF.value
-        and _near_step(t, x, obstacles, params, flags, memory, r)
-    ):
-        return int(memory[Memory.ERROR])
-    memory[Memory.NEAR_COUNT] = -1.0
-    phase = begin_in(t, x, obstacles, params, flags, memory, r)
-    _solve(phase, x, obstacles, params, flags, memory, r, math.inf)
-    return int(memory[Memory.ERROR])
+    near set when it stands (:mod:`.near`), else on the whole table (:func:`inlined_step`).
+    Compiled once, not inlined: the entry points below and the bench's kernels call it."""
+    return inlined_step(t, x, obstacles, params, flags, memory, r)
 
 
 @njit(**UNCOUNTED)
