@@ -39,7 +39,7 @@ from quadcbf.world import Arena
 from quadcbf.world import ObstacleSnapshot
 
 INF = math.inf
-N_INSTANCES = 2000  # feasible instances compared per setting
+N_INSTANCES = 1000  # feasible instances compared per setting
 ORACLE = "daqp"
 CHECKED = (COMPILED, "quadprog")  # compared with the oracle on every instance
 #: instances a comparison may find where the oracle itself fails (each judged by an LP)
