@@ -32,6 +32,7 @@ from numba import njit
 from quadcbf.controllers import HierarchicalController
 from quadcbf.kernels import clock
 from quadcbf.kernels import near
+from quadcbf.kernels.flight import rebin_grid
 from quadcbf.kernels.flight import sample_and_step
 from quadcbf.kernels.flight import start_grid
 from quadcbf.kernels.layout import Flag
@@ -107,10 +108,16 @@ def _flown(t0, x, table, kind, mpar, wp_pts, wp_len, wp_cum, params, flags, memo
 
 
 @njit(cache=True, error_model="numpy")
-def _rebin(t, table, kind, mpar, wp_pts, wp_len, wp_cum, params, flags, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
-    """The grid binned at ``t`` as a flight re-bins it (every motion law evaluated)."""
+def _bin(t, table, kind, mpar, wp_pts, wp_len, wp_cum, params, flags, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """The grid binned at ``t`` as a flight bins it at its start."""
     start_grid(t, kind, mpar, wp_pts, wp_len, wp_cum, table, params, flags,
                views(scratch_f, scratch_i))
+
+
+@njit(cache=True, error_model="numpy")
+def _rebin(t, table, kind, mpar, wp_pts, wp_len, wp_cum, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """The built grid binned again at ``t`` as a flight re-bins it (:func:`rebin_grid`)."""
+    rebin_grid(t, kind, mpar, wp_pts, wp_len, wp_cum, table, views(scratch_f, scratch_i))
 
 
 def laws(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -161,8 +168,8 @@ def time_flown(table: np.ndarray, centre: tuple[float, float], near_set: NearSet
     for s in range(states):
         x = np.array([centre[0], rng.normal(0, 1), centre[1], rng.normal(0, 1), 0.0, 0.0])
         t0 = s * STATE_STRIDE
-        _rebin(t0, flown, kind, mpar, wp_pts, wp_len, wp_cum, ctrl.params, ctrl.flags,
-               ctrl.scratch_f, ctrl.scratch_i)
+        _bin(t0, flown, kind, mpar, wp_pts, wp_len, wp_cum, ctrl.params, ctrl.flags,
+             ctrl.scratch_f, ctrl.scratch_i)
         a = np.zeros((WARM_UP_CALLS + calls, 2))
         spent = np.zeros(WARM_UP_CALLS + calls, dtype=np.int64)
         started = time.perf_counter()
@@ -184,8 +191,8 @@ def time_flown(table: np.ndarray, centre: tuple[float, float], near_set: NearSet
         times = []
         for _ in range(5):
             started = time.perf_counter()
-            _rebin(0.0, flown, kind, mpar, wp_pts, wp_len, wp_cum, ctrl.params, ctrl.flags,
-                   ctrl.scratch_f, ctrl.scratch_i)
+            _rebin(0.0, flown, kind, mpar, wp_pts, wp_len, wp_cum, ctrl.scratch_f,
+                   ctrl.scratch_i)
             times.append((time.perf_counter() - started) * 1e6)
         rebin_us = float(np.median(times))
         per_rebin = near.REBIN_CELLS * float(r.grid_real[near.GRID_CELL]) / speed / period

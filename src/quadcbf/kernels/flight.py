@@ -152,6 +152,16 @@ def start_grid(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, pa
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def rebin_grid(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, regions):  # type: ignore[no-untyped-def]
+    """Bin the obstacles at ``t`` into the built grid of ``regions`` again, with the bounds
+    on their speed and acceleration it was built with (every motion law evaluated; the
+    grid is left unbuilt when a row is not finite)."""
+    obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
+    near.build_grid(obstacles, regions, t, regions.grid_real[near.GRID_SPEED],
+                    regions.grid_real[near.GRID_ACCEL])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _next_reach(memory):  # type: ignore[no-untyped-def]
     """How far from the vehicle the next tick evaluates movers exactly: a little beyond
     this step's near radius when its near set stood, else everywhere (``inf``)."""
@@ -183,10 +193,7 @@ def sample_and_step(t, x, params, flags, memory, regions, motion_kind, motion_pa
     lazy = reach < math.inf and grid
     every_evaluated = False
     if grid and near.rebin_due(t, regions):
-        obstacle_states(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles)
-        # left unbuilt when an evaluated row is not finite
-        near.build_grid(obstacles, regions, t, regions.grid_real[near.GRID_SPEED],
-                        regions.grid_real[near.GRID_ACCEL])
+        rebin_grid(t, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, regions)
         every_evaluated = True
         lazy = False
     if lazy:
