@@ -18,12 +18,15 @@ from quadcbf.kernels.layout import PERIOD_TOL
 from quadcbf.kernels.layout import Fallback
 from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.layout import Outcome
+from quadcbf.kernels.layout import Phase
 from quadcbf.kernels.layout import QPStatus
+from quadcbf.kernels.layout import StepError
 from quadcbf.kernels.step import next_period
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios.build import build
 from quadcbf.scenarios.build import make_arena
 from quadcbf.scenarios.build import make_reference
+from quadcbf.world.obstacles import Column
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 SCENARIO = load_scenario("tuned", [])
@@ -88,6 +91,73 @@ def test_a_table_made_without_checks_is_refused_by_the_kernel(column: int) -> No
 def test_bad_states_are_refused(state: np.ndarray, message: str) -> None:
     with pytest.raises(QuadcbfError, match=message):
         controller().step(0.0, state, snapshot())
+
+
+@pytest.mark.parametrize("columns", [5, 10, 12])
+def test_a_table_with_other_columns_is_refused_by_the_kernel(columns: int) -> None:
+    """A table made without checks (``from_table``) whose rows are not the kernels' 11
+    columns: refused, not read past its rows."""
+    table = np.zeros((2, columns))
+    table[:, 0:2] = [[5.0, 5.0], [7.0, 7.0]]
+    with pytest.raises(QuadcbfError, match="obstacles: expected 11 columns a row"):
+        controller().step(0.0, STATE, ObstacleSnapshot.from_table(table))
+
+
+def _misfit_input(case: str, ctrl: HierarchicalController) -> tuple[np.ndarray, np.ndarray, int]:
+    """A state, a table and the StepError a direct kernel call must answer them with."""
+    table = snapshot().table
+    if case == "short state":
+        return STATE[:4].copy(), table, StepError.STATE_SHAPE
+    if case == "long state":
+        return np.concatenate([STATE, [0.0]]), table, StepError.STATE_SHAPE
+    if case == "columns":
+        return STATE.copy(), np.hstack([table, np.zeros((1, 1))]), StepError.OBSTACLES_SHAPE
+    # one row more than the buffers hold with the four walls' rows (ctrl.capacity = n + 4)
+    many = np.tile(table, (ctrl.capacity - 3, 1))
+    many[:, Column.CENTRE_Y] = np.linspace(1.0, 9.0, many.shape[0])
+    return STATE.copy(), many, StepError.OVER_CAPACITY
+
+
+@pytest.mark.parametrize("entry", ["control_step", "control_step_out", "begin"])
+@pytest.mark.parametrize("case", ["short state", "long state", "columns", "over capacity"])
+def test_the_compiled_entry_points_refuse_what_does_not_fit_their_buffers(
+    entry: str, case: str
+) -> None:
+    """The kernels index without bounds checks: called directly (not through ``step()``,
+    which checks the state and grows the buffers), a state, table or obstacle count that
+    does not fit is answered with its error code and nothing is written to the buffers."""
+    from quadcbf.kernels import step as kernel
+
+    ctrl = controller()
+    x, table, expected = _misfit_input(case, ctrl)
+    arrays = (ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f, ctrl.scratch_i)
+    scratch = ctrl.scratch_f.copy(), ctrl.scratch_i.copy()
+    if entry == "control_step_out":
+        out = np.full(200, 7.0)
+        assert kernel.control_step_out(0.0, x, table, *arrays, out) == expected
+        assert np.all(out == 7.0)
+    elif entry == "control_step":
+        assert kernel.control_step(0.0, x, table, *arrays) == expected
+    else:
+        assert kernel.begin(0.0, x, table, *arrays) == Phase.DONE
+    assert ctrl.memory[Memory.ERROR] == expected
+    assert np.array_equal(ctrl.scratch_f, scratch[0]) and np.array_equal(ctrl.scratch_i, scratch[1])
+
+
+def test_an_output_array_too_short_for_the_answer_is_refused_not_overrun() -> None:
+    from quadcbf.kernels import step as kernel
+    from quadcbf.kernels.output import output_size
+
+    ctrl = controller()
+    table = snapshot().table
+    arrays = (ctrl.params, ctrl.flags, ctrl.memory, ctrl.scratch_f, ctrl.scratch_i)
+    buffer = np.full(output_size(ctrl.capacity), 7.0)
+    short = buffer[:20]  # shorter than the memory alone
+    assert kernel.control_step_out(0.0, STATE, table, *arrays, short) == StepError.OVER_CAPACITY
+    assert np.all(buffer == 7.0)
+    ctrl.reset()
+    assert kernel.control_step_out(0.0, STATE, table, *arrays, buffer) == StepError.NONE
+    assert np.array_equal(buffer[: ctrl.memory.size], ctrl.memory, equal_nan=True)
 
 
 @pytest.mark.parametrize("t", [math.inf, -math.inf, math.nan])

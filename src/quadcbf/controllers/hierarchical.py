@@ -29,6 +29,7 @@ from quadcbf.errors import QuadcbfError
 from quadcbf.kernels import step as kernel
 from quadcbf.kernels.cache import ensure_fresh
 from quadcbf.kernels.layout import MEMORY_SIZE
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
 from quadcbf.kernels.layout import STATE_SIZE
 from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.layout import Param
@@ -55,6 +56,10 @@ _REFUSALS = {
     "size must be finite",
     StepError.TIME_NOT_FINITE: "t: must be finite",
     StepError.TIME_BACKWARDS: "t: time went backwards (call reset() to start a new flight)",
+    StepError.STATE_SHAPE: f"state: expected shape ({STATE_SIZE},)",
+    StepError.OBSTACLES_SHAPE: f"obstacles: expected {OBSTACLE_COLUMNS} columns a row",
+    StepError.OVER_CAPACITY: "obstacles: more than the controller's buffers hold "
+    "(call ensure_capacity)",
 }
 
 

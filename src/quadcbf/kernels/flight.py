@@ -174,7 +174,7 @@ def _next_reach(memory):  # type: ignore[no-untyped-def]
 def sample_and_step(t, x, params, flags, memory, regions, motion_kind, motion_par, wp_pts, wp_len, wp_cum, obstacles, reach, vehicle_radius):  # type: ignore[no-untyped-def]  # noqa: E501
     """A tick's obstacles at ``t`` and its control step; returns ``(error, reach, cycles)``:
     the step's error, the ``reach`` for the next tick (``inf``: evaluate every obstacle) and
-    the clock cycles spent in the control step (:func:`.step.step_in`, both runs when it ran
+    the clock cycles spent in the control step (:func:`.step.inlined_step`, both runs when it ran
     twice; 0 when ``Flag.TIMING`` is off).
 
     With the near set's grid built, the grid is binned again when due

@@ -184,6 +184,9 @@ class StepError(Ordered):
     OBSTACLES_NOT_FINITE = auto()
     TIME_NOT_FINITE = auto()
     TIME_BACKWARDS = auto()
+    STATE_SHAPE = auto()  # the state is not STATE_SIZE numbers
+    OBSTACLES_SHAPE = auto()  # the table's rows are not OBSTACLE_COLUMNS numbers
+    OVER_CAPACITY = auto()  # more obstacles than the scratch buffers were sized for
 
 
 class Outcome(Ordered):

@@ -13,7 +13,7 @@ ellipse row's ``-αh`` is at most ``-α(d - R)``, smaller still). So the row is 
 R`` exceeds the horizon's reach and ``α (d² - R²)/(2d) > accel_guess + accel + β|w|``, each
 with ``FAR_MARGIN`` to spare. Both tests grow with ``d``, so there is one distance
 :func:`far_radius` beyond which every obstacle passes them. The near set is the obstacles
-whose centre lies within it; a step on the near set (:func:`quadcbf.kernels.step.step_in`)
+whose centre lies within it; a step on the near set (:func:`quadcbf.kernels.step.inlined_step`)
 sees the rows selection keeps, in the same order, so its QPs are the whole table's, bit for
 bit, **as long as** every solve's acceleration stays within ``accel_guess`` (the far rows
 are then met, and the whole table's re-checks put none of them back) and nothing reads the

@@ -39,6 +39,12 @@ def active_span(out: NDArray[np.float64]) -> tuple[int, int]:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def output_fits(memory, n_values, out):  # type: ignore[no-untyped-def]
+    """Whether ``out`` holds the answer :func:`write_output` would write."""
+    return out.shape[0] >= MEMORY_SIZE + 2 * int(memory[Memory.POS_N_ACTIVE]) + n_values
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def write_output(memory, values, active_kind, active_index, n_values, out):  # type: ignore[no-untyped-def]
     """Copy the memory, the active set and ``values[:n_values]`` into ``out`` (module
     docstring)."""

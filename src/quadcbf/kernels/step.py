@@ -13,7 +13,7 @@ One step at time ``t`` and state ``x`` (called at the attitude rate):
 4. the mapping at the current roll and the attitude QP (``Phase.ATTITUDE_QP``);
 5. the barrier values of every obstacle and wall (``Phase.DONE``).
 
-Among many obstacles, :func:`step_in` runs these on the near set (:mod:`.near`) and runs
+Among many obstacles, :func:`inlined_step` runs these on the near set (:mod:`.near`) and runs
 them again on the whole table when the near set's proof does not cover the step.
 
 A driver calls :func:`begin`, then, while the phase is not ``DONE``, solves the QP in the
@@ -36,6 +36,7 @@ from quadcbf.kernels import position
 from quadcbf.kernels.barriers import barrier_rows
 from quadcbf.kernels.barriers import barrier_values
 from quadcbf.kernels.clock import cycles
+from quadcbf.kernels.layout import OBSTACLE_COLUMNS
 from quadcbf.kernels.layout import PERIOD_TOL
 from quadcbf.kernels.layout import STATE_SIZE
 from quadcbf.kernels.layout import Flag
@@ -51,6 +52,7 @@ from quadcbf.kernels.motion import finite_table
 from quadcbf.kernels.motion import reference_state
 from quadcbf.kernels.options import COUNTED
 from quadcbf.kernels.options import UNCOUNTED
+from quadcbf.kernels.output import output_fits
 from quadcbf.kernels.output import write_output
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.regions import views
@@ -59,10 +61,30 @@ from quadcbf.qp.compiled import solve_qp
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _refuse(t, x, obstacles, memory):  # type: ignore[no-untyped-def]
-    """The :class:`StepError` of this input (``NONE`` when it can be used). The obstacle
-    table is checked where it is made (:class:`quadcbf.world.obstacles.ObstacleSnapshot`)
-    and again here, for tables made without those checks or by a motion law."""
+def _misfit(x, obstacles, r):  # type: ignore[no-untyped-def]
+    """The :class:`StepError` of a state or table whose shape does not fit the kernels or
+    the scratch buffers of regions ``r`` (``NONE``: it fits). The kernels index without
+    bounds checks, so a caller of the compiled entry points that passes a short state, a
+    table with other columns or more obstacles than the buffers hold gets this error, not
+    reads and writes beyond the arrays."""
+    if x.shape[0] != STATE_SIZE:
+        return StepError.STATE_SHAPE.value
+    if obstacles.shape[1] != OBSTACLE_COLUMNS:
+        return StepError.OBSTACLES_SHAPE.value
+    if obstacles.shape[0] + 4 > r.values.shape[0]:  # a row for each obstacle and wall
+        return StepError.OVER_CAPACITY.value
+    return StepError.NONE.value
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _refuse(t, x, obstacles, memory, r):  # type: ignore[no-untyped-def]
+    """The :class:`StepError` of this input (``NONE`` when it can be used): its shapes
+    (:func:`_misfit`), then its numbers. The obstacle table is checked where it is made
+    (:class:`quadcbf.world.obstacles.ObstacleSnapshot`) and again here, for tables made
+    without those checks or by a motion law."""
+    misfit = _misfit(x, obstacles, r)
+    if misfit != StepError.NONE.value:
+        return misfit
     if not math.isfinite(t):
         return StepError.TIME_NOT_FINITE.value
     if t < memory[Memory.LAST_TIME]:
@@ -170,7 +192,7 @@ def _lagged(flags):  # type: ignore[no-untyped-def]
 @njit(cache=True, error_model="numpy", inline="always")
 def begin_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
     """:func:`begin` on the :class:`~quadcbf.kernels.regions.Regions` ``r``."""
-    error = _refuse(t, x, obstacles, memory)
+    error = _refuse(t, x, obstacles, memory, r)
     memory[Memory.ERROR] = error
     if error != StepError.NONE.value:
         memory[Memory.PHASE] = Phase.DONE.value
@@ -263,6 +285,7 @@ def _near_set(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-unt
     useful near set)."""
     if (
         obstacles.shape[0] < near.NEAR_MIN_OBSTACLES
+        or _misfit(x, obstacles, r) != StepError.NONE.value  # refused by the whole-table run
         or flags[Flag.NEAR_SET] == NearSet.OFF.value
         or not near.eligible(t, flags, memory)
     ):
@@ -276,10 +299,11 @@ def _near_set(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-unt
 
 @njit(cache=True, error_model="numpy", inline="always")
 def inlined_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
-    """:func:`step_in`, inlined into its caller: for the whole-flight loop
-    (:func:`quadcbf.kernels.flight.sample_and_step`), where calling the compiled step made
-    a 10 s ``dynamic15`` flight ~12 % slower (38-41 ms against 33-34 ms; docs/performance.md).
-    Every other caller calls :func:`step_in`, compiled once.
+    """The control step on the :class:`~quadcbf.kernels.regions.Regions` ``r``, inlined
+    into its two callers: :func:`control_step_out`, which every other entry point calls, and
+    the whole-flight loop (:func:`quadcbf.kernels.flight.sample_and_step`), where calling
+    the compiled step made a 10 s ``dynamic15`` flight ~12 % slower (38-41 ms against
+    33-34 ms; docs/performance.md). Returns ``memory[ERROR]``.
 
     The step on the near set stands unless its input was refused, a solve's acceleration
     went beyond ``memory[ACCEL_GUESS]`` (the near set's proof does not cover it) or it went
@@ -319,15 +343,6 @@ def inlined_step(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-
 
 
 @njit(**UNCOUNTED)
-def step_in(t, x, obstacles, params, flags, memory, r):  # type: ignore[no-untyped-def]
-    """:func:`control_step` on the :class:`~quadcbf.kernels.regions.Regions` ``r``: the
-    compiled solver (DAQP-compatible primal tolerance) solves every QP of the step, on the
-    near set when it stands (:mod:`.near`), else on the whole table (:func:`inlined_step`).
-    Compiled once, not inlined: the entry points below and the bench's kernels call it."""
-    return inlined_step(t, x, obstacles, params, flags, memory, r)
-
-
-@njit(**UNCOUNTED)
 def begin(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     """Start a step (module docstring, steps 1-3); returns the phase (``DONE`` with
     ``memory[ERROR]`` set when the input is refused)."""
@@ -342,12 +357,6 @@ def advance(status, x, obstacles, params, flags, memory, scratch_f, scratch_i): 
 
 
 @njit(**UNCOUNTED)
-def control_step(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
-    """One whole step with the compiled solver; returns ``memory[ERROR]`` (0: none)."""
-    return step_in(t, x, obstacles, params, flags, memory, views(scratch_f, scratch_i))
-
-
-@njit(**UNCOUNTED)
 def step_output(memory, scratch_f, scratch_i, n_values, out):  # type: ignore[no-untyped-def]
     """Copy a finished step's answer into ``out`` (:mod:`.output`)."""
     r = views(scratch_f, scratch_i)
@@ -356,10 +365,30 @@ def step_output(memory, scratch_f, scratch_i, n_values, out):  # type: ignore[no
 
 @njit(**UNCOUNTED)
 def control_step_out(t, x, obstacles, params, flags, memory, scratch_f, scratch_i, out):  # type: ignore[no-untyped-def]
-    """:func:`control_step`, then its answer copied into ``out`` (:mod:`.output`) when the
-    input was not refused; returns ``memory[ERROR]``."""
+    """One whole step with the compiled solver (DAQP-compatible primal tolerance) solving
+    every QP of the step, on the near set when it stands (:mod:`.near`), else on the whole
+    table (:func:`inlined_step`); then, unless the input was refused or ``out`` is empty,
+    its answer copied into ``out`` (:mod:`.output`). Returns ``memory[ERROR]`` (0: none;
+    ``OVER_CAPACITY`` also when ``out`` is too short for the answer).
+
+    The one compiled copy of the step: every entry point calls it (the whole-flight loop
+    inlines its own, :func:`inlined_step`). The step is inlined here rather than called
+    (the call cost ~0.4 µs of a ~3.5 µs step from Python; docs/performance.md)."""
     r = views(scratch_f, scratch_i)
-    error = step_in(t, x, obstacles, params, flags, memory, r)
-    if error == StepError.NONE.value:
-        write_output(memory, r.values, r.active_kind, r.active_index, obstacles.shape[0] + 4, out)
+    error = inlined_step(t, x, obstacles, params, flags, memory, r)
+    if error != StepError.NONE.value or out.shape[0] == 0:
+        return error
+    n_values = obstacles.shape[0] + 4
+    if not output_fits(memory, n_values, out):
+        memory[Memory.ERROR] = StepError.OVER_CAPACITY.value
+        return StepError.OVER_CAPACITY.value
+    write_output(memory, r.values, r.active_kind, r.active_index, n_values, out)
     return error
+
+
+@njit(**UNCOUNTED)
+def control_step(t, x, obstacles, params, flags, memory, scratch_f, scratch_i):  # type: ignore[no-untyped-def]
+    """:func:`control_step_out` without the copy of the answer (it stays in the memory and
+    the scratch buffers); returns ``memory[ERROR]`` (0: none)."""
+    return control_step_out(t, x, obstacles, params, flags, memory, scratch_f, scratch_i,
+                            scratch_f[:0])
