@@ -70,6 +70,9 @@ _PARTS = {part.name.lower(): float(part.value) for part in StepPart}
 # a plain int: indexing numpy with an IntEnum member costs a Python call per access
 _STEP_PART = int(Memory.STEP_PART)
 _FLOAT = np.dtype(np.float64)
+_ARRAY = np.ndarray
+_STATE_SHAPE = (STATE_SIZE,)
+_clock = time.perf_counter
 
 
 @functools.cache
@@ -84,15 +87,6 @@ def compiled_step() -> Callable[..., int]:
     vector, table, counts = f[::1], f[:, ::1], i[::1]
     signature = (f, vector, table, vector, counts, vector, vector, counts, vector)
     return kernel.control_step_out.compile(signature)
-
-
-def _exact(state: Array, table: Array) -> bool:
-    """Whether ``state`` (already a float64 array of 6) and ``table`` have the types of
-    :func:`compiled_step`."""
-    return (
-        type(state) is np.ndarray and state.flags.carray and type(table) is np.ndarray
-        and table.dtype is _FLOAT and table.ndim == 2 and table.flags.carray
-    )
 
 
 class Command:
@@ -298,14 +292,14 @@ class HierarchicalController:
         :attr:`Command.violated` names those barriers. The cost of a step does not depend
         on ``t`` (an epoch-seconds time base is fine).
         """
-        started = time.perf_counter()
+        started = _clock()
         code = _PARTS.get(part)
         if code is None:
             raise QuadcbfError(f"part: unknown step part '{part}' (use one of {', '.join(_PARTS)})")
         self.memory[_STEP_PART] = code
-        if not (isinstance(state, np.ndarray) and state.dtype is _FLOAT):
+        if not (isinstance(state, _ARRAY) and state.dtype is _FLOAT):
             state = np.asarray(state, dtype=float)
-        if state.shape != (STATE_SIZE,):
+        if state.shape != _STATE_SHAPE:
             raise QuadcbfError(f"state: expected shape ({STATE_SIZE},), got {state.shape}")
         table = obstacles.table
         n = table.shape[0]
@@ -316,7 +310,13 @@ class HierarchicalController:
             self._write_reference(t)
         out = np.empty(self._out_size)
         if self.compiled:
-            step = self._entry if _exact(state, table) else kernel.control_step_out
+            # the entry point (compiled_step) takes exactly its types; anything else (an
+            # ndarray subclass, another layout or dtype) goes through numba's dispatcher
+            exact = (
+                type(state) is _ARRAY and state.flags.carray and type(table) is _ARRAY
+                and table.dtype is _FLOAT and table.ndim == 2 and table.flags.carray
+            )
+            step = self._entry if exact else kernel.control_step_out
             error = step(t, state, table, *self._arrays, out)
         else:
             error = self._drive(t, state, table)
@@ -324,7 +324,7 @@ class HierarchicalController:
                 kernel.step_output(self.memory, self.scratch_f, self.scratch_i, n + 4, out)
         if error:
             raise QuadcbfError(_REFUSALS[StepError(error)])
-        return Command(out, n, time.perf_counter() - started, self._walls)
+        return Command(out, n, _clock() - started, self._walls)
 
     def _write_reference(self, t: float) -> None:
         p, v, a = self.reference.state(t)
