@@ -229,12 +229,28 @@ class _Marked(np.ndarray):
     """An ndarray subclass: numba types it as a plain array, the fast path does not take it."""
 
 
-def test_exact_types_take_the_compiled_entry_point_and_others_the_dispatcher(
+def _odd_arrays(x: np.ndarray, table: np.ndarray) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The same state and table as types the compiled step was not compiled for."""
+    strided = np.zeros((6, 3))
+    strided[:, 1] = x
+    fortran = np.asfortranarray(np.vstack([table, table]))[: table.shape[0]]
+    frozen = table.copy()
+    frozen.flags.writeable = False
+    return [
+        ("subclassed state", x.view(_Marked), table),
+        ("strided state", strided[:, 1], table),
+        ("Fortran-ordered table", x, fortran),
+        ("read-only table", x, frozen),
+    ]
+
+
+def test_every_step_takes_the_compiled_entry_point_and_no_new_specialisation(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """The step of a float64 C-ordered state and table calls the entry point, once a step;
-    a step through the dispatcher (a subclass of ndarray, which numba types as an array
-    but the fast path refuses) gives the same answer."""
+    """The step of a float64 C-ordered state and table calls the entry point, once a step.
+    A strided, subclassed, read-only or Fortran-ordered input is copied into such arrays and
+    takes the entry point too, with the same answer, and numba compiles nothing new for it
+    (handed to the dispatcher, each such type would compile the whole step again)."""
     import numba
 
     from quadcbf.controllers import hierarchical
@@ -251,6 +267,7 @@ def test_exact_types_take_the_compiled_entry_point_and_others_the_dispatcher(
     chosen = kernel.control_step_out.overloads[tuple(numba.typeof(a) for a in args)]
     assert hierarchical.compiled_step() is chosen.entry_point
     assert ctrl._entry is chosen.entry_point
+    compiled_before = list(kernel.control_step_out.signatures)
     calls = []
     entry = ctrl._entry
 
@@ -259,14 +276,24 @@ def test_exact_types_take_the_compiled_entry_point_and_others_the_dispatcher(
         return int(entry(*a))
 
     monkeypatch.setattr(ctrl, "_entry", counted)
-    for k, x in enumerate(states(6, 10)):
-        t = 0.01 * (k + 1)
-        fast = ctrl.step(t, x, snap, "full")
-        slow = other.step(t, x.view(_Marked), snap, "full")
-        assert np.array_equal(fast.memory, slow.memory, equal_nan=True)
-        assert np.array_equal(fast.values, slow.values)
-        assert all(np.array_equal(a, b) for a, b in zip(fast.active, slow.active, strict=True))
-    assert len(calls) == 10  # the plain arrays' steps only
+    steps = 0
+    for k, x in enumerate(states(6, 5)):
+        for j, (_what, odd_x, odd_table) in enumerate(_odd_arrays(x, snap.table)):
+            t = 0.01 * (1 + k * 10 + j)
+            fast = other.step(t, x, snap, "full")
+            odd = ctrl.step(t, odd_x, ObstacleSnapshot.from_table(odd_table), "full")
+            steps += 1
+            assert np.array_equal(fast.memory, odd.memory, equal_nan=True), _what
+            assert np.array_equal(fast.values, odd.values), _what
+            assert all(np.array_equal(a, b) for a, b in zip(fast.active, odd.active, strict=True))
+    assert len(calls) == steps
+    assert list(kernel.control_step_out.signatures) == compiled_before
+
+
+def test_a_table_that_is_not_two_dimensional_is_refused() -> None:
+    ctrl, _ = make([])
+    with pytest.raises(QuadcbfError, match=r"obstacles: expected a 2-D table"):
+        ctrl.step(0.0, states(4, 1)[0], ObstacleSnapshot.from_table(np.zeros(11)), "full")
 
 
 def test_refusals_are_unchanged_on_the_fast_path() -> None:

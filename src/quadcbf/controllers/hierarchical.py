@@ -82,11 +82,23 @@ def compiled_step() -> Callable[..., int]:
     aligned and writeable: the machine code numba's dispatcher would pick for them, called
     without resolving the types of ten arguments on every step. Only arguments of exactly
     these types may be passed (numba's entry point does not check them):
-    :meth:`HierarchicalController.step` checks, and sends anything else to the dispatcher."""
+    :meth:`HierarchicalController.step` checks, and copies anything else into such arrays."""
     f, i = types.float64, types.int64
     vector, table, counts = f[::1], f[:, ::1], i[::1]
     signature = (f, vector, table, vector, counts, vector, vector, counts, vector)
     return kernel.control_step_out.compile(signature)
+
+
+def _kernel_arrays(state: Array, table: Array) -> tuple[Array, Array]:
+    """C-ordered, aligned, writeable float64 copies of a float64 state of 6 and an obstacle
+    table that are not all that already (another layout, a strided view, a read-only or
+    subclassed array, another dtype): the types the compiled step was compiled for. Handed
+    to numba's dispatcher as they were, each such type would compile the whole step again
+    on first use (72 s for a strided state, docs/architecture.md)."""
+    table = np.array(table, dtype=_FLOAT, order="C")
+    if table.ndim != 2:
+        raise QuadcbfError(f"obstacles: expected a 2-D table, got shape {table.shape}")
+    return np.array(state, dtype=_FLOAT, order="C"), table
 
 
 class Command:
@@ -303,6 +315,11 @@ class HierarchicalController:
         if state.shape != _STATE_SHAPE:
             raise QuadcbfError(f"state: expected shape ({STATE_SIZE},), got {state.shape}")
         table = obstacles.table
+        if not (
+            type(state) is _ARRAY and state.flags.carray and type(table) is _ARRAY
+            and table.dtype is _FLOAT and table.ndim == 2 and table.flags.carray
+        ):
+            state, table = _kernel_arrays(state, table)
         n = table.shape[0]
         if n + 4 > self.capacity:
             self.ensure_capacity(n)
@@ -311,14 +328,7 @@ class HierarchicalController:
             self._write_reference(t)
         out = np.empty(self._out_size)
         if self.compiled:
-            # the entry point (compiled_step) takes exactly its types; anything else (an
-            # ndarray subclass, another layout or dtype) goes through numba's dispatcher
-            exact = (
-                type(state) is _ARRAY and state.flags.carray and type(table) is _ARRAY
-                and table.dtype is _FLOAT and table.ndim == 2 and table.flags.carray
-            )
-            step = self._entry if exact else kernel.control_step_out
-            error = step(t, state, table, *self._arrays, out)
+            error = self._entry(t, state, table, *self._arrays, out)
         else:
             error = self._drive(t, state, table)
             if not error:
