@@ -278,13 +278,13 @@ def test_every_step_takes_the_compiled_entry_point_and_no_new_specialisation(
     monkeypatch.setattr(ctrl, "_entry", counted)
     steps = 0
     for k, x in enumerate(states(6, 5)):
-        for j, (_what, odd_x, odd_table) in enumerate(_odd_arrays(x, snap.table)):
+        for j, (what, odd_x, odd_table) in enumerate(_odd_arrays(x, snap.table)):
             t = 0.01 * (1 + k * 10 + j)
             fast = other.step(t, x, snap, "full")
             odd = ctrl.step(t, odd_x, ObstacleSnapshot.from_table(odd_table), "full")
             steps += 1
-            assert np.array_equal(fast.memory, odd.memory, equal_nan=True), _what
-            assert np.array_equal(fast.values, odd.values), _what
+            assert np.array_equal(fast.memory, odd.memory, equal_nan=True), what
+            assert np.array_equal(fast.values, odd.values), what
             assert all(np.array_equal(a, b) for a, b in zip(fast.active, odd.active, strict=True))
     assert len(calls) == steps
     assert list(kernel.control_step_out.signatures) == compiled_before

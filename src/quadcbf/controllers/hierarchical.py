@@ -300,10 +300,10 @@ class HierarchicalController:
         numbers, a non-finite time or one before the last step's, an unknown ``part``.
         Obstacle tables are checked by :class:`~quadcbf.world.obstacles.ObstacleSnapshot`
         and again in the kernel (a non-finite entry, or rows that are not the 11 obstacle
-        columns, are refused). A state inside a barrier's
-        unsafe set (an obstacle's safety margin, outside the arena) is answered and flagged:
-        :attr:`Command.violated` names those barriers. The cost of a step does not depend
-        on ``t`` (an epoch-seconds time base is fine).
+        columns, are refused). A state inside a barrier's unsafe set (an obstacle's safety
+        margin, outside the arena) is answered and flagged: :attr:`Command.violated` names
+        those barriers. The cost of a step does not depend on ``t`` (an epoch-seconds time
+        base is fine).
         """
         started = _clock()
         code = _PARTS.get(part)
