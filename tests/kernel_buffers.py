@@ -59,6 +59,7 @@ class Regions(NamedTuple):
     grid_shape: NDArray[np.int64]
     grid_starts: NDArray[np.int64]
     grid_order: NDArray[np.int64]
+    qp_start: Array
 
 
 def regions(ctrl: HierarchicalController) -> Regions:
@@ -138,7 +139,8 @@ Solve = Callable[[HierarchicalController], int]
 
 
 def compiled_solve(ctrl: HierarchicalController) -> int:
-    """The compiled solver on the buffers, as ``kernels.step.control_step`` calls it."""
+    """The compiled solver's search on the buffers (``kernels.step.control_step`` starts it from
+    the last working set, which changes no bit: ``tests/test_compiled_qp.py``)."""
     from quadcbf.kernels.layout import Param
 
     r = regions(ctrl)

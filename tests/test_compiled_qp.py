@@ -16,6 +16,7 @@ from typing import Any
 import daqp
 import numpy as np
 import pytest
+from numba import njit
 
 from kernel_buffers import mapped_attitude_qp
 from kernel_buffers import position_qp
@@ -428,3 +429,194 @@ def test_daqp_compatible_mode_leaves_tiny_violations_as_daqp_does() -> None:
     exact = fqp.solve(qp, 0.0).x
     # exact: the CLF row holds with equality, a = c L / |L|²
     np.testing.assert_allclose(exact[:2], -5.452e-7 * L / (L @ L), rtol=1e-9)
+
+
+# --- starting from a working set (solve_qp_from, kernels/warm.py) -------------------------
+
+
+@njit  # not cached: numba would keep the solver compiled into it after the solver changes
+def _solve_all(hess, f, A, lower, upper, lb, ub, n, m, ptol, starts, carry, x, status, duals,
+               settled):  # type: ignore[no-untyped-def]
+    """Solve every instance in order: ``starts`` None-like (``starts.shape[0] == 0``): the
+    search alone (``solve_qp``); else from ``starts[k]``, or, with ``carry``, from the set
+    the last instance with the same number of variables ended on. Fills the answers, the
+    statuses, the multipliers and whether the start settled the solve."""
+    fw = np.zeros(fqp.float_workspace_size(A.shape[1]))
+    iw = np.zeros(fqp.int_workspace_size(A.shape[1]), dtype=np.int64)
+    carried = np.zeros((fqp.N_MAX + 1, fqp.START_SIZE))
+    for k in range(hess.shape[0]):
+        if starts.shape[0] == 0:
+            status[k] = fqp.solve_qp(hess[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k],
+                                     m[k], x[k], fw, iw, ptol)
+        else:
+            start = carried[n[k]] if carry else starts[k]
+            status[k] = fqp.solve_qp_from(hess[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k],
+                                          n[k], m[k], x[k], fw, iw, ptol, start)
+        settled[k] = iw[fqp.INT_WORK_FROM_START]
+        fqp.multipliers(n[k], m[k], fw, iw, duals[k])
+
+
+def _answers(arrays: tuple[np.ndarray, ...], ptol: float, starts: np.ndarray,
+             carry: bool = False) -> tuple[np.ndarray, ...]:
+    K = arrays[0].shape[0]
+    x, duals = np.zeros((K, 4)), np.zeros((K, 4 + M_MAX))
+    status, settled = np.zeros(K, dtype=np.int64), np.zeros(K, dtype=np.int64)
+    _solve_all(*arrays, ptol, starts, carry, x, status, duals, settled)
+    return x, status, duals, settled
+
+
+NO_START = np.zeros((0, fqp.START_SIZE))
+
+
+@MODES
+def test_a_start_set_changes_no_bit_of_a_flights_answers(
+    flown_instances: dict[str, Any], ptol: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Every QP of the recorded flights, solved in flight order from the set the last
+    solve of the same size ended on (as the control step does), gives the answer, status
+    and multipliers of the search alone, bit for bit; and the start settled most solves
+    (the fast path was taken: counted)."""
+    arrays = flown_instances["arrays"]
+    x0, s0, d0, _ = _answers(arrays, ptol, NO_START)
+    x1, s1, d1, settled = _answers(arrays, ptol, np.zeros((1, fqp.START_SIZE)), carry=True)
+    np.testing.assert_array_equal(s1, s0)
+    np.testing.assert_array_equal(x1, x0)
+    np.testing.assert_array_equal(d1, d0)
+    assert settled.mean() > 0.5, settled.mean()
+    with capsys.disabled():
+        print(f"\n[start sets, flights, {'exact' if ptol == 0 else 'DAQP-compatible'}] "
+              f"{settled.sum()} of {settled.size} solves settled by the last set; "
+              "every answer, status and multiplier the same bit for bit")
+
+
+@MODES
+def test_a_wrong_start_set_is_never_taken(instances: dict[str, Any], ptol: float) -> None:
+    """On the random instances: a start of random constraints, the answer's own set with one
+    constraint swapped, or the answer's own set; every answer is the search's, bit for bit
+    (a wrong set is never taken), and the answer's own set settles most of the solves whose
+    search ends on it strictly (so the check is not vacuous)."""
+    arrays = instances["arrays"]
+    n, m = arrays[7], arrays[8]
+    K = n.shape[0]
+    x0, s0, d0, _ = _answers(arrays, ptol, NO_START)
+    own = np.zeros((K, fqp.START_SIZE))
+    _, _, _, _ = _answers(arrays, ptol, own)  # each start becomes the set its solve ended on
+    rng = np.random.default_rng(7)
+    starts = own.copy()
+    kind = rng.integers(0, 3, K)  # 0 random, 1 own with one swapped, 2 own
+    for k in range(K):
+        q = int(own[k, 0])
+        if kind[k] == 0 or q == 0:
+            size = int(rng.integers(1, n[k] + 1))
+            numbers = rng.choice(n[k] + m[k], size=size, replace=False)
+            starts[k, 0] = size
+            starts[k, 1 : 1 + size] = 2 * numbers + rng.integers(0, 2, size)
+        elif kind[k] == 1:
+            swapped = 2 * rng.integers(0, n[k] + m[k]) + rng.integers(0, 2)
+            starts[k, 1 + rng.integers(0, q)] = swapped
+    x1, s1, d1, settled = _answers(arrays, ptol, starts)
+    np.testing.assert_array_equal(s1, s0)
+    np.testing.assert_array_equal(x1, x0)
+    np.testing.assert_array_equal(d1, d0)
+    own_settled = settled[(kind == 2) & (own[:, 0] > 0)]
+    assert own_settled.mean() > 0.3, own_settled.mean()
+
+
+@njit  # not cached (see _solve_all)
+def _both_kkt(hess, f, A, lower, upper, lb, ub, n, m, ptol, reduced, full, applies):  # type: ignore[no-untyped-def]
+    """The polish's two KKT solves on the set each instance's search ended on."""
+    fw = np.zeros(fqp.float_workspace_size(A.shape[1]))
+    iw = np.zeros(fqp.int_workspace_size(A.shape[1]), dtype=np.int64)
+    x = np.zeros(4)
+    for k in range(hess.shape[0]):
+        if fqp.solve_qp(hess[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], n[k], m[k], x,
+                        fw, iw, ptol) != 0:
+            continue
+        q = iw[fqp.INT_WORK_Q]
+        mark = iw[fqp._INT_WORK_FIXED : fqp._INT_WORK_FIXED + n[k]]
+        applies[k] = fqp._fixes_slacks(n[k], hess[k], mark) and fqp._reduced_kkt(
+            n[k], hess[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], q, fw, iw, reduced[k]
+        )
+        fqp._full_kkt(n[k], hess[k], f[k], A[k], lower[k], upper[k], lb[k], ub[k], q, fw, iw,
+                      full[k])
+
+
+def test_the_reduced_kkt_solve_is_the_whole_kkt_solve(instances: dict[str, Any]) -> None:
+    """Where every slack is held at a bound, the polish solves the KKT system by the Schur
+    complement of the set's rows (``_reduced_kkt``); on the random instances it agrees with
+    Gaussian elimination on the whole system (``_full_kkt``), answer and multipliers."""
+    arrays = instances["arrays"]
+    K = arrays[0].shape[0]
+    reduced, full = np.zeros((K, 8)), np.zeros((K, 8))
+    applies = np.zeros(K, dtype=np.bool_)
+    _both_kkt(*arrays, DAQP_PRIMAL_TOL, reduced, full, applies)
+    assert applies.sum() > 0.3 * K, applies.sum()
+    err = np.max(np.abs(reduced - full), axis=1) / (1.0 + np.max(np.abs(full), axis=1))
+    assert np.max(err[applies]) < 1e-9, np.max(err[applies])
+
+
+def _search_alone(name: str) -> Callable[..., Any]:
+    """A buffer solver (the python engine's hook) running the compiled solver's search
+    alone, in the mode the control step uses."""
+
+    def solve_held(hess, cost, A, lower, upper, lb, ub, n, m):  # type: ignore[no-untyped-def]
+        float_work, int_work = fqp.make_workspace(m)
+        x, duals = np.zeros(n), np.zeros(n + m)
+        code = fqp.solve_qp(hess, cost, A, lower, upper, lb, ub, n, m, x, float_work, int_work,
+                            DAQP_PRIMAL_TOL)
+        fqp.multipliers(n, m, float_work, int_work, duals)
+        return x, QPStatus(int(code)), duals
+
+    return solve_held
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("dynamic15", ["seed=2", "duration=4"]),  # relaxes its QPs and collides
+    ("dense12", ["duration=4"]),
+])
+def test_a_flight_with_start_sets_is_the_flight_of_the_search_alone(
+    name: str, overrides: list[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The compiled engine (every solve from its QP's last working set, ``kernels/warm.py``)
+    flies the flight the python engine flies through the kernels' state machine with the
+    solver's search alone on every QP: every log column the same bit for bit, but the
+    timings and ``near_rows`` (the near set's size, which only the compiled step computes;
+    these fields are too small for one)."""
+    from quadcbf.results.log import TIMING_COLUMNS
+
+    monkeypatch.setattr(hierarchical, "buffer_solver", _search_alone)
+    base = ["planner.kind=none", *overrides]
+    started = run(load_scenario(name, base), engine="compiled")
+    searched = run(load_scenario(name, [*base, "controller.solver=daqp"]), engine="python")
+    assert started.engine == "compiled" and searched.engine == "python"
+    assert len(started.log) == len(searched.log) > 3000
+    assert started.simulation.outcome == searched.simulation.outcome
+    for column in started.log.columns:
+        if column in TIMING_COLUMNS or column == "near_rows":
+            continue
+        np.testing.assert_array_equal(started.log[column], searched.log[column], err_msg=column)
+
+
+def test_a_start_set_the_search_would_not_end_on_is_not_taken() -> None:
+    """The DAQP-compatible search leaves a row violated by less than its primal tolerance
+    alone (the CLF row short by 5e-7 near the goal: ``a = 0``). The exact answer's set,
+    with that row in it, passes the polish (it is the exact optimum), but the search would
+    not end on it: as a start it must not be taken, and the answer stays the search's.
+    In the exact mode the same set is the search's own and settles the solve."""
+    L = np.array([-2.5141461e-02, -2.2381166e-05])
+    qp = QP(np.diag([2.0, 2.0, 0.0]), np.array([0.0, 0.0, 10.0]),
+            np.array([[L[0], L[1], -1.0]]), np.array([-np.inf]), np.array([-5.452e-7]),
+            np.array([-np.inf, -9.81, 0.0]), np.array([np.inf, 20.0, np.inf]))
+    arrays = pack([qp])
+    exact_set = np.zeros((1, fqp.START_SIZE))
+    x_exact, _, _, _ = _answers(arrays, 0.0, exact_set)  # the start becomes its set
+    assert exact_set[0, 0] == 2  # the slack's bound and the CLF row
+    for ptol, taken in ((DAQP_PRIMAL_TOL, 0), (0.0, 1)):
+        x0, s0, d0, _ = _answers(arrays, ptol, NO_START)
+        x1, s1, d1, settled = _answers(arrays, ptol, exact_set.copy())
+        np.testing.assert_array_equal(s1, s0)
+        np.testing.assert_array_equal(x1, x0)
+        np.testing.assert_array_equal(d1, d0)
+        assert settled[0] == taken, ptol
+    np.testing.assert_array_equal(_answers(arrays, DAQP_PRIMAL_TOL, NO_START)[0][0, :3], 0.0)
+    assert x_exact[0, 0] != 0.0

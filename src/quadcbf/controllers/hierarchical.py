@@ -283,6 +283,7 @@ class HierarchicalController:
         """Start a new flight: forget the held command; the next step runs the position
         layer, and time may start again from any value."""
         self.memory[:] = 0.0
+        self.regions.qp_start[:] = 0.0  # no working set to start the solves from
         self.memory[Memory.LAST_TIME] = -np.inf
         self.memory[Memory.ACCEL_GUESS] = self.params[Param.ACCEL_BOUND]
         self.memory[Memory.U1D] = self.vehicle.mass * self.vehicle.gravity

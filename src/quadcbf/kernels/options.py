@@ -6,7 +6,9 @@ array needs none of it, so the step's kernels, the barrier rows, the QP solver a
 are compiled :data:`UNCOUNTED` (``_nrt=False``). A kernel that allocates is
 :data:`COUNTED` (``_nrt=True``) and must not return an array to an uncounted caller.
 Callees that say neither inherit their caller's choice (numba's rule), so a new kernel that
-allocates must say :data:`COUNTED`.
+allocates must say :data:`COUNTED`. :data:`INLINED` is :data:`UNCOUNTED` inlined into every
+caller by numba itself: for the solver's one-line helpers (a constraint's bound, its value
+at ``x``, its scale), which, called, took half of a polish (0.75 against 0.4 µs).
 """
 
 from __future__ import annotations
@@ -17,3 +19,5 @@ from typing import Any
 UNCOUNTED: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
 #: numba's reference counting: for kernels that allocate arrays
 COUNTED: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": True}
+#: :data:`UNCOUNTED`, and inlined into every caller (numba's ``inline="always"``)
+INLINED: dict[str, Any] = {**UNCOUNTED, "inline": "always"}

@@ -34,6 +34,7 @@ from numba import njit
 from quadcbf.kernels.layout import MEMORY_SIZE
 from quadcbf.kernels.layout import OBSTACLE_COLUMNS
 from quadcbf.kernels.layout import RowKind
+from quadcbf.kernels.warm import REGION_SIZE as START_REGION_SIZE
 from quadcbf.qp.compiled import N_MAX
 from quadcbf.qp.compiled import float_workspace_size
 from quadcbf.qp.compiled import int_workspace_size
@@ -46,7 +47,7 @@ Regions = namedtuple(
         "qp_upper", "qp_lb", "qp_ub", "qp_x", "qp_duals", "solver_f", "rows_keep",
         "qp_row_kind", "qp_row_index", "active_kind", "active_index", "solver_i",
         "near_table", "saved_memory", "tick_memory", "grid_real", "near_index", "grid_shape",
-        "grid_starts", "grid_order",
+        "grid_starts", "grid_order", "qp_start",
     ],
 )
 
@@ -73,7 +74,7 @@ def scratch_sizes(capacity):  # type: ignore[no-untyped-def]
     """``(float length, int length)`` of the scratch arrays for ``capacity`` barrier rows."""
     m = qp_rows_max(capacity)
     floats = 5 * capacity + 5 * N_MAX + 3 * m + m * N_MAX + N_MAX + m + float_workspace_size(m)
-    floats += capacity * OBSTACLE_COLUMNS + 2 * MEMORY_SIZE + GRID_REAL
+    floats += capacity * OBSTACLE_COLUMNS + 2 * MEMORY_SIZE + GRID_REAL + START_REGION_SIZE
     ints = 1 + capacity + 4 * m + int_workspace_size(m)
     ints += capacity + GRID_SHAPE + (capacity + GRID_EXTRA_CELLS + 1) + capacity
     return floats, ints
@@ -122,6 +123,8 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
     at += MEMORY_SIZE
     grid_real = scratch_f[at : at + GRID_REAL]
     at += GRID_REAL
+    qp_start = scratch_f[at : at + START_REGION_SIZE]
+    at += START_REGION_SIZE
     solver_f = scratch_f[at:]
     at_i = 1
     rows_keep = scratch_i[at_i : at_i + capacity]
@@ -172,6 +175,7 @@ def views(scratch_f, scratch_i):  # type: ignore[no-untyped-def]
         grid_shape,
         grid_starts,
         grid_order,
+        qp_start,
     )
 
 

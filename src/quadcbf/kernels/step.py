@@ -33,6 +33,7 @@ from quadcbf.kernels import attitude
 from quadcbf.kernels import lag
 from quadcbf.kernels import near
 from quadcbf.kernels import position
+from quadcbf.kernels import warm
 from quadcbf.kernels.barriers import barrier_rows
 from quadcbf.kernels.barriers import barrier_values
 from quadcbf.kernels.clock import cycles
@@ -56,8 +57,9 @@ from quadcbf.kernels.output import output_fits
 from quadcbf.kernels.output import write_output
 from quadcbf.kernels.plant import finite_state
 from quadcbf.kernels.regions import views
+from quadcbf.qp.compiled import START_SIZE
 from quadcbf.qp.compiled import multipliers
-from quadcbf.qp.compiled import solve_qp
+from quadcbf.qp.compiled import solve_qp_from
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -254,11 +256,15 @@ def _solve(phase, x, obstacles, params, flags, memory, r, guard):  # type: ignor
     while phase != Phase.DONE.value:
         n = int(memory[Memory.QP_N])
         m = int(memory[Memory.QP_M])
+        layer = warm.slot(phase, memory)
         started = cycles() if timing else 0
-        status = solve_qp(
+        warm.begin_solve(r, layer, n, m)
+        status = solve_qp_from(
             r.qp_hess, r.qp_cost, r.qp_A, r.qp_lower, r.qp_upper, r.qp_lb, r.qp_ub, n, m,
             r.qp_x, r.solver_f, r.solver_i, params[Param.PRIMAL_TOL],
+            r.qp_start[warm.SOLVE : warm.SOLVE + START_SIZE],
         )
+        warm.end_solve(r, layer, n)
         if timing:
             seconds = (cycles() - started) * params[Param.SECONDS_PER_CYCLE]
             if phase == Phase.POSITION_QP.value:

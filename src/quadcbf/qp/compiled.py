@@ -25,8 +25,10 @@ Method
    dual is unbounded).
 3. **Exact polish**: the working set ``W`` of the inner solution identifies the answer. The
    KKT system of the *unregularised* problem on ``W``,
-   ``diag(hess) x + f = N_Wᵀλ``, ``N_W x = b_W``, is solved by Gaussian elimination with
-   partial pivoting. If it is regular, ``λ >= 0`` and ``x`` satisfies every constraint (to
+   ``diag(hess) x + f = N_Wᵀλ``, ``N_W x = b_W``, on ``W`` sorted by constraint number, is
+   solved by the Schur complement of ``W``'s rows when every slack is held at a bound by
+   ``W`` (:func:`_reduced_kkt`), else by Gaussian elimination with partial pivoting
+   (:func:`_full_kkt`). If it is regular, ``λ >= 0`` and ``x`` satisfies every constraint (to
    ``1e-9`` of the constraint's scale, or the primal tolerance), ``x`` is the optimum (the
    KKT conditions of a convex QP hold) and is returned. Otherwise the outer iteration
    continues from the inner solution; it also stops when ``‖x - x̄‖∞`` stagnates below
@@ -52,6 +54,10 @@ step calls it in its DAQP-compatible mode. Either way the result agrees with DAQ
 100 000+ instances, the exceptions being instances where DAQP's own proximal iterations
 stop early, on which a tightly converged DAQP agrees with this solver).
 
+:func:`solve_qp_from` first tries a given working set, usually the last solve's of the same
+QP, and takes it only where the search is certified to end on it: the same answer, bit for
+bit, sooner (``docs/maths.md``, "Starting from the last working set").
+
 Status codes are those of :class:`quadcbf.qp.QPStatus`: ``0`` optimal, ``1`` infeasible,
 ``2`` failed (iteration limit, singular or non-finite data).
 """
@@ -66,6 +72,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from quadcbf.errors import QuadcbfError
+from quadcbf.kernels.options import INLINED
 from quadcbf.kernels.options import UNCOUNTED
 from quadcbf.qp.problem import QP
 from quadcbf.qp.problem import QPResult
@@ -102,11 +109,16 @@ _K = _XP + N_MAX
 _KW = 2 * N_MAX + 1
 _KS = _K + 2 * N_MAX * _KW
 _FW_FIXED = _KS + 2 * N_MAX
-# int workspace: active constraint index [N_MAX], side [N_MAX], working-set size, then
-# per-constraint side marks
+# int workspace: active constraint index [N_MAX], side [N_MAX], working-set size, whether
+# the start set settled the solve, then per-constraint side marks
 INT_WORK_Q = 2 * N_MAX
-_INT_WORK_FIXED = 2 * N_MAX + 1
+INT_WORK_FROM_START = 2 * N_MAX + 1
+_INT_WORK_FIXED = 2 * N_MAX + 2
 U_OFFSET = _U  # float_work[U_OFFSET + j]: multiplier of active constraint j at the answer
+#: length of a start set (:func:`solve_qp_from`): its size, then each constraint's code
+START_SIZE = 1 + N_MAX
+WARM_SLACK = 1e-7  # a start set's margins (:func:`_margin`): relative to a constraint's scale
+WARM_PTOL = 100.0  # plus this many primal tolerances (the DAQP-compatible mode's window)
 
 
 @njit(cache=True)
@@ -138,7 +150,15 @@ def multipliers(n, m, float_work, int_work, duals):  # type: ignore[no-untyped-d
         duals[int_work[j]] = float_work[U_OFFSET + j]
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
+def _working_set(int_work, marks):  # type: ignore[no-untyped-def]
+    """Views of the working set in the int workspace: its constraint numbers and sides
+    (:data:`N_MAX` each) and the first ``marks`` per-constraint side marks (0: not in it)."""
+    return (int_work[0:N_MAX], int_work[N_MAX : 2 * N_MAX],
+            int_work[_INT_WORK_FIXED : _INT_WORK_FIXED + marks])
+
+
+@njit(**INLINED)
 def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     """``b`` of the one-sided constraint ``Nᵀx >= b`` (side ``s`` = +1 lower, -1 upper)."""
     if c < n:
@@ -146,7 +166,7 @@ def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     return lower[c - n] if s > 0 else -upper[c - n]
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
     """``Nᵀx`` of constraint ``c`` with side ``s``."""
     if c < n:
@@ -158,7 +178,7 @@ def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
     return s * acc
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
     """``d = Jᵀ N`` for the normal ``N`` of constraint ``c`` with side ``s``."""
     if c < n:
@@ -173,14 +193,14 @@ def _jt_normal(c, s, n, A, J, d):  # type: ignore[no-untyped-def]
         d[k] = s * acc
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def _givens(a, b):  # type: ignore[no-untyped-def]
     """``(ρ, cos, sin)`` of the rotation taking ``(a, b)`` to ``(ρ, 0)``, ``ρ = |(a, b)|``."""
     rho = math.hypot(a, b)
     return rho, a / rho, b / rho
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def _rotate(M, first, stop, i, j, cos, sin, lines, along):  # type: ignore[no-untyped-def]
     """Lines ``i``, ``j`` of the flat matrix ``M`` (entry ``(line, e)`` at
     ``line·lines + e·along``), from entry ``first`` to ``stop``, become ``cos·Mᵢ + sin·Mⱼ``,
@@ -265,9 +285,7 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     d = float_work[_D : _D + N_MAX]
     z = float_work[_Z : _Z + N_MAX]
     r = float_work[_RR : _RR + N_MAX]
-    act = int_work[0:N_MAX]
-    side = int_work[N_MAX : 2 * N_MAX]
-    mark = int_work[_INT_WORK_FIXED : _INT_WORK_FIXED + n + m]
+    act, side, mark = _working_set(int_work, n + m)
     # J, R (row-major N_MAX × N_MAX) and the polish's K are flat views: a reshape per
     # solve called numba's reshape helper; explicit loops, as slice assignment measured 3 %
     # slower here
@@ -386,14 +404,111 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, int_work, ptol):  # type: ignore[no-untyped-def]
-    """Solve the unregularised KKT system on the working set; ``x`` gets the answer if it is
-    regular, primal feasible and dual feasible. Returns whether it was accepted."""
-    act = int_work[0:N_MAX]
-    side = int_work[N_MAX : 2 * N_MAX]
+def _canonical(q, float_work, int_work):  # type: ignore[no-untyped-def]
+    """Sort the working set (constraint numbers, sides, multipliers) by constraint number,
+    so that the KKT system of a set is the same however the set was found."""
+    act, side, _ = _working_set(int_work, 0)
+    u = float_work[_U : _U + N_MAX + 1]
+    for i in range(1, q):
+        c, s, lam = act[i], side[i], u[i]
+        j = i - 1
+        while j >= 0 and act[j] > c:
+            act[j + 1], side[j + 1], u[j + 1] = act[j], side[j], u[j]
+            j -= 1
+        act[j + 1], side[j + 1], u[j + 1] = c, s, lam
+
+
+@njit(**INLINED)
+def _fixes_slacks(n, hess, mark):  # type: ignore[no-untyped-def]
+    """Whether every variable without curvature (``hess = 0``) is held at a bound by the
+    working set (``mark``)."""
+    for i in range(n):  # noqa: SIM110 (a loop numba compiles)
+        if hess[i] == 0.0 and mark[i] == 0:
+            return False
+    return True
+
+
+@njit(**INLINED)
+def _back_substitute(M, width, size, out, at):  # type: ignore[no-untyped-def]
+    """``out[at:at + size]`` solving the upper triangular ``size × size`` system held in the
+    flat ``M`` (row stride ``width``), its right-hand side in column ``size``."""
+    for i in range(size - 1, -1, -1):
+        acc = M[i * width + size]
+        for j in range(i + 1, size):
+            acc -= M[i * width + j] * out[at + j]
+        out[at + i] = acc / M[i * width + i]
+
+
+@njit(**UNCOUNTED)
+def _reduced_kkt(n, hess, f, A, lower, upper, lb, ub, q, float_work, int_work, sol):  # type: ignore[no-untyped-def]
+    """``sol[:n] = x``, ``sol[n:n + q] = λ`` of the KKT system on the (sorted) working set
+    when every variable without curvature is held at a bound by it (:func:`_fixes_slacks`):
+    the held variables at their bounds, the free ones ``x_F = H_F⁻¹ (N_Fᵀ λ_R - f_F)`` with
+    the rows' multipliers from the Schur complement ``S λ_R = b_R - N_H x_H + N_F H_F⁻¹ f_F``,
+    ``S = N_F H_F⁻¹ N_Fᵀ`` (``N``: the set's rows, signed by side), then each bound's
+    multiplier from its variable's stationarity. Returns ``False`` if ``S`` is singular."""
+    act, side, mark = _working_set(int_work, n)
+    S = float_work[_K : _K + 2 * N_MAX * _KW]
+    held = 0  # the set's bounds come first (sorted), then its rows
+    while held < q and act[held] < n:
+        held += 1
+    rows = q - held
+    width = rows + 1
+    for i in range(n):
+        sol[i] = 0.0
+    for jj in range(held):  # the bound s x_c >= b: x_c = s b
+        sol[act[jj]] = side[jj] * _bound_of(act[jj], side[jj], n, lb, ub, lower, upper)
+    s_max = 0.0
+    for a in range(rows):
+        ra = act[held + a] - n
+        sa = side[held + a]
+        rhs = _bound_of(act[held + a], sa, n, lb, ub, lower, upper)
+        for i in range(n):
+            if mark[i] != 0:
+                rhs -= sa * A[ra, i] * sol[i]
+            else:
+                rhs += sa * A[ra, i] * f[i] / hess[i]
+        for b in range(rows):
+            rb = act[held + b] - n
+            sb = side[held + b]
+            acc = 0.0
+            for i in range(n):
+                if mark[i] == 0:
+                    acc += (sa * A[ra, i]) * (sb * A[rb, i]) / hess[i]
+            S[a * width + b] = acc
+        S[a * width + rows] = rhs
+        s_max = max(s_max, S[a * width + a])
+    for col in range(rows):  # S is positive definite when regular: no pivoting
+        pivot = S[col * width + col]
+        if not pivot > 1e-13 * s_max:
+            return False
+        for i in range(col + 1, rows):
+            fac = S[i * width + col] / pivot
+            if fac != 0.0:
+                for j in range(col, width):
+                    S[i * width + j] -= fac * S[col * width + j]
+    _back_substitute(S, width, rows, sol, n + held)
+    for i in range(n):
+        if mark[i] == 0:
+            acc = -f[i]
+            for a in range(rows):
+                acc += side[held + a] * A[act[held + a] - n, i] * sol[n + held + a]
+            sol[i] = acc / hess[i]
+    for jj in range(held):
+        c = act[jj]
+        acc = hess[c] * sol[c] + f[c]
+        for a in range(rows):
+            acc -= side[held + a] * A[act[held + a] - n, c] * sol[n + held + a]
+        sol[n + jj] = side[jj] * acc
+    return True
+
+
+@njit(**UNCOUNTED)
+def _full_kkt(n, hess, f, A, lower, upper, lb, ub, q, float_work, int_work, sol):  # type: ignore[no-untyped-def]
+    """``sol[:n] = x``, ``sol[n:n + q] = λ`` of the whole KKT system on the working set, by
+    Gaussian elimination with partial pivoting; ``False`` if it is singular."""
+    act, side, _ = _working_set(int_work, 0)
     K = float_work[_K : _K + 2 * N_MAX * _KW]
-    sol = float_work[_KS : _KS + 2 * N_MAX]
-    xp = float_work[_XP : _XP + N_MAX]
     size = n + q
     for i in range(size):
         for j in range(size + 1):
@@ -419,7 +534,6 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
             v = abs(K[i * _KW + j])
             if v > kmax:
                 kmax = v
-    # Gaussian elimination with partial pivoting
     for col in range(size):
         piv = col
         pv = abs(K[col * _KW + col])
@@ -439,17 +553,30 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
             if fac != 0.0:
                 for j in range(col, size + 1):
                     K[i * _KW + j] -= fac * K[col * _KW + j]
-    for i in range(size - 1, -1, -1):
-        acc = K[i * _KW + size]
-        for j in range(i + 1, size):
-            acc -= K[i * _KW + j] * sol[j]
-        sol[i] = acc / K[i * _KW + i]
+    _back_substitute(K, _KW, size, sol, 0)
+    return True
+
+
+@njit(**UNCOUNTED)
+def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, int_work, ptol):  # type: ignore[no-untyped-def]
+    """Solve the unregularised KKT system on the (sorted) working set (:func:`_reduced_kkt`
+    when it applies, else or if that is singular :func:`_full_kkt`: the choice depends on
+    the set alone); ``x`` and the multipliers get the answer if it is regular, primal
+    feasible and dual feasible. Returns whether it was accepted."""
+    _, _, mark = _working_set(int_work, n + m)
+    sol = float_work[_KS : _KS + 2 * N_MAX]
+    xp = float_work[_XP : _XP + N_MAX]
+    if not (
+        _fixes_slacks(n, hess, mark)
+        and _reduced_kkt(n, hess, f, A, lower, upper, lb, ub, q, float_work, int_work, sol)
+    ) and not _full_kkt(n, hess, f, A, lower, upper, lb, ub, q, float_work, int_work, sol):
+        return False
     lam_max = 0.0
     for jj in range(q):
         if abs(sol[n + jj]) > lam_max:
             lam_max = abs(sol[n + jj])
     for jj in range(q):
-        if sol[n + jj] < -CHECK_TOL * (1.0 + lam_max):
+        if not sol[n + jj] >= -CHECK_TOL * (1.0 + lam_max):
             return False
     xmax = 0.0
     for i in range(n):
@@ -479,7 +606,7 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
     return True
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def _scale_of(c, n, A, lower, upper, lb, ub, cscale):  # type: ignore[no-untyped-def]
     """Constraint ``c``'s scale, ``1 + |its largest finite bound|`` (plus ``|A_j|`` for a
     row), to which its tolerances are relative; computed the first time a solve needs it
@@ -509,7 +636,7 @@ def _metric(n, m, hess, A, eps, g, rnorm):  # type: ignore[no-untyped-def]
         rnorm[c] = -1.0
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def _norm_of(c, n, A, g, rnorm):  # type: ignore[no-untyped-def]
     """Constraint ``c``'s norm in the metric of ``g``, ``|N diag(g)^-1/2|``, by which the
     most violated constraint is chosen (DAQP's normalised slack); computed once per
@@ -529,7 +656,7 @@ def _norm_of(c, n, A, g, rnorm):  # type: ignore[no-untyped-def]
     return nrm
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def _finite_magnitude(lo, hi):  # type: ignore[no-untyped-def]
     """The larger of ``|lo|`` and ``|hi|`` among the finite bounds (0 if neither is)."""
     b = 0.0
@@ -541,41 +668,42 @@ def _finite_magnitude(lo, hi):  # type: ignore[no-untyped-def]
 
 
 @njit(**UNCOUNTED)
-def solve_qp(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol=0.0):  # type: ignore[no-untyped-def]
-    """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
-
-    ``A`` may be a larger buffer: only ``A[:m, :n]``, ``lower[:m]``, ``upper[:m]``,
-    ``hess[:n]`` ... are read. ``float_work, int_work`` come from :func:`make_workspace`.
-    Returns the status code (0 optimal, 1 infeasible, 2 failed).
-    """
-    g = float_work[_G : _G + N_MAX]
-    fr = float_work[_F : _F + N_MAX]
-    xb = float_work[_XB : _XB + N_MAX]
-    base = _FW_FIXED
-    rnorm = float_work[base : base + n + m]
-    cscale = float_work[base + n + m : base + 2 * (n + m)]
+def _checked(hess, f, A, lower, upper, lb, ub, n, m, float_work):  # type: ignore[no-untyped-def]
+    """Whether the data can be solved (``1 <= n <= N_MAX``, finite costs and rows, ``hess >=
+    0``, no NaN bound); every constraint's scale is forgotten (:func:`_scale_of`)."""
+    cscale = float_work[_FW_FIXED + n + m : _FW_FIXED + 2 * (n + m)]
     if n > N_MAX or n < 1:
-        return FAILED
-    hmax = 1.0
+        return False
     for i in range(n):
         if not (math.isfinite(hess[i]) and math.isfinite(f[i])) or hess[i] < 0.0:
-            return FAILED
-        if hess[i] > hmax:
-            hmax = hess[i]
+            return False
         if math.isnan(lb[i]) or math.isnan(ub[i]):
-            return FAILED
-    n_prox = 0
-    for i in range(n):
-        if hess[i] == 0.0:
-            n_prox += 1
+            return False
         cscale[i] = -1.0  # not computed yet (:func:`_scale_of`)
     for j in range(m):
         for i in range(n):
             if not math.isfinite(A[j, i]):
-                return FAILED
+                return False
         if math.isnan(lower[j]) or math.isnan(upper[j]):
-            return FAILED
+            return False
         cscale[n + j] = -1.0
+    return True
+
+
+@njit(**UNCOUNTED)
+def _search(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol):  # type: ignore[no-untyped-def]
+    """Steps 1-3 of the module docstring on checked data (:func:`_checked`)."""
+    g = float_work[_G : _G + N_MAX]
+    fr = float_work[_F : _F + N_MAX]
+    xb = float_work[_XB : _XB + N_MAX]
+    rnorm = float_work[_FW_FIXED : _FW_FIXED + n + m]
+    cscale = float_work[_FW_FIXED + n + m : _FW_FIXED + 2 * (n + m)]
+    hmax = 1.0
+    n_prox = 0
+    for i in range(n):
+        hmax = max(hmax, hess[i])
+        if hess[i] == 0.0:
+            n_prox += 1
     mode_tol = ptol
     eps = DAQP_EPS_PROX if mode_tol > 0.0 else EPS_PROX * hmax
     _metric(n, m, hess, A, eps, g, rnorm)
@@ -591,6 +719,7 @@ def solve_qp(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, pt
         int_work[INT_WORK_Q] = q
         if status != OPTIMAL:
             return status
+        _canonical(q, float_work, int_work)
         if _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, int_work,
                    mode_tol):
             return OPTIMAL
@@ -613,6 +742,184 @@ def solve_qp(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, pt
         if diff <= 1e-13 * scale:
             return OPTIMAL
     return FAILED
+
+
+@njit(**UNCOUNTED)
+def solve_qp(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol=0.0):  # type: ignore[no-untyped-def]
+    """Solve the QP of the module docstring; ``x[:n]`` receives the answer.
+
+    ``A`` may be a larger buffer: only ``A[:m, :n]``, ``lower[:m]``, ``upper[:m]``,
+    ``hess[:n]`` ... are read. ``float_work, int_work`` come from :func:`make_workspace`.
+    Returns the status code (0 optimal, 1 infeasible, 2 failed).
+    """
+    int_work[INT_WORK_FROM_START] = 0
+    if not _checked(hess, f, A, lower, upper, lb, ub, n, m, float_work):
+        return FAILED
+    return _search(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol)
+
+
+@njit(**INLINED)
+def _margin(c, n, A, lower, upper, lb, ub, ptol, xmax):  # type: ignore[no-untyped-def]
+    """How far, in its own units, constraint ``c`` must be from changing its place in the
+    working set for a start set to be certified (:func:`solve_qp_from`): ``WARM_PTOL ptol +
+    WARM_SLACK (1 + |its largest finite bound| + |A_j|₁) (1 + max |x|)`` (the 1-norm: no
+    root, and no smaller than the scale the tolerances use)."""
+    if c < n:
+        scale = 1.0 + _finite_magnitude(lb[c], ub[c])
+    else:
+        j = c - n
+        scale = 1.0 + _finite_magnitude(lower[j], upper[j])
+        for i in range(n):
+            scale += abs(A[j, i])
+    return WARM_PTOL * ptol + WARM_SLACK * scale * (1.0 + xmax)
+
+
+@njit(**UNCOUNTED)
+def _search_ends_on(n, m, hess, f, A, lower, upper, lb, ub, q, float_work, int_work, ptol):  # type: ignore[no-untyped-def]
+    """Whether the search of :func:`solve_qp` would end on the (sorted) working set: on the
+    problem the search solves first (every slack weighted ``ε``, ``Ĝ = diag(g)``, the cost
+    unshifted), every constraint of the set, released alone, would be violated by more than
+    its :func:`_margin`, and every other constraint holds by more than its margin at that
+    problem's answer on the set. The search stops when nothing is violated by more than the
+    primal tolerance, which the margins exceed.
+
+    On the set, ``S = N_W Ĝ⁻¹ N_Wᵀ``, ``λ = S⁻¹ (b_W + N_W Ĝ⁻¹ f)``, ``x = Ĝ⁻¹ (N_Wᵀ λ - f)``;
+    constraint ``k`` released alone would be violated by ``λ_k / (S⁻¹)_kk``."""
+    act, side, mark = _working_set(int_work, n + m)
+    S = float_work[_K : _K + 2 * N_MAX * _KW]  # q rows [S | I | r] → [I | S⁻¹ | λ]
+    g = float_work[_G : _G + N_MAX]
+    xr = float_work[_XB : _XB + N_MAX]  # the search's own scratch: free until it runs
+    lam = float_work[_RR : _RR + N_MAX]
+    hmax = 1.0
+    for i in range(n):
+        hmax = max(hmax, hess[i])
+    eps = DAQP_EPS_PROX if ptol > 0.0 else EPS_PROX * hmax
+    for i in range(n):
+        g[i] = hess[i] if hess[i] != 0.0 else eps
+    width = 2 * q + 1
+    for a in range(q):
+        rhs = _bound_of(act[a], side[a], n, lb, ub, lower, upper)
+        for i in range(n):
+            rhs += _normal_entry(act[a], side[a], i, n, A) * f[i] / g[i]
+        for b in range(q):
+            acc = 0.0
+            for i in range(n):
+                acc += _normal_entry(act[a], side[a], i, n, A) * _normal_entry(
+                    act[b], side[b], i, n, A
+                ) / g[i]
+            S[a * width + b] = acc
+            S[a * width + q + b] = 1.0 if a == b else 0.0
+        S[a * width + 2 * q] = rhs
+    for col in range(q):  # S is positive definite when the set is regular: no pivoting
+        pivot = S[col * width + col]
+        if not pivot > 0.0:
+            return False
+        for j in range(width):
+            S[col * width + j] /= pivot
+        for i in range(q):
+            if i != col:
+                fac = S[i * width + col]
+                if fac != 0.0:
+                    for j in range(width):
+                        S[i * width + j] -= fac * S[col * width + j]
+    for k in range(q):
+        lam[k] = S[k * width + 2 * q]
+    xmax = 0.0
+    for i in range(n):
+        acc = -f[i]
+        for k in range(q):
+            acc += _normal_entry(act[k], side[k], i, n, A) * lam[k]
+        xr[i] = acc / g[i]
+        xmax = max(xmax, abs(xr[i]))
+    for k in range(q):
+        inverse_kk = S[k * width + q + k]
+        if not (inverse_kk > 0.0 and lam[k] > inverse_kk * _margin(
+            act[k], n, A, lower, upper, lb, ub, ptol, xmax
+        )):
+            return False
+    for c in range(n + m):
+        val = _dot_row(c, 1, n, A, xr)
+        for lower_first in range(2):
+            sense = 1 - 2 * lower_first
+            if mark[c] == sense:
+                continue
+            bound = _bound_of(c, sense, n, lb, ub, lower, upper)
+            if bound > -BIG and bound - sense * val > -_margin(
+                c, n, A, lower, upper, lb, ub, ptol, xmax
+            ):
+                return False
+    return True
+
+
+@njit(**INLINED)
+def _normal_entry(c, s, i, n, A):  # type: ignore[no-untyped-def]
+    """Entry ``i`` of the normal of constraint ``c`` with side ``s``."""
+    if c < n:
+        return float(s) if i == c else 0.0
+    return s * A[c - n, i]
+
+
+@njit(**UNCOUNTED)
+def _settled_by(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol, start):  # type: ignore[no-untyped-def]
+    """Whether the working set ``start`` (:func:`solve_qp_from`) settles the solve: its
+    polish accepted (:func:`_polish`, ``x`` then holds it) and the search certified to end
+    on it (:func:`_search_ends_on`)."""
+    if not 1.0 <= start[0] <= n:  # none (0), or not a start set at all (NaN)
+        return False
+    q = int(start[0])
+    act, side, mark = _working_set(int_work, n + m)
+    for c in range(n + m):
+        mark[c] = 0
+    for jj in range(q):
+        code = int(start[1 + jj])
+        c = code // 2
+        s = 1 if code % 2 == 1 else -1
+        if code < 0 or c >= n + m or mark[c] != 0:
+            return False
+        if _bound_of(c, s, n, lb, ub, lower, upper) <= -BIG:
+            return False
+        act[jj] = c
+        side[jj] = s
+        mark[c] = s
+    int_work[INT_WORK_Q] = q
+    _canonical(q, float_work, int_work)
+    cscale = float_work[_FW_FIXED + n + m : _FW_FIXED + 2 * (n + m)]
+    # whether the search would end on the set, then the polish it would end with
+    return _search_ends_on(
+        n, m, hess, f, A, lower, upper, lb, ub, q, float_work, int_work, ptol
+    ) and _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, int_work,
+                  ptol)
+
+
+@njit(**UNCOUNTED)
+def solve_qp_from(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol, start):  # type: ignore[no-untyped-def]
+    """:func:`solve_qp`, trying first the working set ``start`` (``start[0]`` constraints,
+    then each one's code ``2 c + (1 if its lower side else 0)``; :data:`START_SIZE` numbers),
+    usually the last solve's of the same QP. ``start`` then holds this solve's set (none, 0,
+    unless optimal); ``int_work[INT_WORK_FROM_START]`` says whether ``start`` settled it.
+
+    ``start`` settles the solve only when the search of :func:`solve_qp` is certified to end
+    on the same set (:func:`_search_ends_on`: each of its constraints released alone, and
+    every other one, beyond a margin larger than the primal tolerance) and the polish accepts
+    it; the search would then polish the same sorted set with the same arithmetic, so the
+    answer, status and multipliers are the search's, bit for bit (``docs/maths.md``,
+    ``tests/test_compiled_qp.py``). Anything else (a weakly active constraint, one near its
+    bound, a row the DAQP-compatible search would leave out, another set) goes to the
+    search."""
+    int_work[INT_WORK_FROM_START] = 0
+    if not _checked(hess, f, A, lower, upper, lb, ub, n, m, float_work):
+        start[0] = 0.0
+        return FAILED
+    if _settled_by(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol, start):
+        int_work[INT_WORK_FROM_START] = 1
+        status = OPTIMAL
+    else:
+        status = _search(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work, ptol)
+    q = int_work[INT_WORK_Q] if status == OPTIMAL else 0
+    start[0] = q
+    for jj in range(q):
+        start[1 + jj] = 2 * int_work[jj] + (1 if int_work[N_MAX + jj] > 0 else 0)
+    return status
 
 
 @njit(cache=True, error_model="numpy")
