@@ -8,7 +8,8 @@ are compiled :data:`UNCOUNTED` (``_nrt=False``). A kernel that allocates is
 Callees that say neither inherit their caller's choice (numba's rule), so a new kernel that
 allocates must say :data:`COUNTED`. :data:`INLINED` is :data:`UNCOUNTED` inlined into every
 caller by numba itself: for the solver's one-line helpers (a constraint's bound, its value
-at ``x``, its scale), which, called, took half of a polish (0.75 against 0.4 µs).
+at ``x``, its scale): called, they made a polish 0.74-0.96 µs, inlined 0.49-0.54 µs
+(docs/performance.md).
 """
 
 from __future__ import annotations
