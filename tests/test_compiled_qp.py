@@ -570,12 +570,12 @@ def _search_alone(name: str) -> Callable[..., Any]:
     return solve_held
 
 
-@pytest.mark.parametrize("name, overrides", [
-    ("dynamic15", ["seed=2", "duration=4"]),  # relaxes its QPs and collides
-    ("dense12", ["duration=4"]),
+@pytest.mark.parametrize("name, overrides, relaxes", [
+    ("dynamic15", ["seed=2", "duration=5"], True),  # the attitude layer relaxes from 4.3 s
+    ("dense12", ["duration=3"], False),
 ])
 def test_a_flight_with_start_sets_is_the_flight_of_the_search_alone(
-    name: str, overrides: list[str], monkeypatch: pytest.MonkeyPatch
+    name: str, overrides: list[str], relaxes: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The compiled engine (every solve from its QP's last working set, ``kernels/warm.py``)
     flies the flight the python engine flies through the kernels' state machine with the
@@ -589,8 +589,10 @@ def test_a_flight_with_start_sets_is_the_flight_of_the_search_alone(
     started = run(load_scenario(name, base), engine="compiled")
     searched = run(load_scenario(name, [*base, "controller.solver=daqp"]), engine="python")
     assert started.engine == "compiled" and searched.engine == "python"
-    assert len(started.log) == len(searched.log) > 3000
+    assert len(started.log) == len(searched.log) > 2000
     assert started.simulation.outcome == searched.simulation.outcome
+    # the re-weighted attitude QPs (their own start sets) are flown too, where meant
+    assert bool(np.any(started.log["relax_o"] > 0)) == relaxes
     for column in started.log.columns:
         if column in TIMING_COLUMNS or column == "near_rows":
             continue
