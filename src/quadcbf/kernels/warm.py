@@ -9,7 +9,9 @@ after them move with them), so a set kept by constraint number would rarely fit 
 is kept here by identity instead: a bound by its variable, a row by its row-layout
 descriptor ``(kind, index)`` (:class:`~quadcbf.kernels.layout.RowKind`), each with its
 side. Before a solve the identities are looked up in the QP in the buffers; a constraint
-no longer there leaves the solve no start.
+no longer there leaves the solve no start. The functions here run around every solve of
+the step and take the step's regions, so they are inlined into it (``INLINED``), not called
+with the whole named tuple of views.
 
 Each QP a layer solves has its own set: the position layer's configured QP and the two QPs
 of its prioritised relaxation (``memory[RELAX_STAGE]``), the attitude layer's configured and
@@ -27,7 +29,7 @@ from numba import njit
 
 from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.layout import Phase
-from quadcbf.kernels.options import UNCOUNTED
+from quadcbf.kernels.options import INLINED
 from quadcbf.qp.compiled import N_MAX
 from quadcbf.qp.compiled import START_SIZE
 
@@ -42,7 +44,7 @@ SOLVE = SLOTS * START_SIZE
 REGION_SIZE = (SLOTS + 1) * START_SIZE
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def slot(phase, memory):  # type: ignore[no-untyped-def]
     """The slot of the QP of ``phase`` now in the buffers (module docstring)."""
     if phase == Phase.POSITION_QP.value:
@@ -50,7 +52,7 @@ def slot(phase, memory):  # type: ignore[no-untyped-def]
     return POSITION_STAGES + int(memory[Memory.ATT_STAGE])
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def begin_solve(r, layer, n, m):  # type: ignore[no-untyped-def]
     """Write the set of slot ``layer`` (:func:`slot`) in the numbering of the QP in the
     buffers (``n`` variables, ``m`` rows) into the solve's slot; none if one of its
@@ -78,7 +80,7 @@ def begin_solve(r, layer, n, m):  # type: ignore[no-untyped-def]
     solve[0] = count
 
 
-@njit(**UNCOUNTED)
+@njit(**INLINED)
 def end_solve(r, layer, n):  # type: ignore[no-untyped-def]
     """Keep the set the solve ended on (the solve's slot, as the solver left it) as slot
     ``layer``'s, by identity."""
