@@ -129,7 +129,7 @@ def _fly_compiled(simulator: Simulator, x0: np.ndarray) -> SimulationResult:
     controller.ensure_capacity(n_obstacles)
     controller.reset()
     world = world_array(simulator.arena, simulator.radius, simulator.goal, simulator.stop_at_goal)
-    recorder = RunLog.recorder(n_ticks + 1, n_obstacles)
+    recorder = RunLog.recorder(n_ticks + 1, n_obstacles, simulator.obstacle_columns)
     flags = controller.flags.copy()
     if flags[Flag.NEAR_SET] == NearSet.ALL_VALUES and recorder.arrays[1].shape[1] == 0:
         # the log keeps no per-obstacle values: a near-set step need not compute the far ones

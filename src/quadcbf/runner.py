@@ -86,9 +86,15 @@ def run(
     scenario: Scenario,
     progress: Callable[[float], None] | None = None,
     engine: str = "auto",
+    obstacle_columns: bool = True,
 ) -> RunResult:
     """Fly ``scenario`` (its random field expanded with its seed) on ``engine`` (``auto``,
-    ``python`` or ``compiled``: :mod:`quadcbf.engine`) and measure the flight."""
+    ``python`` or ``compiled``: :mod:`quadcbf.engine`) and measure the flight.
+
+    ``obstacle_columns=False``: the log keeps no per-obstacle columns (``obs_y``, ``obs_z``,
+    ``h_obstacle``), for a flight whose log is not kept (a campaign trial's); the flight and
+    its metrics are the same bit for bit, since the metrics are measured on the per-step
+    true-geometry clearance the flight logs either way (``tests/test_scale_log.py``)."""
     if scenario.sensing is not None or scenario.plant is not None:
         # sensing, estimation and a mismatched plant: the sensed loop (python kernels)
         if engine == "compiled":
@@ -98,9 +104,10 @@ def run(
             )
         from quadcbf.sensed import run_sensed
 
-        return run_sensed(scenario, progress)
+        return run_sensed(scenario, progress, obstacle_columns)
     resolved = resolve(scenario)
     setup = build(resolved)
+    setup.simulator.obstacle_columns = obstacle_columns
     if resolved.sensor is not None:
         # a lidar between the truth and the controller: the python loop, a scanning stage
         if engine not in ("auto", "python"):

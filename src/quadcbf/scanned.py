@@ -138,7 +138,7 @@ def fly_scanned(scenario: Scenario, simulator: Simulator,
                                   len(simulator.obstacles), first)
     flight = Simulator(simulator.plant, simulator.arena, simulator.obstacles, scanning,
                        simulator.rates, simulator.duration, simulator.goal,
-                       simulator.stop_at_goal)
+                       simulator.stop_at_goal, simulator.obstacle_columns)
     result = flight.run(scenario.start_state(), progress)
     result.engine = "python"
     scanning.add_columns(result.log)

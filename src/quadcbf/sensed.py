@@ -163,7 +163,7 @@ class SensedSimulator:
         substeps = rates.plant_substeps
         n_ticks = round(sim.duration * rates.attitude)
         n_obs = len(sim.obstacles)
-        log = RunLog.recorder(n_ticks + 1, n_obs)
+        log = RunLog.recorder(n_ticks + 1, n_obs, sim.obstacle_columns)
         model = sim.plant.packed  # the controller's model
         true_plant, mismatch = true_plant_arrays(model, self.plant_spec)
         world = world_array(sim.arena, sim.radius, sim.goal, sim.stop_at_goal)
@@ -422,17 +422,24 @@ def sensed_simulator(scenario: Scenario) -> SensedSimulator:
     return SensedSimulator(setup.simulator, scenario.sensing, scenario.plant, scenario.seed)
 
 
-def run_sensed(scenario: Scenario, progress: Callable[[float], None] | None = None) -> Any:
+def run_sensed(
+    scenario: Scenario,
+    progress: Callable[[float], None] | None = None,
+    obstacle_columns: bool = True,
+) -> Any:
     """Fly ``scenario`` with its sensing and plant model and measure it on the truth: the
     :class:`quadcbf.runner.RunResult` of the flight (``engine == "sensed"``). Metrics add
-    ``estimation_rms_m`` (vehicle position estimate vs truth) and ``mean_nees``."""
+    ``estimation_rms_m`` (vehicle position estimate vs truth) and ``mean_nees``.
+    ``obstacle_columns``: as :func:`quadcbf.runner.run`'s."""
     from quadcbf.results.metrics import compute_metrics
     from quadcbf.runner import RunResult
     from quadcbf.runner import geometry_of
     from quadcbf.scenarios import resolve
 
     resolved = resolve(scenario)
-    sim = sensed_simulator(resolved).run(resolved.start_state(), progress)
+    flight = sensed_simulator(resolved)
+    flight.base.obstacle_columns = obstacle_columns
+    sim = flight.run(resolved.start_state(), progress)
     # the flight's collision check measured the per-step clearance on this same truth
     metrics = compute_metrics(
         sim.log, geometry_of(resolved), str(sim.outcome), logged_clearance=True

@@ -168,6 +168,7 @@ class Simulator:
         duration: float,
         goal: GoalTest,
         stop_at_goal: bool = True,
+        obstacle_columns: bool = True,
     ) -> None:
         self.plant = plant
         self.arena = arena
@@ -177,6 +178,10 @@ class Simulator:
         self.duration = duration
         self.goal = goal
         self.stop_at_goal = stop_at_goal
+        #: whether the log keeps the per-obstacle columns (``obs_y``, ``obs_z``,
+        #: ``h_obstacle``; :func:`quadcbf.results.log.logged_obstacles`): off for a flight
+        #: whose log is not kept, since the metrics read the logged true-geometry clearance
+        self.obstacle_columns = obstacle_columns
         self.radius = plant.params.collision_radius
 
     def run(self, x0: Array, progress: Callable[[float], None] | None = None) -> SimulationResult:
@@ -186,7 +191,7 @@ class Simulator:
         """
         dt = 1.0 / self.rates.attitude
         n_ticks = round(self.duration * self.rates.attitude)
-        log = RunLog.recorder(n_ticks + 1, len(self.obstacles))
+        log = RunLog.recorder(n_ticks + 1, len(self.obstacles), self.obstacle_columns)
         plant = self.plant.packed
         world = world_array(self.arena, self.radius, self.goal, self.stop_at_goal)
         self.controller.reset()

@@ -231,17 +231,18 @@ def logged_state(log: RunLog, k: int) -> Array:
 
 def hit_index(log: RunLog, scenario: Any) -> int | None:
     """The first logged row with a negative clearance to an obstacle or a side of the arena
-    (the true geometry, as the metrics measure it), or ``None``."""
-    from quadcbf.results.metrics import clearances
+    (the true geometry, as the metrics measure it: the flight's own per-step clearance
+    where the log has it, so also for a log without per-obstacle columns), or ``None``."""
+    from quadcbf.results.metrics import nearest_obstacle
     from quadcbf.runner import geometry_of
 
     geometry = geometry_of(scenario)
-    g = clearances(log, geometry)
+    nearest = nearest_obstacle(log, geometry, logged_clearance=True)
     y, z = log["y"], log["z"]
     y0, y1, z0, z1 = geometry.arena
     low = np.minimum.reduce([y - y0, y1 - y, z - z0, z1 - z]) - geometry.vehicle_radius
-    if g.shape[1]:
-        low = np.minimum(low, np.min(g, axis=1))
+    if nearest is not None:
+        low = np.minimum(low, nearest[0])
     bad = np.flatnonzero(low < 0.0)
     return int(bad[0]) if bad.size else None
 

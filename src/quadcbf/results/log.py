@@ -43,8 +43,11 @@ TIMING_COLUMNS = ("solve_time_p", "solve_time_o", "step_time")
 MAX_OBSTACLE_VALUES = 4_000_000
 
 
-def logged_obstacles(capacity: int, n_obstacles: int) -> int:
-    """How many obstacles' columns a log of ``capacity`` rows keeps: all or none."""
+def logged_obstacles(capacity: int, n_obstacles: int, obstacle_columns: bool = True) -> int:
+    """How many obstacles' columns a log of ``capacity`` rows keeps: all or none (none when
+    ``obstacle_columns`` is off: a flight whose log is not kept, e.g. a campaign trial's)."""
+    if not obstacle_columns:
+        return 0
     return n_obstacles if capacity * n_obstacles <= MAX_OBSTACLE_VALUES else 0
 
 
@@ -53,8 +56,8 @@ class Recorder:
     scalar columns as one float matrix holding a column a row (so each column is handed
     over without a copy), and the per-obstacle and per-wall columns."""
 
-    def __init__(self, capacity: int, n_obstacles: int) -> None:
-        kept = logged_obstacles(capacity, n_obstacles)
+    def __init__(self, capacity: int, n_obstacles: int, obstacle_columns: bool = True) -> None:
+        kept = logged_obstacles(capacity, n_obstacles, obstacle_columns)
         # not filled: a flight writes every entry of each row it records (record() and
         # settle(); tests/test_kernel_shortcuts.py), and only those rows are handed over
         self.matrix = np.empty((LOG_WIDTH, capacity))  # a column a row: handed over as is
@@ -102,9 +105,10 @@ class RunLog:
         self.length = 0
 
     @staticmethod
-    def recorder(capacity: int, n_obstacles: int) -> Recorder:
-        """The arrays a flight of at most ``capacity`` rows fills (see :class:`Recorder`)."""
-        return Recorder(capacity, n_obstacles)
+    def recorder(capacity: int, n_obstacles: int, obstacle_columns: bool = True) -> Recorder:
+        """The arrays a flight of at most ``capacity`` rows fills (see :class:`Recorder`;
+        ``obstacle_columns`` off: no per-obstacle columns, :func:`logged_obstacles`)."""
+        return Recorder(capacity, n_obstacles, obstacle_columns)
 
     def __getitem__(self, name: str) -> NDArray[Any]:
         return self.columns[name][: self.length]
