@@ -586,14 +586,19 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
         if abs(xp[i]) > xmax:
             xmax = abs(xp[i])
     for c in range(n + m):
+        if c < n:
+            low = lb[c]
+            high = ub[c]
+        else:
+            low = lower[c - n]
+            high = upper[c - n]
         val = _dot_row(c, 1, n, A, xp)
-        for lower_first in range(2):
-            sense = 1 - 2 * lower_first
-            bound = _bound_of(c, sense, n, lb, ub, lower, upper)
-            excess = bound - sense * val
-            # excess > max(CHECK_TOL scale (1 + xmax), ptol), the scale computed only if needed
+        # each side with a bound (_bound_of: b = low, or -high): its excess b - Nᵀx beyond
+        # max(CHECK_TOL scale (1 + xmax), ptol) refuses the set, the scale computed only if
+        # needed
+        for excess, bounded in ((low - val, low > -BIG), (-high + val, -high > -BIG)):
             if (
-                bound > -BIG and excess > ptol
+                bounded and excess > ptol
                 and excess > CHECK_TOL * _scale_of(c, n, A, lower, upper, lb, ub, cscale)
                 * (1.0 + xmax)
             ):
@@ -838,16 +843,25 @@ def _search_ends_on(n, m, hess, f, A, lower, upper, lb, ub, q, float_work, int_w
         )):
             return False
     for c in range(n + m):
+        # each side not in the set (the lower is +1, the upper -1 in ``mark``) that has a
+        # bound: ``b - Nᵀx > -margin`` fails, with ``N``, ``b`` its (_bound_of) normal and
+        # bound; the value and the margin are computed once for both sides
+        if c < n:
+            low = lb[c]
+            high = ub[c]
+        else:
+            low = lower[c - n]
+            high = upper[c - n]
+        check_low = mark[c] != 1 and low > -BIG
+        check_high = mark[c] != -1 and -high > -BIG
+        if not (check_low or check_high):
+            continue
         val = _dot_row(c, 1, n, A, xr)
-        for lower_first in range(2):
-            sense = 1 - 2 * lower_first
-            if mark[c] == sense:
-                continue
-            bound = _bound_of(c, sense, n, lb, ub, lower, upper)
-            if bound > -BIG and bound - sense * val > -_margin(
-                c, n, A, lower, upper, lb, ub, ptol, xmax
-            ):
-                return False
+        margin = _margin(c, n, A, lower, upper, lb, ub, ptol, xmax)
+        if check_low and low - val > -margin:
+            return False
+        if check_high and -high + val > -margin:
+            return False
     return True
 
 
