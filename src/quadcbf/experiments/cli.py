@@ -123,7 +123,7 @@ def _run(args: argparse.Namespace, kind: str) -> int:
         print(f"{kind} {spec.name}: {len(plan.trials)} trials -> {out}")
         _print_plan(plan, out)
         return 0
-    if kind == "pool":
+    if _executor_kind(args) == "pool":
         from quadcbf.experiments.executors import start_pool_server
 
         start_pool_server()  # it boots (~1 s) while this process prepares the campaign
