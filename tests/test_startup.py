@@ -8,6 +8,7 @@ No test here times anything (the machine is shared): each checks what is started
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -19,6 +20,8 @@ import pytest
 
 from quadcbf.cli import main
 from quadcbf.experiments import executors
+from quadcbf.experiments import pool_server
+from quadcbf.experiments import spec as spec_module
 from quadcbf.experiments.executors import SerialExecutor
 from quadcbf.experiments.plan import Trial
 
@@ -28,9 +31,15 @@ ONE = "name: one\ntrials: 1\nset: {duration: 0.2}\nfamilies:\n  - name: f\n"
 
 @pytest.fixture
 def events(monkeypatch: pytest.MonkeyPatch) -> list[str]:
-    """What the command did, in order: ``server`` each time it started the fork server and
-    ``run`` when the pool executor ran (in this process, so no process is started)."""
+    """What the command did, in order: ``server`` and ``stop`` when it started and stopped
+    the fork server (neither done here), ``load`` when it loaded the spec and ``run`` when
+    the pool executor ran (in this process, so no process is started)."""
     seen: list[str] = []
+    load = spec_module.load_spec
+
+    def load_spec(*args: Any) -> Any:
+        seen.append("load")
+        return load(*args)
 
     def run(
         self: executors.PoolExecutor, trials: Sequence[Trial]
@@ -38,20 +47,22 @@ def events(monkeypatch: pytest.MonkeyPatch) -> list[str]:
         seen.append("run")
         yield from SerialExecutor().run(trials)
 
-    monkeypatch.setattr(executors, "start_pool_server", lambda: seen.append("server"))
+    monkeypatch.setattr(pool_server, "start_pool_server", lambda: seen.append("server"))
+    monkeypatch.setattr(pool_server, "stop_pool_server", lambda: seen.append("stop"))
+    monkeypatch.setattr(spec_module, "load_spec", load_spec)
     monkeypatch.setattr(executors.PoolExecutor, "run", run)
     return seen
 
 
 @pytest.mark.parametrize("kind", ["campaign", "sweep"])
-def test_a_pool_campaign_starts_the_fork_server_before_its_executor_runs(
+def test_a_pool_campaign_starts_the_fork_server_before_it_loads_the_spec(
     kind: str, tmp_path: Path, events: list[str]
 ) -> None:
     text = ONE if kind == "campaign" else ONE + "grid: {duration: [0.2]}\n"
     spec = tmp_path / "spec.yaml"
     spec.write_text(text)
     assert main([kind, str(spec), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
-    assert events == ["server", "run"]
+    assert events == ["server", "load", "run"]
 
 
 @pytest.mark.parametrize("option", [["--dry-run"], ["--executor", "serial"]])
@@ -61,7 +72,54 @@ def test_a_dry_run_or_a_serial_campaign_starts_no_fork_server(
     spec = tmp_path / "spec.yaml"
     spec.write_text(ONE)
     assert main(["campaign", str(spec), "--out", str(tmp_path / "out"), *option]) == 0
-    assert events == []
+    assert events == ["load"]
+
+
+@pytest.mark.parametrize("case", ["bad spec", "a file as the folder", "zero workers"])
+def test_a_pool_campaign_that_fails_before_its_pool_runs_stops_the_fork_server(
+    case: str, tmp_path: Path, events: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(ONE + "trails: 3\n" if case == "bad spec" else ONE)
+    out = tmp_path / "out"
+    if case == "a file as the folder":
+        out.write_text("")
+    workers = "0" if case == "zero workers" else "1"
+    assert main(["campaign", str(spec), "--out", str(out), "--workers", workers]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("quadcbf: error: "), lines
+    assert events == ["server", "load", "stop"]
+
+
+def test_stopping_a_booting_fork_server_ends_its_process() -> None:
+    from multiprocessing import forkserver
+
+    pool_server.start_pool_server()
+    pid = forkserver._forkserver._forkserver_pid  # type: ignore[attr-defined]
+    assert pid is not None
+    pool_server.stop_pool_server()  # while it is still importing the flight chain
+    assert forkserver._forkserver._forkserver_pid is None  # type: ignore[attr-defined]
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)  # gone and reaped
+    pool_server.stop_pool_server()  # nothing runs: nothing to do
+
+
+def test_a_bad_spec_on_the_pool_exits_2_with_one_line_from_a_real_process(
+    tmp_path: Path,
+) -> None:
+    """The command started the fork server before it read the spec: it stops it, so the
+    caller (which reads stderr to its end) gets one line and the exit code."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(ONE + "trails: 3\n")
+    done = subprocess.run(
+        [sys.executable, "-m", "quadcbf.cli", "campaign", str(spec), "--out",
+         str(tmp_path / "out"), "--workers", "2"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert lines == ["quadcbf: error: spec.trails: unknown key"], done.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def _imports(code: str) -> set[str]:
@@ -99,3 +157,24 @@ def test_the_package_exports_its_names_on_first_use() -> None:
     assert set(quadcbf.__all__) <= set(dir(quadcbf))
     with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
         _ = quadcbf.no_such_name  # type: ignore[attr-defined]
+
+
+def test_the_fork_server_is_started_before_numba_is_imported() -> None:
+    """``quadcbf campaign`` reaches the fork server's start having imported little: not
+    numba, scipy, the scenarios, the engine or the experiments' heavy modules."""
+    code = (
+        "import sys\n"
+        "from quadcbf.experiments import pool_server\n"
+        "def start():\n"
+        "    print(' '.join(sorted(sys.modules)))\n"
+        "    raise SystemExit(0)\n"
+        "pool_server.start_pool_server = start\n"
+        "from quadcbf.cli import main\n"
+        "main(['campaign', 'smoke', '--out', 'unused'])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    loaded = set(done.stdout.split())
+    assert "quadcbf.experiments.cli" in loaded
+    assert not {"numba", "scipy", "quadcbf.engine", "quadcbf.scenarios",
+                "quadcbf.experiments.spec", "quadcbf.experiments.executors"} & loaded

@@ -425,7 +425,7 @@ def _command(
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadcbf`` command."""
     from quadcbf import __version__
-    from quadcbf.engine import add_engine_argument
+    from quadcbf.engine_names import add_engine_argument
 
     parser = OneLineParser(
         prog="quadcbf", description="Hierarchical CLF-CBF-QP control of a planar quadrotor."

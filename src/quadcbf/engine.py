@@ -13,12 +13,11 @@ Both give the same flight (the same kernels in the same order), bit for bit.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
-from typing import Literal
 
 import numpy as np
 
 from quadcbf.controllers.hierarchical import HierarchicalController
+from quadcbf.engine_names import ENGINES
 from quadcbf.errors import QuadcbfError
 from quadcbf.kernels.flight import fly
 from quadcbf.kernels.layout import Flag
@@ -30,9 +29,6 @@ from quadcbf.simulator import SimulationResult
 from quadcbf.simulator import Simulator
 from quadcbf.simulator import hit_name
 from quadcbf.simulator import world_array
-
-Engine = Literal["auto", "python", "compiled"]
-ENGINES: tuple[str, ...] = ("auto", "python", "compiled")
 
 
 def compiled_refusal(simulator: Simulator) -> str:
@@ -63,18 +59,6 @@ def resolve_engine(simulator: Simulator, engine: str) -> str:
     if engine == "auto":
         return "python" if refusal else "compiled"
     return engine
-
-
-def add_engine_argument(parser: Any) -> None:
-    """The ``--engine`` option of every command that flies (run, campaign, sweep, bench)."""
-    parser.add_argument(
-        "--engine",
-        choices=ENGINES,
-        default="auto",
-        help="auto (default): the compiled loop where it applies, else the Python loop; "
-        "python: the step-by-step loop in Python (any QP backend); compiled: the whole "
-        "flight in one compiled loop. Both fly the same flight",
-    )
 
 
 def warm_up() -> float:

@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from quadcbf.engine import ENGINES
 from quadcbf.engine import run_flight
+from quadcbf.engine_names import ENGINES
 from quadcbf.errors import QuadcbfError
 from quadcbf.results.log import RunLog
 from quadcbf.results.metrics import Geometry

@@ -14,16 +14,15 @@ from pathlib import Path
 from typing import Any
 
 from quadcbf.errors import QuadcbfError
-from quadcbf.scenarios.schema import MAX_RANDOM_OBSTACLES
 
 BENCH_ENGINES = ("compiled", "python", "both")
 
 
-#: the largest obstacle count ``--counts`` takes (the random fields' cap, issue 13)
-MAX_COUNT = MAX_RANDOM_OBSTACLES
-
-
 def _counts(text: str) -> tuple[int, ...]:
+    # the largest count is the random fields' cap (issue 13); imported here, not when the
+    # command line builds its parser (the schema imports numba)
+    from quadcbf.scenarios.schema import MAX_RANDOM_OBSTACLES as MAX_COUNT
+
     try:
         counts = tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from quadcbf.engine import add_engine_argument
+from quadcbf.engine_names import add_engine_argument
 from quadcbf.errors import QuadcbfError
 
 #: An executor that failed (a lost scheduler, a pool that cannot run a trial): one line, exit 2
@@ -104,15 +104,33 @@ def _print_plan(plan: Any, out: Path) -> None:
 
 
 def _run(args: argparse.Namespace, kind: str) -> int:
+    if args.spec is None:
+        if getattr(args, "list", False):
+            return _list_specs()
+        raise QuadcbfError(f"{kind}: give a spec (a YAML file or a built-in; see --list)")
+    if args.dry_run or _executor_kind(args) != "pool":
+        return _campaign(args, kind)
+    from quadcbf.experiments import pool_server
+
+    # the server boots (~1.5 s: the flight chain's imports, the kernels, a warm-up flight)
+    # while this process imports, loads and plans the spec and prepares the folder; if any
+    # of that fails, the server is stopped at once (it would hold stderr until it booted)
+    pool_server.start_pool_server()
+    try:
+        return _campaign(args, kind)
+    except BaseException:
+        pool_server.stop_pool_server()
+        raise
+
+
+def _campaign(args: argparse.Namespace, kind: str) -> int:
+    """Load, plan and run ``args.spec`` (a ``kind`` spec); the pool's fork server, if any,
+    is already booting (:func:`_run`)."""
     from quadcbf.experiments.campaign import run_plan
     from quadcbf.experiments.executors import ExecutionError
     from quadcbf.experiments.plan import plan as make_plan
     from quadcbf.experiments.spec import load_spec
 
-    if args.spec is None:
-        if getattr(args, "list", False):
-            return _list_specs()
-        raise QuadcbfError(f"{kind}: give a spec (a YAML file or a built-in; see --list)")
     spec, folder = load_spec(args.spec, kind, args.trials, args.set)  # type: ignore[arg-type]
     plan = make_plan(spec, folder)
     out = Path(args.out) if args.out else DEFAULT_ROOT / spec.name
@@ -123,10 +141,6 @@ def _run(args: argparse.Namespace, kind: str) -> int:
         print(f"{kind} {spec.name}: {len(plan.trials)} trials -> {out}")
         _print_plan(plan, out)
         return 0
-    if _executor_kind(args) == "pool":
-        from quadcbf.experiments.executors import start_pool_server
-
-        start_pool_server()  # it boots (~1 s) while this process prepares the campaign
     if args.engine != "auto":
         plan.trials[:] = [dataclasses.replace(t, engine=args.engine) for t in plan.trials]
     if args.keep_logs:  # each worker writes its trial's run folder to OUT/runs/<id>

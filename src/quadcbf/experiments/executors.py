@@ -7,8 +7,9 @@ identity of a trial and the sort of the table make the order irrelevant.
 
 - :class:`SerialExecutor`: one after the other, in this process (debugging, tiny runs).
 - :class:`PoolExecutor`: a ``concurrent.futures.ProcessPoolExecutor`` of workers forked
-  from a clean ``forkserver`` that has loaded the kernels once (``spawn`` where the system
-  has no fork server), one per core by default.
+  from a clean ``forkserver`` that has loaded the kernels once
+  (:mod:`quadcbf.experiments.pool_server`; ``spawn`` where the system has no fork server),
+  one per core by default.
 - :class:`DaskExecutor`: ``dask.distributed`` — a scheduler address (``tcp://host:8786``) or
   an existing ``Client``. The workers must run the same quadcbf version as this process
   (checked before the first trial is sent).
@@ -17,7 +18,6 @@ identity of a trial and the sort of the table make the order irrelevant.
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
 import os
 import sys
 from collections.abc import Iterator
@@ -31,6 +31,8 @@ from typing import Protocol
 
 from quadcbf.errors import QuadcbfError
 from quadcbf.experiments.plan import Trial
+from quadcbf.experiments.pool_server import forks_warm
+from quadcbf.experiments.pool_server import pool_context
 from quadcbf.experiments.trial import base_row
 from quadcbf.experiments.trial import run_trial
 from quadcbf.experiments.trial import worker_version
@@ -87,37 +89,6 @@ class SerialExecutor:
     def describe(self) -> str:
         """``serial``."""
         return "serial (this process)"
-
-
-def forks_warm() -> bool:
-    """Whether the pool's workers are forked from a fork server that loaded the kernels
-    (:func:`pool_context`)."""
-    return "forkserver" in multiprocessing.get_all_start_methods()
-
-
-def pool_context() -> Any:
-    """The multiprocessing context of the pool's workers: ``forkserver`` with
-    :mod:`quadcbf.experiments.preload` imported in the server (a fresh process, started by
-    ``spawn``, that imports the flight chain and loads the kernels once; each worker is a
-    fork of it, so it inherits nothing from this process and starts warm), or ``spawn``
-    where the system has no fork server."""
-    if not forks_warm():
-        return multiprocessing.get_context("spawn")
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["quadcbf.experiments.preload"])
-    return ctx
-
-
-def start_pool_server() -> None:
-    """Start the pool's fork server now, without waiting for it (:func:`pool_context`: it
-    imports the flight chain and loads the kernels, about 1 s), so that it boots while this
-    process plans the campaign and prepares its folder; otherwise the pool's first worker
-    starts it and waits. Does nothing where the system has no fork server."""
-    if forks_warm():
-        from multiprocessing import forkserver
-
-        pool_context()
-        forkserver.ensure_running()
 
 
 class PoolExecutor:
