@@ -18,7 +18,7 @@ import numpy as np
 from quadcbf.controllers import HierarchicalController
 from quadcbf.kernels import escape
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import make_arena, make_reference
+from quadcbf.scenarios.builder import make_arena, make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 

@@ -16,7 +16,7 @@ from quadcbf.results.avoidability import Oracle
 from quadcbf.results.avoidability import assess
 from quadcbf.results.avoidability import assess_run
 from quadcbf.runner import run
-from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.builder import make_obstacles
 from quadcbf.scenarios.loader import validate
 from quadcbf.world.geometry import gaps
 

@@ -22,8 +22,8 @@ from quadcbf.kernels.layout import State
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
-from quadcbf.scenarios.build import make_controller
-from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.builder import make_controller
+from quadcbf.scenarios.builder import make_obstacles
 from quadcbf.settings import PositionSettings
 from test_barriers import MOVING
 from test_barriers import Smooth

@@ -32,8 +32,8 @@ from quadcbf.scenarios import build
 from quadcbf.scenarios import builtin_names
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_reference
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_reference
 from quadcbf.simulator import SimulationResult
 from quadcbf.simulator import Simulator
 from quadcbf.world import Obstacle

@@ -21,8 +21,8 @@ from quadcbf.kernels.layout import Param
 from quadcbf.model.plant import PlanarQuadrotor
 from quadcbf.runner import run
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_reference
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)

@@ -23,8 +23,8 @@ from quadcbf.kernels.layout import STATE_SIZE
 from quadcbf.kernels.layout import Obstacle as Col
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import State
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_obstacles
 
 
 def brute_force(rows: HardRows, reach: float, n: int = 301) -> tuple[bool, bool]:

@@ -11,7 +11,7 @@ from quadcbf.scenarios import Scenario
 from quadcbf.scenarios import generate
 from quadcbf.scenarios import resolve
 from quadcbf.scenarios import validate
-from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.builder import make_obstacles
 
 
 def field(kind: str, count: int, seed: int, **extra: object) -> Scenario:

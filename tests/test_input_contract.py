@@ -23,9 +23,9 @@ from quadcbf.kernels.layout import QPStatus
 from quadcbf.kernels.layout import StepError
 from quadcbf.kernels.step import next_period
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import build
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_reference
+from quadcbf.scenarios.builder import build
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_reference
 from quadcbf.world.obstacles import Column
 from quadcbf.world.obstacles import ObstacleSnapshot
 

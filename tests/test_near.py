@@ -28,8 +28,8 @@ from quadcbf.scenarios import Scenario
 from quadcbf.scenarios import build
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_reference
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 REACTIVE = "planner.kind=none"  # the paper's reactive controller (the default plans)

@@ -18,8 +18,8 @@ from quadcbf.kernels.layout import Memory
 from quadcbf.kernels.layout import Param
 from quadcbf.kernels.layout import QPStatus
 from quadcbf.scenarios import load_scenario
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_reference
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 SLOW = ["controller.position.cbf.alpha=0.5", "controller.position.cbf.beta=4"]

@@ -150,7 +150,7 @@ ELLIPSE = {"kind": "ellipse", "semi_axes": [2.0, 0.3], "angle": 0.0}
 def test_ellipse_obstacles_are_accepted_and_built() -> None:
     from quadcbf.kernels.layout import Obstacle as Col
     from quadcbf.kernels.layout import Shape
-    from quadcbf.scenarios.build import make_obstacles
+    from quadcbf.scenarios.builder import make_obstacles
     from quadcbf.world.obstacles import Disc
     from quadcbf.world.obstacles import Ellipse
 

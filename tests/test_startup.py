@@ -137,6 +137,29 @@ def test_importing_the_errors_does_not_import_the_flight_chain() -> None:
     assert not {"numba", "scipy", "quadcbf.runner", "quadcbf.scenarios"} & loaded
 
 
+def test_reading_a_scenario_does_not_import_the_flight_construction() -> None:
+    loaded = _imports("import quadcbf.scenarios.loader")
+    assert "quadcbf.scenarios.schema" in loaded
+    assert not {"scipy.linalg", "quadcbf.controllers", "quadcbf.planning", "quadcbf.qp",
+                "quadcbf.scenarios.builder"} & loaded
+
+
+@pytest.mark.parametrize("first", ["import quadcbf.scenarios.builder",
+                                   "from quadcbf.scenarios.builder import make_arena",
+                                   "from quadcbf.scenarios import Setup", "pass"])
+def test_the_scenarios_build_is_the_function_whatever_was_imported_first(first: str) -> None:
+    loaded = _imports(
+        f"{first}\n"
+        "import quadcbf.scenarios as s\n"
+        "from quadcbf.scenarios import build\n"
+        "from quadcbf.scenarios.builder import build as b\n"
+        "assert build is b and s.build is b and callable(b), build\n"
+        "from quadcbf.scenarios import *\n"
+        "assert {n for n in s.__all__ if n not in globals()} == set()\n"
+    )
+    assert "quadcbf.scenarios.builder" in loaded
+
+
 def test_the_package_exports_its_names_on_first_use() -> None:
     import quadcbf
     from quadcbf import FilterResult

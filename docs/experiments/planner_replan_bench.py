@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 from quadcbf.scenarios import load_scenario, resolve, validate
-from quadcbf.scenarios.build import make_reference
+from quadcbf.scenarios.builder import make_reference
 
 dyn = resolve(load_scenario("dynamic15", ["seed=3"]))
 dense = resolve(load_scenario("dense12", ["seed=3"]))

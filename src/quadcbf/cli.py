@@ -175,7 +175,7 @@ def _scene(data: dict[str, Any], metrics: dict[str, Any] | None = None) -> Any:
     import numpy as np
 
     from quadcbf.figures import Scene
-    from quadcbf.scenarios.build import make_reference
+    from quadcbf.scenarios.builder import make_reference
     from quadcbf.scenarios.loader import validate
 
     scenario = validate(data)

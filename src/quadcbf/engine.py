@@ -67,7 +67,7 @@ def warm_up() -> float:
     import time
 
     from quadcbf.scenarios import Scenario
-    from quadcbf.scenarios import build
+    from quadcbf.scenarios.builder import build
 
     started = time.perf_counter()
     scenario = Scenario(

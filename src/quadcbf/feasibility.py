@@ -45,8 +45,8 @@ from quadcbf.scenarios import Scenario
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
 from quadcbf.scenarios import validate
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_obstacles
 from quadcbf.scenarios.loader import apply_overrides
 
 Array = NDArray[np.float64]

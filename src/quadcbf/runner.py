@@ -23,8 +23,8 @@ from quadcbf.results.metrics import shortest_path_metrics
 from quadcbf.results.run_dir import run_record
 from quadcbf.results.run_dir import write_run
 from quadcbf.scenarios import Scenario
-from quadcbf.scenarios import build
 from quadcbf.scenarios import resolve
+from quadcbf.scenarios.builder import build
 from quadcbf.simulator import SimulationResult
 
 

@@ -416,7 +416,7 @@ def _saturated(u: Array, plant: Array) -> Array:
 
 def sensed_simulator(scenario: Scenario) -> SensedSimulator:
     """The sensed flight of a resolved scenario (its ``sensing:`` and ``plant:`` blocks)."""
-    from quadcbf.scenarios import build
+    from quadcbf.scenarios.builder import build
 
     setup = build(scenario)
     return SensedSimulator(setup.simulator, scenario.sensing, scenario.plant, scenario.seed)

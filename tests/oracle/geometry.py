@@ -8,7 +8,7 @@ import numpy as np
 
 from quadcbf.results.log import RunLog
 from quadcbf.scenarios import Scenario
-from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.builder import make_obstacles
 from quadcbf.world.obstacles import Ellipse
 
 #: Boundary samples of an ellipse; the sampled distance overestimates the true one by at

@@ -570,8 +570,8 @@ def bench_rows(
     """The peer row of ``quadcbf bench``: cbfpy on the first tick of every recorded period
     of a :class:`quadcbf.bench.suite.Recording` (the states the bench times ours on), with
     the recording's settings, arena and reference."""
-    from quadcbf.scenarios.build import make_arena
-    from quadcbf.scenarios.build import make_reference
+    from quadcbf.scenarios.builder import make_arena
+    from quadcbf.scenarios.builder import make_reference
 
     sc = recording.scenario
     periods = recording.periods

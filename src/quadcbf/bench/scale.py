@@ -45,9 +45,9 @@ from quadcbf.kernels.motion import MPAR_WIDTH
 from quadcbf.kernels.regions import views
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_obstacles
-from quadcbf.scenarios.build import make_reference
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_obstacles
+from quadcbf.scenarios.builder import make_reference
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 DENSITY = 0.25  # obstacles per m²

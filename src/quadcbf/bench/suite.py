@@ -64,9 +64,9 @@ from quadcbf.kernels.layout import StepPart
 from quadcbf.qp import COMPILED
 from quadcbf.qp import available_backends
 from quadcbf.scenarios import Scenario
-from quadcbf.scenarios import build
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
+from quadcbf.scenarios.builder import build
 from quadcbf.world.obstacles import ObstacleSnapshot
 
 Array = NDArray[np.float64]
@@ -380,8 +380,8 @@ def time_cvxpy(
 def make_cvxpy_baseline(scenario: Scenario) -> Any:
     """The cvxpy baseline for resolved ``scenario``."""
     from quadcbf.bench.cvxpy_baseline import CvxpyHierarchicalController
-    from quadcbf.scenarios.build import make_arena
-    from quadcbf.scenarios.build import make_reference
+    from quadcbf.scenarios.builder import make_arena
+    from quadcbf.scenarios.builder import make_reference
 
     with silenced():
         return CvxpyHierarchicalController(

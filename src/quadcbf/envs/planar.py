@@ -58,8 +58,8 @@ from quadcbf.scenarios import RandomField
 from quadcbf.scenarios import Scenario
 from quadcbf.scenarios import load_scenario
 from quadcbf.scenarios import resolve
-from quadcbf.scenarios.build import make_arena
-from quadcbf.scenarios.build import make_obstacles
+from quadcbf.scenarios.builder import make_arena
+from quadcbf.scenarios.builder import make_obstacles
 from quadcbf.simulator import GoalTest
 from quadcbf.simulator import hit_name
 from quadcbf.world.obstacles import ObstacleField

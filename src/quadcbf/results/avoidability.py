@@ -172,7 +172,7 @@ class Oracle:
 
     def __init__(self, scenario: Any, family: Family | None = None) -> None:
         from quadcbf.controllers.params import plant_params
-        from quadcbf.scenarios.build import make_obstacles
+        from quadcbf.scenarios.builder import make_obstacles
 
         ensure_fresh()
         self.family = family or Family()
