@@ -182,9 +182,10 @@ def test_the_package_exports_its_names_on_first_use() -> None:
         _ = quadcbf.no_such_name  # type: ignore[attr-defined]
 
 
-def test_the_fork_server_is_started_before_numba_is_imported() -> None:
+def test_the_fork_server_is_started_before_numpy_is_imported() -> None:
     """``quadcbf campaign`` reaches the fork server's start having imported little: not
-    numba, scipy, the scenarios, the engine or the experiments' heavy modules."""
+    numpy, pydantic, numba, scipy, the scenarios, the engine or the experiments' heavy
+    modules."""
     code = (
         "import sys\n"
         "from quadcbf.experiments import pool_server\n"
@@ -199,5 +200,30 @@ def test_the_fork_server_is_started_before_numba_is_imported() -> None:
                           timeout=120, check=True)
     loaded = set(done.stdout.split())
     assert "quadcbf.experiments.cli" in loaded
-    assert not {"numba", "scipy", "quadcbf.engine", "quadcbf.scenarios",
+    assert not {"numpy", "pydantic", "numba", "scipy", "quadcbf.engine", "quadcbf.scenarios",
                 "quadcbf.experiments.spec", "quadcbf.experiments.executors"} & loaded
+
+
+def test_a_validation_error_is_one_line_and_another_value_error_is_not_caught(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The command line imports pydantic's ValidationError only when a ValueError reaches
+    it: a ValidationError still ends as one line and exit code 2, any other ValueError (a
+    bug) still propagates."""
+    import quadcbf.cli as cli
+    from quadcbf.settings import ControllerSettings
+
+    def invalid(args: Any) -> int:
+        ControllerSettings.model_validate({"no_such_key": 1})
+        return 0
+
+    def broken(args: Any) -> int:
+        raise ValueError("a bug")
+
+    monkeypatch.setattr(cli, "cmd_scenarios", invalid)
+    assert cli.main(["scenarios"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("quadcbf: error: no_such_key"), lines
+    monkeypatch.setattr(cli, "cmd_scenarios", broken)
+    with pytest.raises(ValueError, match="a bug"):
+        cli.main(["scenarios"])

@@ -15,8 +15,6 @@ from pathlib import Path
 from typing import Any
 from typing import NoReturn
 
-from pydantic import ValidationError
-
 from quadcbf.errors import QuadcbfError
 
 EXIT_BAD_INPUT = 2
@@ -531,7 +529,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except QuadcbfError as exc:
         print(f"quadcbf: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ValidationError as exc:  # settings validated outside the loaders (e.g. bench)
+    except ValueError as exc:  # settings validated outside the loaders (e.g. bench)
+        # pydantic's ValidationError, imported only here: it takes ~25 ms to import, and
+        # whatever raised one has imported it already
+        from pydantic import ValidationError
+
+        if not isinstance(exc, ValidationError):
+            raise
         from quadcbf.scenarios.loader import format_validation_error
 
         print(f"quadcbf: error: {format_validation_error(exc)}", file=sys.stderr)

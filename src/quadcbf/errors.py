@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike
-from numpy.typing import NDArray
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import ArrayLike
+    from numpy.typing import NDArray
 
 
 class QuadcbfError(ValueError):
@@ -17,6 +20,10 @@ class QuadcbfError(ValueError):
 def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """``value`` as a float array of exactly ``shape`` with every entry finite, else a
     :class:`QuadcbfError` naming ``name`` (``expected shape ...`` or ``must be finite``)."""
+    # numpy imported here: the command line imports this module before it starts the
+    # process pool's fork server, and numpy takes ~0.1 s to import
+    import numpy as np
+
     array = np.asarray(value, dtype=float)
     if array.shape != shape:
         raise QuadcbfError(f"{name}: expected shape {shape}, got {array.shape}")
