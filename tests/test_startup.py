@@ -144,6 +144,29 @@ def test_reading_a_scenario_does_not_import_the_flight_construction() -> None:
                 "quadcbf.scenarios.builder"} & loaded
 
 
+def test_planning_a_campaign_of_random_fields_does_not_import_numba() -> None:
+    """The campaign process validates every trial's scenario; without obstacles of its own
+    (the random field is drawn in the trial) nothing of that needs numba or the kernels."""
+    loaded = _imports(
+        "from quadcbf.experiments.spec import load_spec\n"
+        "from quadcbf.experiments.plan import plan\n"
+        "import quadcbf.experiments.campaign\n"
+        "import quadcbf.experiments.executors\n"
+        "spec, folder = load_spec('smoke', 'campaign')\n"
+        "assert plan(spec, folder).trials\n"
+    )
+    assert "quadcbf.experiments.campaign" in loaded
+    assert not {"numba", "quadcbf.kernels.motion", "quadcbf.world.geometry"} & loaded
+
+
+def test_a_scenario_with_obstacles_is_still_checked_against_them() -> None:
+    from quadcbf.errors import QuadcbfError
+    from quadcbf.scenarios import validate
+
+    with pytest.raises(QuadcbfError, match=r"start: .* is inside obstacle 0"):
+        validate({"start": [2.0, 5.0], "obstacles": [{"radius": 0.5, "position": [2.0, 5.0]}]})
+
+
 @pytest.mark.parametrize("first", ["import quadcbf.scenarios.builder",
                                    "from quadcbf.scenarios.builder import make_arena",
                                    "from quadcbf.scenarios import Setup", "pass"])

@@ -9,6 +9,7 @@ seed. Unknown keys, wrong types, non-finite numbers, negative radii or rates, a 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 from typing import Annotated
 from typing import Any
 from typing import Literal
@@ -28,9 +29,10 @@ from quadcbf.settings import PositiveFloat
 from quadcbf.settings import Rates
 from quadcbf.settings import Strict
 from quadcbf.settings import VehicleParams
-from quadcbf.world.geometry import point_gaps
-from quadcbf.world.obstacles import Disc
-from quadcbf.world.obstacles import Ellipse
+
+if TYPE_CHECKING:
+    from quadcbf.world.obstacles import Disc
+    from quadcbf.world.obstacles import Ellipse
 
 Vec2 = tuple[FiniteFloat, FiniteFloat]
 Range = tuple[NonNegFloat, NonNegFloat]
@@ -148,6 +150,11 @@ class ObstacleSpec(Strict):
 
     def geometry(self) -> Disc | Ellipse:
         """The obstacle's shape."""
+        # the world's shapes imported here, not with the schema: they import numba, which
+        # validating a scenario without obstacles (a campaign's random field) does not need
+        from quadcbf.world.obstacles import Disc
+        from quadcbf.world.obstacles import Ellipse
+
         if isinstance(self.shape, EllipseShape):
             return Ellipse((self.shape.semi_axes[0], self.shape.semi_axes[1]), self.shape.angle)
         if isinstance(self.shape, DiscShape):
@@ -567,6 +574,10 @@ class Scenario(Strict):
                     f"[{a.y_min:g}, {a.y_max:g}] x [{a.z_min:g}, {a.z_max:g}] "
                     f"(with the vehicle radius and the safety margin, {r:g} m)"
                 )
+            if not shapes:
+                continue
+            from quadcbf.world.geometry import point_gaps  # numba: see geometry()
+
             # every obstacle's gap in one pass; the first one too close is reported
             gaps = point_gaps(shapes, centres, (y, z)) - self.vehicle.collision_radius
             close = np.flatnonzero(gaps < margin)
