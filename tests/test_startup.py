@@ -250,3 +250,31 @@ def test_a_validation_error_is_one_line_and_another_value_error_is_not_caught(
     monkeypatch.setattr(cli, "cmd_scenarios", broken)
     with pytest.raises(ValueError, match="a bug"):
         cli.main(["scenarios"])
+
+
+def test_a_trial_imports_nothing_the_fork_server_has_not(tmp_path: Path) -> None:
+    """The fork server's preload imports all that a trial of the throughput campaign
+    needs, so a worker forked from it imports nothing in its first trial."""
+    import dataclasses
+    import pickle
+
+    from quadcbf.experiments.plan import plan
+    from quadcbf.experiments.spec import load_spec
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("name: one\ntrials: 1\nset: {planner.kind: none, duration: 0.2}\n"
+                    "families:\n  - name: dynamic15\n    scenario: dynamic15\n")
+    trial = dataclasses.replace(plan(*load_spec(str(spec), "campaign")).trials[0],
+                                engine="compiled")
+    code = (
+        "import pickle, sys\n"
+        "import quadcbf.experiments.preload\n"
+        "before = set(sys.modules)\n"
+        "from quadcbf.experiments.trial import run_trial\n"
+        "row = run_trial(pickle.loads(sys.stdin.buffer.read()))\n"
+        "assert row['status'] == 'ok', row\n"
+        "print(' '.join(sorted(set(sys.modules) - before)))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(trial),
+                          capture_output=True, timeout=600, check=True)
+    assert done.stdout.split() == []
