@@ -15,8 +15,6 @@ from pathlib import Path
 from typing import Any
 from typing import NoReturn
 
-from pydantic import ValidationError
-
 from quadcbf.errors import QuadcbfError
 
 EXIT_BAD_INPUT = 2
@@ -175,7 +173,7 @@ def _scene(data: dict[str, Any], metrics: dict[str, Any] | None = None) -> Any:
     import numpy as np
 
     from quadcbf.figures import Scene
-    from quadcbf.scenarios.build import make_reference
+    from quadcbf.scenarios.builder import make_reference
     from quadcbf.scenarios.loader import validate
 
     scenario = validate(data)
@@ -425,7 +423,7 @@ def _command(
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadcbf`` command."""
     from quadcbf import __version__
-    from quadcbf.engine import add_engine_argument
+    from quadcbf.engine_names import add_engine_argument
 
     parser = OneLineParser(
         prog="quadcbf", description="Hierarchical CLF-CBF-QP control of a planar quadrotor."
@@ -531,7 +529,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except QuadcbfError as exc:
         print(f"quadcbf: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ValidationError as exc:  # settings validated outside the loaders (e.g. bench)
+    except ValueError as exc:  # settings validated outside the loaders (e.g. bench)
+        # pydantic's ValidationError, imported only here: it takes ~25 ms to import, and
+        # whatever raised one has imported it already
+        from pydantic import ValidationError
+
+        if not isinstance(exc, ValidationError):
+            raise
         from quadcbf.scenarios.loader import format_validation_error
 
         print(f"quadcbf: error: {format_validation_error(exc)}", file=sys.stderr)

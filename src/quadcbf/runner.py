@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from quadcbf.engine import ENGINES
 from quadcbf.engine import run_flight
+from quadcbf.engine_names import ENGINES
 from quadcbf.errors import QuadcbfError
 from quadcbf.results.log import RunLog
 from quadcbf.results.metrics import Geometry
@@ -23,8 +23,8 @@ from quadcbf.results.metrics import shortest_path_metrics
 from quadcbf.results.run_dir import run_record
 from quadcbf.results.run_dir import write_run
 from quadcbf.scenarios import Scenario
-from quadcbf.scenarios import build
 from quadcbf.scenarios import resolve
+from quadcbf.scenarios.builder import build
 from quadcbf.simulator import SimulationResult
 
 
