@@ -167,6 +167,14 @@ def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
 
 
 @njit(**INLINED)
+def _bounds_of(c, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
+    """``(low, high)`` of constraint ``c``: ``low <= Nᵀx <= high`` (either may be ±BIG)."""
+    if c < n:
+        return lb[c], ub[c]
+    return lower[c - n], upper[c - n]
+
+
+@njit(**INLINED)
 def _dot_row(c, s, n, A, x):  # type: ignore[no-untyped-def]
     """``Nᵀx`` of constraint ``c`` with side ``s``."""
     if c < n:
@@ -586,12 +594,7 @@ def _polish(n, m, hess, f, A, lower, upper, lb, ub, cscale, q, x, float_work, in
         if abs(xp[i]) > xmax:
             xmax = abs(xp[i])
     for c in range(n + m):
-        if c < n:
-            low = lb[c]
-            high = ub[c]
-        else:
-            low = lower[c - n]
-            high = upper[c - n]
+        low, high = _bounds_of(c, n, lb, ub, lower, upper)
         val = _dot_row(c, 1, n, A, xp)
         # each side with a bound (_bound_of: b = low, or -high): its excess b - Nᵀx beyond
         # max(CHECK_TOL scale (1 + xmax), ptol) refuses the set, the scale computed only if
@@ -846,12 +849,7 @@ def _search_ends_on(n, m, hess, f, A, lower, upper, lb, ub, q, float_work, int_w
         # each side not in the set (the lower is +1, the upper -1 in ``mark``) that has a
         # bound: ``b - Nᵀx > -margin`` fails, with ``N``, ``b`` its (_bound_of) normal and
         # bound; the value and the margin are computed once for both sides
-        if c < n:
-            low = lb[c]
-            high = ub[c]
-        else:
-            low = lower[c - n]
-            high = upper[c - n]
+        low, high = _bounds_of(c, n, lb, ub, lower, upper)
         check_low = mark[c] != 1 and low > -BIG
         check_high = mark[c] != -1 and -high > -BIG
         if not (check_low or check_high):
