@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -220,8 +221,10 @@ def test_ctrl_c_saves_what_finished_and_writes_a_partial_table(
     tiny_spec: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "interrupted"
+    # enough trials that the campaign cannot finish between the third row and the signal:
+    # on a loaded machine this process may wait long for a core while the pool's workers fly
     cmd = [sys.executable, "-m", "quadcbf.cli", "campaign", str(tiny_spec), "--out", str(out),
-           "--workers", "2", "--trials", "6"]
+           "--workers", "2", "--trials", "100"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 240  # a cold numba cache compiles first
@@ -233,7 +236,10 @@ def test_ctrl_c_saves_what_finished_and_writes_a_partial_table(
     assert "run the same command again" in stderr and "Traceback" not in stderr
     meta = json.loads((out / "results.json").read_text())
     assert meta["complete"] is False
-    assert meta["trials_in_table"] == len(_parts(out)) < 2 * TINY_TRIALS
+    header = re.search(r"(\d+) trials on", stderr)
+    assert header is not None, stderr
+    planned = int(header.group(1))
+    assert meta["trials_in_table"] == len(_parts(out)) < planned
     assert len(_table(out)) == meta["trials_in_table"]
 
 

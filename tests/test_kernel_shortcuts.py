@@ -175,8 +175,8 @@ def test_a_flight_writes_every_entry_of_every_row_it_records(
 
     made: list[Recorder] = []
 
-    def filled(capacity: int, n_obstacles: int) -> Recorder:
-        recorder = Recorder(capacity, n_obstacles)
+    def filled(capacity: int, n_obstacles: int, obstacle_columns: bool = True) -> Recorder:
+        recorder = Recorder(capacity, n_obstacles, obstacle_columns)
         for array in recorder.arrays:
             array.fill(SENTINEL)
         made.append(recorder)
