@@ -221,12 +221,13 @@ def test_ctrl_c_saves_what_finished_and_writes_a_partial_table(
     tiny_spec: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "interrupted"
-    # enough trials that the campaign cannot finish between the third row and the signal:
-    # on a loaded machine this process may wait long for a core while the pool's workers fly
     cmd = [sys.executable, "-m", "quadcbf.cli", "campaign", str(tiny_spec), "--out", str(out),
-           "--workers", "2", "--trials", "100"]
+           "--workers", "2", "--trials", "6"]
+    # Ctrl-C's own handling, as on a terminal: a test run started in the background of a
+    # non-interactive shell inherits SIGINT ignored, and so would the campaign
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240  # a cold numba cache compiles first
     while len(_parts(out)) < 3 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.02)
