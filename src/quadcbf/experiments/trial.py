@@ -93,18 +93,18 @@ def base_row(trial: Trial) -> dict[str, Any]:
     return row
 
 
-def fly_trial(trial: Trial, row: dict[str, Any], full_log: bool = True) -> Any:
+def fly_trial(trial: Trial, row: dict[str, Any], obstacle_columns: bool = True) -> Any:
     """Fly ``trial`` and add its configuration, engine, field identity and metrics to
     ``row``; returns the :class:`quadcbf.runner.RunResult` (raises what the flight raises).
     The one way a trial's columns are made: a campaign and ``quadcbf replay`` share it.
-    ``full_log=False``: the result's log has no per-obstacle columns (for a trial whose log
-    is not written; the row is the same, :func:`quadcbf.runner.run`)."""
+    ``obstacle_columns=False``: the result's log has no per-obstacle columns (for a trial
+    whose log is not written; the row is the same, :func:`quadcbf.runner.run`)."""
     from quadcbf.runner import run
     from quadcbf.scenarios.loader import validate
 
     scenario = validate(trial.scenario)
     row.update(config_columns(scenario))
-    result = run(scenario, engine=trial.engine, obstacle_columns=full_log)
+    result = run(scenario, engine=trial.engine, obstacle_columns=obstacle_columns)
     row["engine"] = result.engine
     obstacles = [o.model_dump(mode="json") for o in result.scenario.obstacles]
     row["field_id"] = field_identity(obstacles)
@@ -126,7 +126,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     row["quadcbf_version"] = _version()
     t0 = time.perf_counter()
     try:
-        result = fly_trial(trial, row, full_log=bool(trial.log_dir))
+        result = fly_trial(trial, row, obstacle_columns=bool(trial.log_dir))
         if trial.log_dir:
             from pathlib import Path
 
