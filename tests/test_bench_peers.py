@@ -126,7 +126,7 @@ def test_exact_solver_agrees_with_quadprog_and_the_layer() -> None:
     ref = SetPoint(GOAL)
     box = peers.actuator_box(SETTINGS, VEHICLE)
     assert box is not None
-    fast = peers.layer_filter(SETTINGS, VEHICLE, ARENA, ref, box)
+    fast = peers.layer_filter(SETTINGS, VEHICLE, ARENA, box)
     for x, snap in zip(states, snaps, strict=True):
         u = peers.nominal_input(x, SETTINGS, ref)
         pr = peers.filter_problem(x, snap, SETTINGS, VEHICLE, ARENA, u)

@@ -81,19 +81,44 @@ class FilterResult:
     a_nominal: Array
     intervened: bool
     correction: float
-    active: tuple[str, ...]
-    status: QPStatus
-    fallback: Fallback
-    slack: float
-    rows_in_qp: int
-    rows_total: int
     h_obstacle: Array
     h_wall: Array
     u1d: float
     phi_d: float
+    position: LayerDiagnostics
     u: Array | None = None
-    position: LayerDiagnostics | None = None
     attitude: LayerDiagnostics | None = None
+
+    # the position layer's diagnostics, read from ``position`` (one source)
+    @property
+    def active(self) -> tuple[str, ...]:
+        """The constraints holding with equality at ``a``."""
+        return self.position.active
+
+    @property
+    def status(self) -> QPStatus:
+        """The first QP solve's status."""
+        return self.position.status
+
+    @property
+    def fallback(self) -> Fallback:
+        """The fallback the position layer took (``NONE``: the QP was solved)."""
+        return self.position.fallback
+
+    @property
+    def slack(self) -> float:
+        """How far the barrier rows were softened (the position layer's barrier slack)."""
+        return self.position.cbf_slack
+
+    @property
+    def rows_in_qp(self) -> int:
+        """Barrier rows constraint selection let into the QP."""
+        return self.position.rows_in_qp
+
+    @property
+    def rows_total(self) -> int:
+        """Barrier rows there were."""
+        return self.position.rows_total
 
     @property
     def safe(self) -> bool:
@@ -175,7 +200,6 @@ class SafetyFilter:
         a_nom = _finite_vector("a_nominal", a_nominal, 2)
         self.controller.set_nominal(a_nom)
         cmd = self.controller.step(time, x, snap, part="full" if physical else "position")
-        pos = cmd.position
         a = cmd.a
         correction = float(np.linalg.norm(a - a_nom))
         return FilterResult(
@@ -183,18 +207,12 @@ class SafetyFilter:
             a_nominal=a_nom,
             intervened=correction > INTERVENTION_TOL * (1.0 + float(np.linalg.norm(a_nom))),
             correction=correction,
-            active=pos.active,
-            status=pos.status,
-            fallback=pos.fallback,
-            slack=pos.cbf_slack,
-            rows_in_qp=pos.rows_in_qp,
-            rows_total=pos.rows_total,
             h_obstacle=cmd.h_obstacle,
             h_wall=cmd.h_wall,
             u1d=cmd.u1d,
             phi_d=cmd.phi_d,
+            position=cmd.position,
             u=cmd.u if physical else None,
-            position=pos,
             attitude=cmd.attitude if physical else None,
         )
 

@@ -188,17 +188,14 @@ def layer_filter(
     settings: PositionSettings,
     vehicle: VehicleParams,
     arena: Arena | None,
-    reference: Reference,
     box: tuple[Array, Array] | None,
 ) -> Callable[[Array, ObstacleSnapshot, Array], Array]:
     """Our side of the same safety-filter QP: ``(state, snapshot, u_nom) -> a`` with the
     rows filled by the position layer's own kernel
     (:func:`quadcbf.kernels.barriers.barrier_rows`, constraint selection off so that every
-    row is in) and the QP solved by DAQP. ``reference`` is not used (``u_nom`` is given);
-    it is kept for symmetry with the position layer."""
+    row is in) and the QP solved by DAQP (no reference: ``u_nom`` is given)."""
     import daqp
 
-    del reference
     full = ControllerSettings(position=settings.model_copy(update={"selection": False}))
     params, flags = controller_params(full, vehicle, arena, Rates(), None, True, False)
     lb, ub = _box_bounds(box)
@@ -509,7 +506,7 @@ def cbfpy_position_filter(
     ]
     exact = np.array([a for a, _ in solved])
     max_lam = max(float(np.max(np.abs(lam), initial=0.0)) for _, lam in solved)
-    fast = layer_filter(settings, vehicle, arena, reference, box)
+    fast = layer_filter(settings, vehicle, arena, box)
     layer = np.array([fast(x, s, u) for x, s, u in zip(states, snapshots, u_nom, strict=True)])
     shipped = position_layer(settings, vehicle, arena, reference)
     # inputs on the device before timing (a host-to-device copy is not cbfpy's work)

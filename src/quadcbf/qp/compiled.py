@@ -159,6 +159,16 @@ def _working_set(int_work, marks):  # type: ignore[no-untyped-def]
 
 
 @njit(**INLINED)
+def _empty_working_set(int_work, marks):  # type: ignore[no-untyped-def]
+    """:func:`_working_set`'s views with its ``marks`` side marks cleared (no constraint in
+    the set), for a solve or a start set built from nothing."""
+    act, side, mark = _working_set(int_work, marks)
+    for c in range(marks):
+        mark[c] = 0
+    return act, side, mark
+
+
+@njit(**INLINED)
 def _bound_of(c, s, n, lb, ub, lower, upper):  # type: ignore[no-untyped-def]
     """``b`` of the one-sided constraint ``Nᵀx >= b`` (side ``s`` = +1 lower, -1 upper)."""
     if c < n:
@@ -293,12 +303,10 @@ def _goldfarb_idnani(  # type: ignore[no-untyped-def]
     d = float_work[_D : _D + N_MAX]
     z = float_work[_Z : _Z + N_MAX]
     r = float_work[_RR : _RR + N_MAX]
-    act, side, mark = _working_set(int_work, n + m)
+    act, side, mark = _empty_working_set(int_work, n + m)
     # J, R (row-major N_MAX × N_MAX) and the polish's K are flat views: a reshape per
     # solve called numba's reshape helper; explicit loops, as slice assignment measured 3 %
     # slower here
-    for i in range(n + m):
-        mark[i] = 0
     for i in range(N_MAX):
         for k in range(N_MAX):
             J[i * N_MAX + k] = 0.0
@@ -879,9 +887,7 @@ def _settled_by(hess, f, A, lower, upper, lb, ub, n, m, x, float_work, int_work,
     if not 1.0 <= start[0] <= n:  # none (0), or not a start set at all (NaN)
         return False
     q = int(start[0])
-    act, side, mark = _working_set(int_work, n + m)
-    for c in range(n + m):
-        mark[c] = 0
+    act, side, mark = _empty_working_set(int_work, n + m)
     for jj in range(q):
         code = int(start[1 + jj])
         c = code // 2
