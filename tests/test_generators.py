@@ -121,3 +121,43 @@ def test_the_field_does_not_depend_on_duration_or_controller() -> None:
 def test_an_impossible_field_is_a_clear_error() -> None:
     with pytest.raises(QuadcbfError, match=r"random_obstacles.count: could not place"):
         generate(field("sparse", 500, 0, radius=[0.5, 0.6]))
+
+
+def _sweep_on_the_whole_path(rng, speed, box, radius, keep):  # type: ignore[no-untyped-def]
+    """The sweep draw checked on its sampled path as a (200, 2) array, every sample
+    against the box and every keep-out: the reference for ``generators._sweep``."""
+    from quadcbf.scenarios import generators
+    from quadcbf.scenarios.schema import SinusoidMotion
+
+    y0, y1, z0, z1 = box
+    heading = rng.uniform(0, np.pi)
+    amp = rng.uniform(1.0, 3.0)
+    centre = np.array([rng.uniform(y0, y1), rng.uniform(z0, z1)])
+    d = np.array([np.cos(heading), np.sin(heading)])
+    phase = rng.uniform(0, 2 * np.pi)
+    path = centre[None, :] + np.outer(generators._PERIOD_SINE, amp * d)
+    if not (np.all(path[:, 0] >= y0) and np.all(path[:, 0] <= y1)
+            and np.all(path[:, 1] >= z0) and np.all(path[:, 1] <= z1)):
+        return None
+    for p, m in keep:
+        if np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m:
+            return None
+    omega = speed / amp
+    return SinusoidMotion(kind="sinusoid", center=(float(centre[0]), float(centre[1])),
+                          amplitude=(float(amp * d[0]), float(amp * d[1])),
+                          omega=(omega, omega), phase=(phase, phase))
+
+
+def test_sweep_draws_equal_the_whole_path_check(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the draw tests the box on the path's extreme samples and the keep-outs on the path's
+    # two coordinates: the same decisions, bit for bit, as testing every sample of the path
+    from quadcbf.scenarios import generators
+
+    cases = [field("dynamic", 12, seed, clearance=1.5, speed=[0.2, 1.2]) for seed in range(40)]
+    ours = [generate(s) for s in cases]
+    with monkeypatch.context() as patch:
+        patch.setattr(generators, "_sweep", _sweep_on_the_whole_path)
+        theirs = [generate(s) for s in cases]
+    assert ours == theirs
+    sweeps = sum(o.motion is not None and o.motion.kind == "sinusoid" for f in ours for o in f)
+    assert sweeps > 100  # the sweeps were drawn (and rejected: 40 fields of a small arena)

@@ -71,11 +71,12 @@ class RunResult:
 def geometry_of(scenario: Scenario) -> Geometry:
     """The true geometry the metrics are measured against."""
     a = scenario.arena
+    shapes = tuple(o.geometry() for o in scenario.obstacles)
     return Geometry(
         start=scenario.start,
         goal=scenario.goal,
-        obstacle_radii=tuple(o.bounding_radius for o in scenario.obstacles),
-        obstacle_shapes=tuple(o.geometry() for o in scenario.obstacles),
+        obstacle_radii=tuple(shape.bound for shape in shapes),
+        obstacle_shapes=shapes,
         vehicle_radius=scenario.vehicle.collision_radius,
         arena=(a.y_min, a.y_max, a.z_min, a.z_max),
         goal_tolerance=scenario.goal_tolerance,

@@ -9,6 +9,7 @@ ellipse); negative is a collision.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,13 +43,41 @@ class Geometry:
         return self.obstacle_shapes or tuple(Disc(r) for r in self.obstacle_radii)
 
 
+def percentiles(x: NDArray[np.float64], qs: tuple[float, ...]) -> list[float]:
+    """``np.percentile(x, qs)`` (its default, linear method) of a 1-D array of finite
+    numbers, to the bit, from one partition: percentile ``q`` is read at the virtual index
+    ``i = (n - 1) q / 100`` between the sorted values ``a = x₍⌊i⌋₎`` and ``b = x₍⌊i⌋+1₎`` with
+    ``γ = i - ⌊i⌋``, as ``a + (b - a) γ`` (``b - (b - a)(1 - γ)`` for ``γ >= ½``), NumPy's
+    own arithmetic. About half the cost of the NumPy call on a flight's 10⁴ timings."""
+    n = x.size
+    if n == 0 or x.ndim != 1:
+        raise ValueError(f"percentiles: expected a non-empty 1-D array, got shape {x.shape}")
+    where = []
+    for q in qs:
+        index = (n - 1) * (q / 100.0)
+        below = math.floor(index)
+        where.append((below, min(below + 1, n - 1), index - below))
+    ordered = np.partition(x, sorted({k for lo, hi, _ in where for k in (lo, hi)}))
+    out = []
+    for lo, hi, gamma in where:
+        a, b = float(ordered[lo]), float(ordered[hi])
+        step = b - a
+        out.append(b - step * (1.0 - gamma) if gamma >= 0.5 else a + step * gamma)
+    return out
+
+
 def _percentiles(x: NDArray[np.float64]) -> dict[str, float]:
     x = x[np.isfinite(x)]
     if x.size == 0:
         return {"mean": float("nan"), "p50": float("nan"), "p99": float("nan"), "max": float("nan")}
-    p50, p99 = np.percentile(x, (50, 99))  # one partition for both (the same values)
-    return {"mean": float(np.mean(x)), "p50": float(p50), "p99": float(p99),
-            "max": float(np.max(x))}
+    p50, p99 = percentiles(x, (50.0, 99.0))
+    return {"mean": float(np.mean(x)), "p50": p50, "p99": p99, "max": float(np.max(x))}
+
+
+def _distance(dy: NDArray[np.float64], dz: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``|(dy, dz)|`` per step: ``np.linalg.norm(np.column_stack([dy, dz]), axis=1)`` to the
+    bit (the same ``sqrt(dy² + dz²)``), without its stacked copy (a seventh of its cost)."""
+    return np.sqrt(dy * dy + dz * dz)
 
 
 def clearances(log: RunLog, geometry: Geometry) -> NDArray[np.float64]:
@@ -95,11 +124,11 @@ def compute_metrics(
     t = log["t"]
     n = len(log)
     dt = float(t[1] - t[0]) if n > 1 else 0.0
-    p = np.column_stack([log["y"], log["z"]])
+    y, z = log["y"], log["z"]
     goal = np.asarray(geometry.goal)
     start = np.asarray(geometry.start)
     dist0 = float(np.linalg.norm(goal - start))
-    err = np.linalg.norm(p - goal[None, :], axis=1)
+    err = _distance(y - goal[0], z - goal[1])
     final_error = float(err[-1])
     inside = np.flatnonzero(err <= geometry.goal_tolerance)
     m: dict[str, Any] = {
@@ -111,7 +140,7 @@ def compute_metrics(
         "final_error_m": final_error,
         "final_error_pct": 100.0 * final_error / dist0 if dist0 > 0 else 0.0,
         "mean_error_pct": 100.0 * float(np.mean(err)) / dist0 if dist0 > 0 else 0.0,
-        "path_length_m": float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))),
+        "path_length_m": float(np.sum(_distance(np.diff(y), np.diff(z)))),
         "max_speed": float(np.max(np.hypot(log["vy"], log["vz"]))),
         "max_abs_roll": float(np.max(np.abs(log["phi"]))),
     }
@@ -131,7 +160,6 @@ def compute_metrics(
         m["min_clearance_time"] = None
         m["mean_clearance_m"] = None
     y_min, y_max, z_min, z_max = geometry.arena
-    y, z = log["y"], log["z"]
     nearest_wall = np.minimum(np.minimum(y - y_min, y_max - y), np.minimum(z - z_min, z_max - z))
     m["min_wall_clearance_m"] = float(np.min(nearest_wall) - geometry.vehicle_radius)
     # the overall clearance: obstacles, side walls, ground and ceiling alike (negative

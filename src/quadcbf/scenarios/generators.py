@@ -26,6 +26,7 @@ CROSS_LEAD = 15.0  # s: how long before reaching its arena point a crossing obst
 
 #: ``sin`` at 200 instants of one period: where a sinusoidal sweep's path is checked
 _PERIOD_SINE = np.sin(np.linspace(0, 2 * math.pi, 200))
+_SINE_MIN, _SINE_MAX = float(_PERIOD_SINE.min()), float(_PERIOD_SINE.max())
 
 #: a box ``(y_min, y_max, z_min, z_max)`` (m)
 Box = tuple[float, float, float, float]
@@ -141,13 +142,20 @@ def _sweep(rng: np.random.Generator, speed: float, box: Box, radius: float,
     d = np.array([math.cos(heading), math.sin(heading)])
     omega = speed / amp
     phase = rng.uniform(0, 2 * math.pi)
-    # its whole path: one period, whatever the scenario's duration
-    path = centre[None, :] + np.outer(_PERIOD_SINE, amp * d)
-    low, high = path.min(axis=0), path.max(axis=0)
-    if not (low[0] >= y0 and high[0] <= y1 and low[1] >= z0 and high[1] <= z1):
-        return None
-    if any(np.min(np.linalg.norm(path - p[None, :], axis=1)) < radius + m for p, m in keep):
-        return None
+    # its whole path: one period, whatever the scenario's duration, sampled at
+    # centre + sin(θ_k) (amp d); rounding is monotone, so each axis's extremes are those of
+    # the extreme samples of sin, the same numbers as the samples' own min and max
+    sweep = amp * d
+    for axis, (lo, hi) in enumerate(((y0, y1), (z0, z1))):
+        ends = (centre[axis] + _SINE_MIN * sweep[axis], centre[axis] + _SINE_MAX * sweep[axis])
+        if min(ends) < lo or max(ends) > hi:
+            return None
+    path_y = centre[0] + _PERIOD_SINE * sweep[0]
+    path_z = centre[1] + _PERIOD_SINE * sweep[1]
+    for p, m in keep:
+        dy, dz = path_y - p[0], path_z - p[1]
+        if float(np.min(np.sqrt(dy * dy + dz * dz))) < radius + m:
+            return None
     return SinusoidMotion(
         kind="sinusoid",
         center=_pair(centre),
